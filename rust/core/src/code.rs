@@ -1,0 +1,251 @@
+//! The code value: layers of bits, outermost layer first.
+
+use crate::error::{DecodeError, HctError, Result};
+
+/// One cyclic layer of bits. Bit `i` lives at `words[i / 64] >> (i % 64)`.
+#[derive(Clone, PartialEq, Eq, Hash, Default)]
+pub struct Layer {
+    len: usize,
+    words: Vec<u64>,
+}
+
+impl Layer {
+    pub fn from_bools(bits: &[bool]) -> Layer {
+        let mut words = vec![0u64; bits.len().div_ceil(64)];
+        for (i, &b) in bits.iter().enumerate() {
+            if b {
+                words[i / 64] |= 1 << (i % 64);
+            }
+        }
+        Layer { len: bits.len(), words }
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    #[inline]
+    pub fn bit(&self, i: usize) -> bool {
+        (self.words[i / 64] >> (i % 64)) & 1 == 1
+    }
+
+    pub fn words(&self) -> &[u64] {
+        &self.words
+    }
+
+    /// The layer as one word, for layers of at most 64 bits.
+    #[inline]
+    pub fn word(&self) -> Option<u64> {
+        match self.len {
+            0 => Some(0),
+            1..=64 => Some(self.words[0]),
+            _ => None,
+        }
+    }
+
+    /// Number of ones: the rank transform of Eq. 5.
+    pub fn rank(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    pub fn to_bools(&self) -> Vec<bool> {
+        (0..self.len).map(|i| self.bit(i)).collect()
+    }
+
+    pub fn to_string01(&self) -> String {
+        (0..self.len).map(|i| if self.bit(i) { '1' } else { '0' }).collect()
+    }
+
+    /// The layer read from position `start` on, cyclically.
+    pub fn rotated(&self, start: usize) -> Layer {
+        if self.len == 0 {
+            return self.clone();
+        }
+        let bits: Vec<bool> = (0..self.len).map(|i| self.bit((start + i) % self.len)).collect();
+        Layer::from_bools(&bits)
+    }
+}
+
+impl std::fmt::Debug for Layer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.to_string01())
+    }
+}
+
+/// A Hull Census Transform code: one cyclic bit layer per hull layer (Eq. 4).
+#[derive(Clone, PartialEq, Eq, Hash, Default, Debug)]
+pub struct Code {
+    layers: Vec<Layer>,
+}
+
+const MAGIC: u8 = b'H';
+const VERSION: u8 = 1;
+
+impl Code {
+    pub fn new(layers: Vec<Layer>) -> Code {
+        Code { layers }
+    }
+
+    /// Parse layers written as strings of '0' and '1'.
+    pub fn from_strs<S: AsRef<str>>(layers: &[S]) -> Result<Code> {
+        let mut out = Vec::with_capacity(layers.len());
+        for (l, s) in layers.iter().enumerate() {
+            let mut bits = Vec::with_capacity(s.as_ref().len());
+            for (p, c) in s.as_ref().chars().enumerate() {
+                match c {
+                    '0' => bits.push(false),
+                    '1' => bits.push(true),
+                    found => return Err(HctError::InvalidBit { layer: l, position: p, found }),
+                }
+            }
+            out.push(Layer::from_bools(&bits));
+        }
+        Ok(Code { layers: out })
+    }
+
+    pub fn layers(&self) -> &[Layer] {
+        &self.layers
+    }
+
+    pub fn num_layers(&self) -> usize {
+        self.layers.len()
+    }
+
+    pub fn lengths(&self) -> Vec<usize> {
+        self.layers.iter().map(Layer::len).collect()
+    }
+
+    pub fn ranks(&self) -> Vec<usize> {
+        self.layers.iter().map(Layer::rank).collect()
+    }
+
+    pub fn total_bits(&self) -> usize {
+        self.layers.iter().map(Layer::len).sum()
+    }
+
+    /// The empty layer stands in for layers a code does not have.
+    pub fn layer_or_empty(&self, l: usize) -> &Layer {
+        static EMPTY: Layer = Layer { len: 0, words: Vec::new() };
+        self.layers.get(l).unwrap_or(&EMPTY)
+    }
+
+    /// Versioned, bit-packed binary form (see docs/design.md).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = vec![MAGIC, VERSION];
+        write_varint(&mut out, self.layers.len() as u64);
+        for layer in &self.layers {
+            write_varint(&mut out, layer.len as u64);
+        }
+        let mut acc = 0u8;
+        let mut filled = 0;
+        for layer in &self.layers {
+            for i in 0..layer.len {
+                acc = (acc << 1) | layer.bit(i) as u8;
+                filled += 1;
+                if filled == 8 {
+                    out.push(acc);
+                    acc = 0;
+                    filled = 0;
+                }
+            }
+        }
+        if filled > 0 {
+            out.push(acc << (8 - filled));
+        }
+        out
+    }
+
+    pub fn from_bytes(data: &[u8]) -> Result<Code> {
+        let (code, used) = Code::decode_prefix(data)?;
+        if used != data.len() {
+            return Err(DecodeError::TrailingBytes { extra: data.len() - used }.into());
+        }
+        Ok(code)
+    }
+
+    /// Decode one code from the start of `data`; returns the code and the bytes used.
+    pub fn decode_prefix(data: &[u8]) -> Result<(Code, usize)> {
+        let magic = *data.first().ok_or(DecodeError::Empty)?;
+        if magic != MAGIC {
+            return Err(DecodeError::BadMagic(magic).into());
+        }
+        let version = *data.get(1).ok_or(DecodeError::Truncated { needed: 2, got: 1 })?;
+        if version != VERSION {
+            return Err(DecodeError::UnsupportedVersion(version).into());
+        }
+        let mut pos = 2;
+        let n_layers = read_varint(data, &mut pos)?;
+        // Every layer needs at least one length byte, so this bounds allocation.
+        if n_layers > (data.len() - pos) as u64 {
+            return Err(DecodeError::Truncated { needed: pos + n_layers as usize, got: data.len() }.into());
+        }
+        let mut lens = Vec::with_capacity(n_layers as usize);
+        let mut total: u64 = 0;
+        for _ in 0..n_layers {
+            let len = read_varint(data, &mut pos)?;
+            total = total.checked_add(len).ok_or(DecodeError::VarintOverflow)?;
+            lens.push(len);
+        }
+        let available_bits = ((data.len() - pos) as u64) * 8;
+        if total > available_bits {
+            let needed_bytes = total.div_ceil(8);
+            if needed_bytes > usize::MAX as u64 / 2 {
+                return Err(DecodeError::TooLarge { bits: total }.into());
+            }
+            return Err(DecodeError::Truncated { needed: pos + needed_bytes as usize, got: data.len() }.into());
+        }
+        let payload = &data[pos..];
+        let mut bit_pos = 0usize;
+        let mut layers = Vec::with_capacity(lens.len());
+        for len in lens {
+            let bits: Vec<bool> = (0..len as usize)
+                .map(|i| {
+                    let p = bit_pos + i;
+                    (payload[p / 8] >> (7 - p % 8)) & 1 == 1
+                })
+                .collect();
+            bit_pos += len as usize;
+            layers.push(Layer::from_bools(&bits));
+        }
+        let used_bytes = bit_pos.div_ceil(8);
+        if bit_pos % 8 != 0 && payload[used_bytes - 1] & ((1u8 << (8 - bit_pos % 8)) - 1) != 0 {
+            return Err(DecodeError::NonZeroPadding.into());
+        }
+        Ok((Code { layers }, pos + used_bytes))
+    }
+}
+
+fn write_varint(out: &mut Vec<u8>, mut v: u64) {
+    loop {
+        let byte = (v & 0x7f) as u8;
+        v >>= 7;
+        if v == 0 {
+            out.push(byte);
+            return;
+        }
+        out.push(byte | 0x80);
+    }
+}
+
+fn read_varint(data: &[u8], pos: &mut usize) -> Result<u64> {
+    let mut v = 0u64;
+    for shift in (0..64).step_by(7) {
+        let byte = *data
+            .get(*pos)
+            .ok_or(DecodeError::Truncated { needed: *pos + 1, got: data.len() })?;
+        *pos += 1;
+        let part = (byte & 0x7f) as u64;
+        if shift == 63 && part > 1 {
+            return Err(DecodeError::VarintOverflow.into());
+        }
+        v |= part << shift;
+        if byte & 0x80 == 0 {
+            return Ok(v);
+        }
+    }
+    Err(DecodeError::VarintOverflow.into())
+}

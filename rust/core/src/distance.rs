@@ -1,0 +1,155 @@
+//! Rotation-minimised Hamming distance between cyclic layers, also for layers of
+//! unequal length (definition and properties in docs/design.md).
+
+use crate::code::{Code, Layer};
+
+/// The best alignment of two layers: `rotate(a, shift_a)[i]` is compared with
+/// `rotate(b, shift_b)[i]` for `i < min(len_a, len_b)`; the surplus bits of the
+/// longer layer count as mismatches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LayerAlignment {
+    pub distance: usize,
+    pub shift_a: usize,
+    pub shift_b: usize,
+}
+
+/// `d(a, b) >= lower_bound`: the length difference, and the rank difference.
+#[inline]
+pub fn lower_bound(len_a: usize, rank_a: usize, len_b: usize, rank_b: usize) -> usize {
+    len_a.abs_diff(len_b).max(rank_a.abs_diff(rank_b))
+}
+
+#[inline]
+pub(crate) fn mask(len: usize) -> u64 {
+    if len >= 64 { u64::MAX } else { (1u64 << len) - 1 }
+}
+
+/// `len` bits of the cyclic word `w` (of `n` bits) starting at `start`.
+#[inline]
+pub(crate) fn window(doubled: u128, start: usize, len: usize) -> u64 {
+    (doubled >> start) as u64 & mask(len)
+}
+
+#[inline]
+pub(crate) fn doubled(w: u64, n: usize) -> u128 {
+    if n == 0 { 0 } else { (w as u128) | ((w as u128) << n) }
+}
+
+/// Alignment of two layers of at most 64 bits each, `x` no longer than `y`.
+/// Returns (distance, shift of x, shift of y).
+#[inline]
+pub(crate) fn align_words(x: u64, m: usize, y: u64, n: usize) -> (usize, usize, usize) {
+    debug_assert!(m <= n && n <= 64);
+    let gap = n - m;
+    if m == 0 {
+        return (n, 0, 0);
+    }
+    let floor = (x.count_ones() as usize).abs_diff(y.count_ones() as usize).saturating_sub(gap);
+    let yy = doubled(y, n);
+    let mut best = (usize::MAX, 0, 0);
+    if m == n {
+        for r in 0..n {
+            let h = (x ^ window(yy, r, n)).count_ones() as usize;
+            if h < best.0 {
+                best = (h, 0, r);
+                if h == floor {
+                    break;
+                }
+            }
+        }
+    } else {
+        let xx = doubled(x, m);
+        'outer: for s in 0..m {
+            let xs = window(xx, s, m);
+            for r in 0..n {
+                let h = (xs ^ window(yy, r, m)).count_ones() as usize;
+                if h < best.0 {
+                    best = (h, s, r);
+                    if h == floor {
+                        break 'outer;
+                    }
+                }
+            }
+        }
+    }
+    (best.0 + gap, best.1, best.2)
+}
+
+/// General alignment for layers of any length, `x` no longer than `y`.
+fn align_bits(x: &Layer, y: &Layer) -> (usize, usize, usize) {
+    let (m, n) = (x.len(), y.len());
+    debug_assert!(m <= n);
+    let gap = n - m;
+    if m == 0 {
+        return (n, 0, 0);
+    }
+    let xb: Vec<bool> = x.to_bools();
+    let yb: Vec<bool> = y.to_bools();
+    let floor = x.rank().abs_diff(y.rank()).saturating_sub(gap);
+    let mut best = (usize::MAX, 0, 0);
+    if m == n {
+        for r in 0..n {
+            let h = (0..n).filter(|&i| xb[i] != yb[(r + i) % n]).count();
+            if h < best.0 {
+                best = (h, 0, r);
+                if h == floor {
+                    break;
+                }
+            }
+        }
+        return (best.0, best.1, best.2);
+    }
+    // With x[k] facing y[(k + t) mod n], a rotation s of x splits into k in [s, m) at
+    // offset t and k in [0, s) at offset t + m: two prefix sums give every s at once.
+    let mut p_t = vec![0u32; m + 1];
+    let mut p_tm = vec![0u32; m + 1];
+    'outer: for t in 0..n {
+        for k in 0..m {
+            p_t[k + 1] = p_t[k] + (xb[k] != yb[(k + t) % n]) as u32;
+            p_tm[k + 1] = p_tm[k] + (xb[k] != yb[(k + t + m) % n]) as u32;
+        }
+        for s in 0..m {
+            let h = (p_t[m] - p_t[s] + p_tm[s]) as usize;
+            if h < best.0 {
+                best = (h, s, (t + s) % n);
+                if h == floor {
+                    break 'outer;
+                }
+            }
+        }
+    }
+    (best.0 + gap, best.1, best.2)
+}
+
+/// Best alignment of two layers.
+pub fn align_layers(a: &Layer, b: &Layer) -> LayerAlignment {
+    let swap = a.len() > b.len();
+    let (x, y) = if swap { (b, a) } else { (a, b) };
+    let (distance, sx, sy) = match (x.word(), y.word()) {
+        (Some(xw), Some(yw)) => align_words(xw, x.len(), yw, y.len()),
+        _ => align_bits(x, y),
+    };
+    let (shift_a, shift_b) = if swap { (sy, sx) } else { (sx, sy) };
+    LayerAlignment { distance, shift_a, shift_b }
+}
+
+/// Per-layer alignments, for as many layers as the longer code has.
+pub fn align(a: &Code, b: &Code) -> Vec<LayerAlignment> {
+    let n = a.num_layers().max(b.num_layers());
+    (0..n).map(|l| align_layers(a.layer_or_empty(l), b.layer_or_empty(l))).collect()
+}
+
+/// Rotation-minimised Hamming distance, summed over layers.
+pub fn distance(a: &Code, b: &Code) -> usize {
+    align(a, b).iter().map(|x| x.distance).sum()
+}
+
+/// `1 - distance / sum_l max(len)`, in [0, 1]; 1 for two empty codes.
+pub fn similarity(a: &Code, b: &Code) -> f64 {
+    let n = a.num_layers().max(b.num_layers());
+    let total: usize = (0..n).map(|l| a.layer_or_empty(l).len().max(b.layer_or_empty(l).len())).sum();
+    if total == 0 {
+        return 1.0;
+    }
+    1.0 - distance(a, b) as f64 / total as f64
+}

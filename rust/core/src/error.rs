@@ -1,0 +1,81 @@
+//! The one error type of the core. The Python binding maps each variant to one
+//! Python exception class, in one place.
+
+use std::fmt;
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum HctError {
+    /// A position is NaN or infinite.
+    NonFinitePosition { index: usize },
+    /// A strength is NaN (infinite strengths order fine and are accepted).
+    NanStrength { index: usize },
+    /// Two inputs that must have one entry per keypoint do not.
+    LengthMismatch { what: &'static str, expected: usize, got: usize },
+    /// A bit string contains something other than '0' and '1'.
+    InvalidBit { layer: usize, position: usize, found: char },
+    /// A serialised code could not be decoded.
+    Decode(DecodeError),
+    /// An argument is out of its documented range.
+    InvalidArgument(String),
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DecodeError {
+    Empty,
+    BadMagic(u8),
+    UnsupportedVersion(u8),
+    Truncated { needed: usize, got: usize },
+    TrailingBytes { extra: usize },
+    NonZeroPadding,
+    VarintOverflow,
+    TooLarge { bits: u64 },
+}
+
+impl fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DecodeError::Empty => write!(f, "empty input"),
+            DecodeError::BadMagic(b) => write!(f, "not an HCT code (first byte 0x{b:02x}, expected 0x48)"),
+            DecodeError::UnsupportedVersion(v) => {
+                write!(f, "unsupported code format version {v} (this library reads version 1)")
+            }
+            DecodeError::Truncated { needed, got } => {
+                write!(f, "truncated: needs {needed} bytes, got {got}")
+            }
+            DecodeError::TrailingBytes { extra } => write!(f, "{extra} unexpected trailing bytes"),
+            DecodeError::NonZeroPadding => write!(f, "padding bits are not zero"),
+            DecodeError::VarintOverflow => write!(f, "malformed length field"),
+            DecodeError::TooLarge { bits } => write!(f, "declares {bits} bits, more than the data holds"),
+        }
+    }
+}
+
+impl fmt::Display for HctError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            HctError::NonFinitePosition { index } => {
+                write!(f, "position of keypoint {index} is not finite (NaN or infinite)")
+            }
+            HctError::NanStrength { index } => write!(f, "strength of keypoint {index} is NaN"),
+            HctError::LengthMismatch { what, expected, got } => {
+                write!(f, "{what}: expected {expected} entries (one per keypoint), got {got}")
+            }
+            HctError::InvalidBit { layer, position, found } => write!(
+                f,
+                "layer {layer}, position {position}: expected '0' or '1', found {found:?}"
+            ),
+            HctError::Decode(e) => write!(f, "cannot decode HCT code: {e}"),
+            HctError::InvalidArgument(msg) => write!(f, "{msg}"),
+        }
+    }
+}
+
+impl std::error::Error for HctError {}
+
+impl From<DecodeError> for HctError {
+    fn from(e: DecodeError) -> Self {
+        HctError::Decode(e)
+    }
+}
+
+pub type Result<T> = std::result::Result<T, HctError>;

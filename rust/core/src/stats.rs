@@ -1,0 +1,123 @@
+//! The paper's statistics (Eq. 5-10), kept literal where they are well defined and
+//! made well defined where they are not (docs/design.md).
+
+use crate::code::{Code, Layer};
+use crate::distance::{align_layers, doubled, window};
+use num_bigint::BigUint;
+use num_traits::{ToPrimitive, Zero};
+
+/// Eq. 6: product over the code's layers of rank / length; 0 for a code with no layers.
+pub fn rank_product(code: &Code) -> f64 {
+    if code.num_layers() == 0 {
+        return 0.0;
+    }
+    code.layers()
+        .iter()
+        .map(|l| if l.is_empty() { 0.0 } else { l.rank() as f64 / l.len() as f64 })
+        .product()
+}
+
+/// Eq. 7 with an absolute value: `sqrt(|phi_cur^2 - phi_prev^2|)`.
+pub fn omega(prev: &Code, cur: &Code) -> f64 {
+    let (p, c) = (rank_product(prev), rank_product(cur));
+    (c * c - p * p).abs().sqrt()
+}
+
+/// Eq. 8: product over the layers both codes have of |value_a - value_b|, the layers
+/// read as binary numbers (first bit most significant) after rotation alignment.
+/// Where several alignments reach the minimum distance the smallest difference is
+/// taken, so Psi is symmetric and invariant to rotating either code. 0 when the codes
+/// share no layer.
+pub fn psi(a: &Code, b: &Code) -> BigUint {
+    let common = a.num_layers().min(b.num_layers());
+    if common == 0 {
+        return BigUint::zero();
+    }
+    (0..common).map(|l| psi_layer(&a.layers()[l], &b.layers()[l])).product()
+}
+
+/// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, from exact integers.
+pub fn phi(a: &Code, b: &Code) -> f64 {
+    let n = a.num_layers().max(b.num_layers());
+    let mut den = BigUint::zero();
+    for l in 0..n {
+        den += BigUint::from(1u8) << a.layer_or_empty(l).len();
+        den += BigUint::from(1u8) << b.layer_or_empty(l).len();
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    ratio(&psi(a, b), &den)
+}
+
+/// Eq. 10: both conditions must hold.
+pub fn is_scene_change(prev: &Code, cur: &Code, eta1: f64, eta2: f64) -> bool {
+    omega(prev, cur) >= eta1 && phi(prev, cur) >= eta2
+}
+
+/// num / den as f64 for big integers, keeping ~64 significant bits before rounding.
+fn ratio(num: &BigUint, den: &BigUint) -> f64 {
+    if num.is_zero() {
+        return 0.0;
+    }
+    let shift = 64 + den.bits() as i64 - num.bits() as i64;
+    let q = if shift >= 0 { (num << shift as u64) / den } else { num / (den << (-shift) as u64) };
+    q.to_f64().unwrap_or(f64::INFINITY) * 2f64.powi(-(shift.clamp(-2000, 2000) as i32))
+}
+
+fn value_msb_first(layer: &Layer, start: usize) -> BigUint {
+    let n = layer.len();
+    let mut bytes = vec![0u8; n.div_ceil(8)];
+    // Little-endian bytes of the number: bit i of the rotation has weight 2^(n-1-i).
+    for i in 0..n {
+        if layer.bit((start + i) % n) {
+            let w = n - 1 - i;
+            bytes[w / 8] |= 1 << (w % 8);
+        }
+    }
+    BigUint::from_bytes_le(&bytes)
+}
+
+fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
+    let (x, y) = if a.len() <= b.len() { (a, b) } else { (b, a) };
+    let (m, n) = (x.len(), y.len());
+    let best = align_layers(x, y).distance - (n - m);
+    if m == 0 {
+        // Every rotation of y is an optimal alignment against nothing.
+        return (0..n).map(|r| value_msb_first(y, r)).min().unwrap_or_default();
+    }
+    if let (Some(xw), Some(yw)) = (x.word(), y.word()) {
+        let (xx, yy) = (doubled(xw, m), doubled(yw, n));
+        let rev = |w: u64, len: usize| w.reverse_bits() >> (64 - len);
+        let mut min_diff = u64::MAX;
+        for s in 0..m {
+            let xs = window(xx, s, m);
+            for r in 0..n {
+                if m == n && s > 0 {
+                    break; // equal lengths: rotating both is one relative rotation
+                }
+                if ((xs ^ window(yy, r, m)).count_ones() as usize) == best {
+                    min_diff = min_diff.min(rev(xs, m).abs_diff(rev(window(yy, r, n), n)));
+                }
+            }
+        }
+        return BigUint::from(min_diff);
+    }
+    let mut min_diff: Option<BigUint> = None;
+    for s in 0..m {
+        for r in 0..n {
+            if m == n && s > 0 {
+                break;
+            }
+            let h = (0..m).filter(|&i| x.bit((s + i) % m) != y.bit((r + i) % n)).count();
+            if h == best {
+                let (vx, vy) = (value_msb_first(x, s), value_msb_first(y, r));
+                let d = if vx > vy { vx - vy } else { vy - vx };
+                if min_diff.as_ref().is_none_or(|cur| d < *cur) {
+                    min_diff = Some(d);
+                }
+            }
+        }
+    }
+    min_diff.expect("the minimum is reached by some alignment")
+}
