@@ -70,7 +70,7 @@ pub fn sites(points: &[[f64; 2]]) -> Result<Vec<Site>> {
 /// Peel `depth` layers off `points`.
 pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
     let sites = sites(points)?;
-    let pos: Vec<[f64; 2]> = sites.iter().map(|s| s.pos).collect();
+    let pos = predicate_frame(&sites);
     let mut alive: Vec<usize> = (0..sites.len()).collect();
     let mut layers = Vec::new();
     while depth.allows(layers.len()) && !is_degenerate(&pos, &alive) {
@@ -83,6 +83,16 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
         layers.push(start_at_top(&pos, layer));
     }
     Ok(Peeling { sites, layers })
+}
+
+/// Site positions scaled by a power of two (exact, orientation-preserving) so that
+/// products inside the predicates neither overflow nor underflow for coordinates
+/// within 2^+-500 of the largest one.
+fn predicate_frame(sites: &[Site]) -> Vec<[f64; 2]> {
+    let max = sites.iter().flat_map(|s| s.pos).fold(0.0f64, |m, v| m.max(v.abs()));
+    let exp = if max > 0.0 { max.log2().floor() as i32 } else { 0 };
+    let scale = if exp.abs() > 500 { 2f64.powi(-exp) } else { 1.0 };
+    sites.iter().map(|s| [s.pos[0] * scale, s.pos[1] * scale]).collect()
 }
 
 /// Fewer than 3 sites, or all on one line: no interior, no layer.

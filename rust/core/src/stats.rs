@@ -25,8 +25,10 @@ pub fn omega(prev: &Code, cur: &Code) -> f64 {
 
 /// Eq. 8: product over the layers both codes have of |value_a - value_b|, the layers
 /// read as binary numbers (first bit most significant) after rotation alignment.
-/// Where several alignments reach the minimum distance the smallest difference is
-/// taken, so Psi is symmetric and invariant to rotating either code. 0 when the codes
+/// Every joint rotation (s, r) that reaches the minimum distance is an alignment (for
+/// equal lengths too: rotating both codes moves the bits between high and low
+/// weights); the smallest difference among them is taken, so Psi is symmetric and
+/// invariant to rotating either code. 0 when the codes
 /// share no layer.
 pub fn psi(a: &Code, b: &Code) -> BigUint {
     let common = a.num_layers().min(b.num_layers());
@@ -93,9 +95,6 @@ fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
         for s in 0..m {
             let xs = window(xx, s, m);
             for r in 0..n {
-                if m == n && s > 0 {
-                    break; // equal lengths: rotating both is one relative rotation
-                }
                 if ((xs ^ window(yy, r, m)).count_ones() as usize) == best {
                     min_diff = min_diff.min(rev(xs, m).abs_diff(rev(window(yy, r, n), n)));
                 }
@@ -106,9 +105,6 @@ fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
     let mut min_diff: Option<BigUint> = None;
     for s in 0..m {
         for r in 0..n {
-            if m == n && s > 0 {
-                break;
-            }
             let h = (0..m).filter(|&i| x.bit((s + i) % m) != y.bit((r + i) % n)).count();
             if h == best {
                 let (vx, vy) = (value_msb_first(x, s), value_msb_first(y, r));
