@@ -10,6 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hct.io as hio
 from hct.io import Frame, FrameSkippedWarning, parse_cold_name, read_places, read_sequence
@@ -133,6 +135,19 @@ def test_parse_cold_name_negative_integer_and_directory():
         1151922718.314922, 22.0, -1.57571, -1.60816)
     assert parse_cold_name(Path("seq/omni_cam") / "t1.5_x-2_y3.25_a-0.5.jpeg") == (1.5, -2.0, 3.25, -0.5)
     assert parse_cold_name("t1.5_x1e-05_y3_a0.JPEG") == (1.5, 1e-05, 3.0, 0.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    t=st.floats(0, 4e9, allow_nan=False),
+    xya=st.tuples(*[st.floats(-1e4, 1e4, allow_nan=False)] * 3),
+    ext=st.sampled_from(["jpeg", "jpg", "JPEG", "png"]),
+)
+def test_parse_cold_name_roundtrip(t, xya, ext):
+    # repr() gives the shortest string that reads back to the same float.
+    x, y, a = xya
+    name = f"t{t!r}_x{x!r}_y{y!r}_a{a!r}.{ext}"
+    assert parse_cold_name(name) == (t, x, y, a)
 
 
 @pytest.mark.parametrize("bad", [
@@ -279,6 +294,18 @@ def test_cold_stride_range_time_camera(tmp_path):
     assert frames[4].label == "TL-A" and frames[4].pose == (22.0, -1.57571, -1.60816)
     with pytest.raises(ValueError, match="camera"):
         read_sequence(seq_dir, camera="left_cam")
+    # The camera argument is ignored by non-COLD sources (callers may always pass it).
+    assert len(read_sequence(seq_dir / "omni_cam" / COLD_FIXTURE[0][0], camera="std_cam")) == 1
+
+
+def test_cold_only_std_cam(tmp_path):
+    seq_dir = make_cold(tmp_path, corrupt=None)
+    for p in (seq_dir / "omni_cam").iterdir():
+        p.unlink()
+    (seq_dir / "omni_cam").rmdir()
+    with pytest.raises(FileNotFoundError, match="camera='std_cam'"):
+        read_sequence(seq_dir)
+    assert len(read_sequence(seq_dir, camera="std_cam")) == len(COLD_FIXTURE)
 
 
 def test_cold_camera_folder_given_directly(tmp_path):
@@ -450,8 +477,8 @@ def test_missing_and_empty_sources(tmp_path):
     (empty / "readme.txt").write_text("x")
     with pytest.raises(ValueError, match="no images"):
         read_sequence(empty)
-    with pytest.raises(ValueError, match="COLD"):
-        read_sequence(empty, camera="omni_cam")
+    with pytest.raises(ValueError, match="camera must be one of"):
+        read_sequence(empty, camera="left_cam")
 
 
 def test_argument_checks(tmp_path):
@@ -466,6 +493,8 @@ def test_argument_checks(tmp_path):
         read_sequence(tmp_path, t_stop=float("nan"))
     with pytest.raises(TypeError, match="unsupported source"):
         read_sequence(42)
+    with pytest.raises(TypeError, match="unsupported source"):
+        read_sequence(b"frames/")
 
 
 # --------------------------------------------------------------------------- #

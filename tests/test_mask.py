@@ -265,3 +265,22 @@ def test_estimate_real_mirror_image():
     # housing outside the rim and the lens in the middle do not.
     assert m.contains([[1300, 700], [1350, 750]]).all()
     assert not m.contains([[200, 540], [1750, 540], [981, 550], [900, 500]]).any()
+
+
+def test_estimate_real_mirror_is_stable_under_scale_flip_and_gain():
+    if not MIRROR.is_file():
+        pytest.skip(f"real mirror image not available at {MIRROR}")
+    img = cv2.imread(str(MIRROR))
+    h, w = img.shape[:2]
+    ref = estimate_ring(img)
+    half = estimate_ring(cv2.resize(img, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA))
+    # INTER_AREA maps full-image x to half-image (x + 0.5) / 2 - 0.5.
+    assert (half.center[0] + 0.5) * 2 - 0.5 == pytest.approx(ref.center[0], abs=2.0)
+    assert (half.center[1] + 0.5) * 2 - 0.5 == pytest.approx(ref.center[1], abs=2.0)
+    assert half.outer * 2 == pytest.approx(ref.outer, abs=2.0)
+    assert half.inner * 2 == pytest.approx(ref.inner, abs=2.0)
+    flipped = estimate_ring(np.ascontiguousarray(img[::-1, ::-1]))
+    assert (w - 1 - flipped.center[0], h - 1 - flipped.center[1]) == pytest.approx(ref.center, abs=0.05)
+    assert flipped.outer == pytest.approx(ref.outer, abs=0.05)
+    dim = estimate_ring((img * 0.6).astype(np.uint8))
+    assert dim.center == pytest.approx(ref.center, abs=0.5) and dim.outer == pytest.approx(ref.outer, abs=0.5)

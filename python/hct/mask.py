@@ -292,12 +292,16 @@ def estimate_ring(
 
     Method: the per-pixel maximum over the frames (after a light blur) shows the
     mirror bright even where a single frame reflects something dark. It is
-    thresholded (Otsu unless ``threshold`` is given); the largest bright
-    connected component, with its holes filled, is the mirror. Its boundary
-    points away from the image border (a rim clipped by the frame is not a
-    rim) get a robust least-squares circle: the outer circle. The inner radius
-    is where the median-over-angles radial intensity profile, walking out from
-    the centre, first rises above the threshold and stays above it.
+    thresholded (Otsu unless ``threshold`` is given) and lightly opened. The
+    mirror is the bright connected component with the largest ``area *
+    solidity`` (plain area would often pick the lens housing, an arc as bright
+    and as big). A robust (iteratively trimmed) least-squares circle through
+    the vertices of its convex hull, which bridges the bays cut by dark
+    reflections at the rim, then through the contour pixels close to that
+    circle, gives the outer circle; points on the image border are left out
+    (a rim clipped by the frame is not a rim). The inner radius is where the
+    radial intensity profile (median over angles around that centre), walking
+    out from the centre, first rises above the threshold and stays above it.
 
     Parameters
     ----------
@@ -310,8 +314,9 @@ def estimate_ring(
     inner : float, optional
         Fix the inner radius instead of estimating it (e.g. 0).
     margin : float, default 0
-        Pixels to give up on both edges (``outer - margin``, ``inner +
-        margin``): detectors fire on the rim and on the camera's edge.
+        Pixels to give up on both edges (``outer - margin``, and ``inner +
+        margin`` when the inner radius is estimated and not 0): detectors fire
+        on the rim and on the camera's edge.
     blur : float, optional
         Gaussian sigma in pixels applied to each frame; default
         ``max(1, min(H, W) / 400)``.
@@ -338,8 +343,10 @@ def estimate_ring(
     """
     if isinstance(images, np.ndarray) or hasattr(images, "image"):
         images = [images]
+    margin = float(margin)
+    if not math.isfinite(margin):
+        raise ValueError(f"margin must be finite, got {margin}")
     acc = None
-    n = 0
     for i, img in enumerate(images):
         g = _as_gray_float(img, i)
         if acc is None:
@@ -351,7 +358,6 @@ def estimate_ring(
         if sigma > 0:
             g = cv2.GaussianBlur(g, (0, 0), sigma)
         np.maximum(acc, g, out=acc)
-        n += 1
     if acc is None:
         raise ValueError("estimate_ring needs at least one image")
     h, w = acc.shape
@@ -414,14 +420,14 @@ def estimate_ring(
             for j in range(1, above.size):
                 if above[j] and not above[j - 1] and above[j:j + run].all():
                     p0, p1 = prof[j - 1], prof[j]
-                    inner_r = float(radii[j - 1] + (threshold - p0) / (p1 - p0))
+                    frac = (threshold - p0) / (p1 - p0) if np.isfinite(p0) else 1.0
+                    inner_r = float(radii[j - 1] + frac)
                     break
             else:
                 raise ValueError("could not find where the dark centre ends in the radial profile")
+            inner_r += margin
     else:
         inner_r = float(inner)
-
-    inner_r += margin if inner_r > 0 or margin > 0 else 0.0
     outer -= margin
     try:
         return RingMask(center=(cx, cy), inner=max(inner_r, 0.0), outer=outer)

@@ -78,6 +78,7 @@ class Frame:
             raise TypeError(f"Frame index must be an int, got {self.index!r}")
         if self.index < 0:
             raise ValueError(f"Frame index must be >= 0, got {self.index}")
+        object.__setattr__(self, "index", int(self.index))
 
     @property
     def shape(self) -> tuple[int, ...]:

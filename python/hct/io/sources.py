@@ -264,21 +264,14 @@ def _plain_entries(paths: list[str]) -> list[_Entry]:
     return out
 
 
-def _cold_entries(seq_dir: str, camera: str | None) -> tuple[list[_Entry], str]:
-    if camera is None:
-        camera = next(
-            (c for c in cold.CAMERAS if os.path.isdir(os.path.join(seq_dir, c))), None
-        )
-        if camera is None:
-            raise ValueError(
-                f"{seq_dir}: COLD sequence folder without an omni_cam/ or std_cam/ "
-                "image folder (the labels alone come without images)"
-            )
-    elif camera not in cold.CAMERAS:
-        raise ValueError(f"camera must be one of {cold.CAMERAS}, got {camera!r}")
+def _cold_entries(seq_dir: str, camera: str) -> tuple[list[_Entry], str]:
     cam_dir = os.path.join(seq_dir, camera)
     if not os.path.isdir(cam_dir):
-        raise FileNotFoundError(f"{cam_dir}: no such folder (COLD camera {camera!r})")
+        others = [c for c in cold.CAMERAS if c != camera and os.path.isdir(os.path.join(seq_dir, c))]
+        hint = f"; it has {others[0]}/, pass camera={others[0]!r}" if others else ""
+        raise FileNotFoundError(
+            f"{cam_dir}: no such folder (COLD camera {camera!r}){hint}"
+        )
 
     places = os.path.join(seq_dir, cold.PLACES_FILE)
     labels: dict[str, str] = {}
@@ -459,7 +452,7 @@ def read_sequence(
     t_start: float | None = None,
     t_stop: float | None = None,
     grayscale: bool = False,
-    camera: str | None = None,
+    camera: str = "omni_cam",
 ) -> Sequence:
     """Open a sequence of frames for lazy, one-at-a-time reading.
 
@@ -472,7 +465,8 @@ def read_sequence(
           .ppm``, any case; not recursive; dot files ignored), read in natural
           order (``img2`` before ``img10``);
         - a **COLD sequence folder** (``<seq>/omni_cam/``, ``<seq>/std_cam/``,
-          optional ``<seq>/localization/places.lst``), or its camera folder.
+          optional ``<seq>/localization/places.lst``), or its camera folder
+          when the sequence has a ``places.lst``.
           Frames are in timestamp order and carry timestamp, pose and label;
           frames listed in ``places.lst`` but absent are reported as skipped;
         - an explicit **list or tuple of paths**, read in the given order;
@@ -496,8 +490,9 @@ def read_sequence(
         nothing at all on a source whose timestamps are known in advance.
     grayscale : bool, default False
         Yield ``(H, W)`` grey images instead of ``(H, W, 3)`` BGR.
-    camera : {"omni_cam", "std_cam"}, optional
-        Camera of a COLD sequence; default ``omni_cam`` when present.
+    camera : {"omni_cam", "std_cam"}, default "omni_cam"
+        Camera folder of a COLD sequence. Ignored for other sources, and when
+        a camera folder itself is given as ``source``.
 
     Returns
     -------
@@ -530,6 +525,8 @@ def read_sequence(
     t_start = _check_time("t_start", t_start)
     t_stop = _check_time("t_stop", t_stop)
     grayscale = bool(grayscale)
+    if camera not in cold.CAMERAS:
+        raise ValueError(f"camera must be one of {cold.CAMERAS}, got {camera!r}")
     timed = t_start is not None or t_stop is not None
 
     if _is_pathlike(source):
@@ -543,17 +540,16 @@ def read_sequence(
             seq_dir = None
             if cold.is_cold_sequence(path):
                 seq_dir = path
-            elif os.path.basename(os.path.normpath(path)) in cold.CAMERAS:
+            elif os.path.basename(os.path.normpath(path)) in cold.CAMERAS and os.path.isfile(
+                os.path.join(os.path.dirname(os.path.normpath(path)), cold.PLACES_FILE)
+            ):
                 # The camera folder itself was given: still use its labels.
                 seq_dir = os.path.dirname(os.path.normpath(path))
-                if camera is None:
-                    camera = os.path.basename(os.path.normpath(path))
+                camera = os.path.basename(os.path.normpath(path))
             if seq_dir is not None:
                 entries, cam = _cold_entries(seq_dir, camera)
                 sel = _select_entries(entries, start, stop, t_start, t_stop, stride, path)
                 return Sequence("cold", path, _file_frames(sel, grayscale), len(sel), cam)
-            if camera is not None:
-                raise ValueError(f"camera= applies to COLD sequence folders only; {path} is not one")
             if os.path.isfile(os.path.join(path, cold.PLACES_FILE)):
                 raise ValueError(
                     f"{path}: COLD sequence folder without an omni_cam/ or std_cam/ image "
@@ -568,8 +564,6 @@ def read_sequence(
             entries = _plain_entries([os.path.join(path, n) for n in names])
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, path)
             return Sequence("folder", path, _file_frames(sel, grayscale), len(sel))
-        if camera is not None:
-            raise ValueError(f"camera= applies to COLD sequence folders only; {path} is a file")
         if _is_image_name(path):
             entries = _plain_entries([path])
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, path)
@@ -583,9 +577,6 @@ def read_sequence(
             length = len(range(start or 0, count if stop is None else min(stop, count), stride))
         gen = _video_frames(path, start, stop, t_start, t_stop, stride, grayscale)
         return Sequence("video", path, gen, length)
-
-    if camera is not None:
-        raise ValueError("camera= applies to COLD sequence folders only")
 
     if isinstance(source, np.ndarray):
         if source.ndim not in (3, 4) or (source.ndim == 3 and source.shape[-1] in (3, 4)):
@@ -619,7 +610,7 @@ def read_sequence(
             start, stop = s, e
         return Sequence("arrays", None, _array_frames(items, start, stop, stride, grayscale), len(rng))
 
-    if isinstance(source, Iterable):
+    if isinstance(source, Iterable) and not isinstance(source, (bytes, bytearray, dict)):
         if timed:
             raise ValueError("t_start/t_stop need timestamps; arrays have none")
         if (start is not None and start < 0) or (stop is not None and stop < 0):
