@@ -1,0 +1,590 @@
+"""The subcommands of ``hct``: argument definitions and what each one does.
+
+Each ``add_<name>`` registers a subparser; each ``run_<name>`` takes the parsed
+arguments and returns an exit status. Library modules are imported inside the
+``run_`` functions so that ``hct --help`` stays fast and works even when an optional
+part of the library is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from . import CLIError
+
+EXAMPLE_PREFIX = "example:\n  "
+
+
+# --------------------------------------------------------------------------- #
+# argument types
+
+def _detectors() -> tuple[str, ...]:
+    from ..features import DETECTORS
+
+    return DETECTORS
+
+
+def layers_arg(text: str):
+    """``--layers``: a positive integer or ``all``.
+
+    Examples
+    --------
+    >>> layers_arg("3"), layers_arg("all")
+    (3, 'all')
+    """
+    if text.strip().lower() == "all":
+        return "all"
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'all', got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'all', got {text!r}")
+    return n
+
+
+def mask_arg(text: str):
+    """``--mask``: ``auto``, ``none`` or ``cx,cy,inner,outer`` (pixels) -> RingMask.
+
+    Examples
+    --------
+    >>> mask_arg("auto"), mask_arg("none")
+    ('auto', None)
+    >>> mask_arg("320,240,40,200")
+    RingMask(center=(320.0, 240.0), inner=40.0, outer=200.0)
+    """
+    t = text.strip().lower()
+    if t == "auto":
+        return "auto"
+    if t == "none":
+        return None
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        if len(parts) != 4:
+            raise ValueError
+        cx, cy, inner, outer = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected auto, none or cx,cy,inner,outer (four numbers in pixels), got {text!r}"
+        ) from None
+    from ..mask import RingMask
+
+    try:
+        return RingMask(center=(cx, cy), inner=inner, outer=outer)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
+def nonneg_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return n
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    """``--image-size``: ``WxH`` in pixels.
+
+    Examples
+    --------
+    >>> size_arg("512x384")
+    (512, 384)
+    """
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if w < 1 or h < 1:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH with positive integers, e.g. 512x384, got {text!r}") from None
+    return (w, h)
+
+
+def unit_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+# --------------------------------------------------------------------------- #
+# shared option groups
+
+def _feature_options(p, *, mask_default="none", mask_help_extra=""):
+    g = p.add_argument_group("features")
+    g.add_argument("--detector", choices=_detectors(), default=None, metavar="D",
+                   help="keypoint detector: " + ", ".join(_detectors()) +
+                        " (default: the library's, sift; surf needs a non-free OpenCV build)")
+    g.add_argument("--strength", choices=("response", "norm", "size"), default="response",
+                   help="what is compared along a hull: keypoint response (default), descriptor "
+                        "norm (the paper's Eq. 3) or keypoint size")
+    g.add_argument("--layers", type=layers_arg, default=2, metavar="N|all",
+                   help="number of hull layers (default 2)")
+    g.add_argument("--max-features", type=positive_int, default=None, metavar="N",
+                   help="keep at most N keypoints per image (detector's own limit)")
+    g.add_argument("--mask", type=mask_arg, default=mask_arg(mask_default), metavar="auto|none|cx,cy,rin,rout",
+                   help="ring mask of an omnidirectional camera: 'auto' estimates the mirror ring "
+                        f"from the image(s), or give centre and radii in pixels (default {mask_default})"
+                        + mask_help_extra)
+    return g
+
+
+def _input_options(p):
+    g = p.add_argument_group("input selection")
+    g.add_argument("--stride", type=positive_int, default=1, metavar="N", help="use every N-th frame (default 1)")
+    g.add_argument("--start", type=int, default=None, metavar="I", help="first frame index (as in slicing)")
+    g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index")
+    return g
+
+
+def _add(sub, name, common, fmt, *, help, description, example):
+    return sub.add_parser(
+        name, parents=[common], formatter_class=fmt, help=help,
+        description=description, epilog=EXAMPLE_PREFIX + example.replace("\n", "\n  "),
+    )
+
+
+def _progress(args) -> bool:
+    return not getattr(args, "quiet", False)
+
+
+def _say(args, text: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr)
+
+
+def _source(inputs: list[str]):
+    return inputs[0] if len(inputs) == 1 else list(inputs)
+
+
+def _read_image(path: str) -> np.ndarray:
+    import cv2
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a folder, expected an image file")
+    data = np.fromfile(path, dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if img is None:
+        raise ValueError(f"{path}: not a readable image")
+    return img
+
+
+def _resolve_mask(mask, images, what: str):
+    """'auto' -> a RingMask estimated from ``images``; anything else unchanged."""
+    if not (isinstance(mask, str) and mask == "auto"):
+        return mask
+    from ..mask import estimate_ring
+
+    try:
+        return estimate_ring(images)
+    except ValueError as e:
+        raise ValueError(f"--mask auto: could not find the mirror ring in {what} ({e}); "
+                         "give it as cx,cy,inner,outer or use --mask none") from None
+
+
+def _detector(args) -> str:
+    from ..features import DEFAULT_DETECTOR
+
+    return args.detector or DEFAULT_DETECTOR
+
+
+def _write_text_output(path: str | None, text: str) -> int:
+    from ..draw import write_atomic
+
+    if path in (None, "-"):
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return len(text.encode())
+    return write_atomic(path, text.encode("utf-8"))
+
+
+def _check_output_folder(path: str) -> None:
+    # Fail before minutes of work, not after.
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{path}: the output folder {folder} does not exist")
+
+
+# --------------------------------------------------------------------------- #
+# encode
+
+def add_encode(sub, common, fmt):
+    p = _add(sub, "encode", common, fmt,
+             help="print the HCT code of images",
+             description="Detect keypoints in each IMAGE, peel them into convex hull layers and print the\n"
+                         "Hull Census Transform code: one bit per hull vertex (0 when its strength is\n"
+                         "below the previous vertex clockwise, else 1), layer by layer, outermost first.\n\n"
+                         "Output (stdout): one line per image, 'path<TAB>bits of layer 1<SPACE>bits of\n"
+                         "layer 2 ...'; with --json a list of objects with path, bits, lengths, ranks,\n"
+                         "n_keypoints and hex (the binary form bytes(code)).",
+             example="hct encode frame1.png frame2.png --detector orb --layers 3 --json")
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
+    _feature_options(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=run_encode)
+
+
+def run_encode(args) -> int:
+    from .._encode import encode
+    from ..features import extract
+
+    detector = _detector(args)
+    records = []
+    for path in args.images:
+        img = _read_image(path)
+        mask = _resolve_mask(args.mask, img, path)
+        kps, desc = extract(img, detector=detector, mask=mask, max_features=args.max_features)
+        code = encode(kps, desc, layers=args.layers, strength=args.strength)
+        rec = {
+            "path": path,
+            "bits": list(code.bits),
+            "lengths": list(code.lengths),
+            "ranks": list(code.ranks),
+            "n_keypoints": len(kps),
+            "hex": bytes(code).hex(),
+        }
+        if mask is not None and hasattr(mask, "to_dict"):
+            rec["mask"] = mask.to_dict()
+        if args.json:
+            records.append(rec)
+        else:
+            # One line per image as soon as it is done: useful on long lists.
+            sys.stdout.write(f"{path}\t{' '.join(code.bits)}\n")
+            sys.stdout.flush()
+    if args.json:
+        sys.stdout.write(json.dumps(records, indent=1) + "\n")
+    return 0
+
+
+# --------------------------------------------------------------------------- #
+# map
+
+def add_map(sub, common, fmt):
+    p = _add(sub, "map", common, fmt,
+             help="build a topological map from a sequence",
+             description="Encode every frame of INPUT, detect scene changes (paper Eq. 10: Omega >= eta1\n"
+                         "and Phi >= eta2, at least --min-gap frames apart) and save the topological map:\n"
+                         "one node per scene, each mapping frame assigned to a node.\n\n"
+                         "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
+                         "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
+                         "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
+             example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
+    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence or image paths")
+    p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
+    _feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
+    g = p.add_argument_group("scene change detection")
+    g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
+    g.add_argument("--eta2", type=unit_float, default=0.25, help="threshold on Phi (default 0.25)")
+    g.add_argument("--min-gap", type=nonneg_int, default=None, metavar="N",
+                   help="at least N frames between two scene changes (default: the library's)")
+    g.add_argument("--criterion", choices=("paper", "distance"), default=None,
+                   help="scene change rule: 'paper' (Eq. 10 between consecutive frames, the default) "
+                        "or 'distance' (similarity to the current node below --min-similarity)")
+    g.add_argument("--min-similarity", type=unit_float, default=None, metavar="S",
+                   help="for --criterion distance: start a node when the similarity to the current "
+                        "node drops below S (default: the library's)")
+    g.add_argument("--image-size", type=size_arg, default=None, metavar="WxH",
+                   help="resize every frame to W x H pixels before detection (default: as they come)")
+    _input_options(p)
+    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON")
+    p.set_defaults(func=run_map)
+
+
+def _ring_sample(source, args, n: int = 24):
+    """Up to ``n`` frames spread over the selection, for estimating the ring."""
+    from ..io import read_sequence
+
+    seq = read_sequence(source, stride=args.stride, start=args.start, stop=args.stop)
+    total = seq.length
+    step = max(1, (total or 0) // n) if total else 1
+    sample = read_sequence(source, stride=args.stride * step, start=args.start, stop=args.stop)
+    images = []
+    for frame in sample:
+        images.append(frame.image)
+        if len(images) >= n:
+            break
+    if not images:
+        raise ValueError("--mask auto: the input has no readable frame")
+    return images
+
+
+def run_map(args) -> int:
+    from ..io import read_sequence
+    from ..topomap import build_map
+
+    _check_output_folder(args.output)
+    if args.json:
+        _check_output_folder(args.json)
+    source = _source(args.input)
+    mask = args.mask
+    if isinstance(mask, str):
+        mask = _resolve_mask(mask, _ring_sample(source, args), "the input frames")
+        _say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
+                   f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
+    seq = read_sequence(source, stride=args.stride, start=args.start, stop=args.stop)
+    kw = {
+        "detector": _detector(args), "strength": args.strength, "layers": args.layers,
+        "max_features": args.max_features, "mask": mask, "image_size": args.image_size,
+        "criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
+        "min_similarity": args.min_similarity, "min_gap": args.min_gap,
+    }
+    # Options not given keep the library's defaults.
+    kw = {k: v for k, v in kw.items() if v is not None}
+    t0 = time.perf_counter()
+    m = build_map(seq, progress=_progress(args), **kw)
+    elapsed = time.perf_counter() - t0
+    written = m.save(args.output)
+    # mapfile.save reports a FileSize (total, per-frame part); an int is fine too.
+    n_bytes = getattr(written, "total", written)
+    if not isinstance(n_bytes, int):
+        n_bytes = os.path.getsize(args.output)
+    frames_part = getattr(written, "frames", None)
+    extra = ""
+    if args.json:
+        json_bytes = m.save_json(args.json)
+        if not isinstance(json_bytes, int):
+            json_bytes = os.path.getsize(args.json)
+        extra = f" (JSON: {json_bytes} bytes to {args.json})"
+    read = getattr(m, "frames_read", None) or len(m.assignment)
+    skipped = getattr(m, "frames_skipped", len(seq.skipped))
+    rate = f"{read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
+    detail = f" ({n_bytes - frames_part} for the nodes)" if frames_part else ""
+    _say(args, f"hct map: {read} frames read, {skipped} skipped, {len(m.nodes)} nodes, "
+               f"{n_bytes} bytes{detail} written to {args.output}{extra}, {rate}")
+    return 0
+
+
+# --------------------------------------------------------------------------- #
+# localize
+
+def add_localize(sub, common, fmt):
+    p = _add(sub, "localize", common, fmt,
+             help="recognise the map node of every frame of a sequence",
+             description="Encode every frame of INPUT with the map's settings and give it the most\n"
+                         "similar node of MAP (rotation-minimised Hamming similarity, or the paper's Psi\n"
+                         "rule), optionally smoothed along the sequence by an HMM filter.\n\n"
+                         "Output: one row per frame (frame, node, score, label of the node, true label\n"
+                         "when the input has labels, timestamp, pose, top-k nodes) as CSV or JSON to\n"
+                         "FILE or stdout; a progress bar and a summary line (frames, rate of correct\n"
+                         "labels when true labels are known) on stderr.",
+             example="hct localize seq1.hctmap cold/seq2_cloudy1 --filter hmm -o seq2.csv")
+    p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
+    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence or image paths")
+    p.add_argument("--rule", choices=("hamming", "paper"), default="hamming",
+                   help="node choice: best Hamming similarity (default) or the paper's Eq. 11")
+    p.add_argument("--filter", choices=("none", "hmm"), default="none",
+                   help="temporal filter over the sequence (default none)")
+    p.add_argument("--k", type=positive_int, default=3, help="number of best nodes listed per frame (default 3)")
+    p.add_argument("--format", choices=("csv", "json"), default=None,
+                   help="output format (default: from the -o suffix, else csv)")
+    p.add_argument("-o", "--output", default=None, metavar="FILE", help="output file (default stdout)")
+    _input_options(p)
+    p.set_defaults(func=run_localize)
+
+
+def run_localize(args) -> int:
+    from ..io import read_sequence
+    from ..localize import Localizer
+    from ..topomap import Map
+    from .results import format_records, to_record
+
+    fmt = args.format or ("json" if (args.output or "").lower().endswith(".json") else "csv")
+    if args.output not in (None, "-"):
+        _check_output_folder(args.output)
+    if not os.path.exists(args.map):
+        raise FileNotFoundError(f"{args.map}: no such map file")
+    m = Map.load(args.map)
+    seq = read_sequence(_source(args.input), stride=args.stride, start=args.start, stop=args.stop)
+    loc = Localizer(m, rule=args.rule, filter=None if args.filter == "none" else args.filter, k=args.k)
+    t0 = time.perf_counter()
+    results = loc.localize(seq, progress=_progress(args))
+    elapsed = time.perf_counter() - t0
+    records = [to_record(r) for r in results]
+    _write_text_output(args.output, format_records(records, fmt))
+    n = len(records)
+    judged = [r["correct"] for r in records if r["correct"] is not None]
+    skipped = getattr(results, "frames_skipped", len(seq.skipped))
+    parts = [f"hct localize: {n} frames", f"{skipped} skipped",
+             f"{n / elapsed:.1f} frames/s" if elapsed > 0 else "instant"]
+    if judged:
+        good = sum(judged)
+        parts.append(f"correct labels {good}/{len(judged)} ({100.0 * good / len(judged):.1f}%)")
+    else:
+        parts.append("no true labels")
+    if args.output not in (None, "-"):
+        parts.append(f"written to {args.output}")
+    _say(args, ", ".join(parts))
+    return 0
+
+
+# --------------------------------------------------------------------------- #
+# show
+
+def add_show(sub, common, fmt):
+    p = _add(sub, "show", common, fmt,
+             help="draw an image's hull layers and bits (paper Fig. 1)",
+             description="Draw IMAGE with its keypoints (small dark circles), each hull layer as a\n"
+                         "closed polyline in its own colour, each hull vertex with its census bit (filled\n"
+                         "dot = 1, ring = 0, and the digit), the ring mask as yellow circles and a legend\n"
+                         "band with the bits of every layer. Output: the PNG file given with -o.",
+             example="hct show omni.jpg -o hull.png --mask auto --layers 3")
+    p.add_argument("image", metavar="IMAGE", help="image file")
+    p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    _feature_options(p)
+    g = p.add_argument_group("drawing")
+    g.add_argument("--scale", default="auto", metavar="N|auto",
+                   help="integer upscaling; auto makes the short side at least 480 px (default)")
+    g.add_argument("--no-legend", action="store_true", help="no legend band under the image")
+    g.add_argument("--no-keypoints", action="store_true", help="do not mark every keypoint")
+    p.set_defaults(func=run_show)
+
+
+def run_show(args) -> int:
+    from ..draw import draw_hull, save_png
+
+    scale = args.scale
+    if scale != "auto":
+        try:
+            scale = positive_int(scale)
+        except argparse.ArgumentTypeError as e:
+            raise CLIError(f"argument --scale: {e}") from None
+    _check_output_folder(args.output)
+    img = _read_image(args.image)
+    mask = _resolve_mask(args.mask, img, args.image)
+    out = draw_hull(img, detector=_detector(args), strength=args.strength, layers=args.layers,
+                    max_features=args.max_features, mask=mask, legend=not args.no_legend,
+                    show_keypoints=not args.no_keypoints, scale=scale)
+    n = save_png(out, args.output)
+    _say(args, f"hct show: {out.shape[1]}x{out.shape[0]} PNG, {n} bytes written to {args.output}")
+    return 0
+
+
+# --------------------------------------------------------------------------- #
+# plot
+
+def add_plot(sub, common, fmt):
+    p = _add(sub, "plot", common, fmt,
+             help="plot a map (and localisation results) (paper Fig. 3/5)",
+             description="Plot MAP: with odometry poses, the mapping path coloured by assigned node with\n"
+                         "the nodes as big dots (paper Fig. 3a/5), and, given RESULTS (the CSV/JSON of\n"
+                         "'hct localize'), a second panel with the test path coloured by recognised node,\n"
+                         "wrong labels crossed out. Without poses, a timeline of node assignments per\n"
+                         "frame, with the true labels as a band when known. Output: the PNG given with -o.",
+             example="hct plot seq1.hctmap seq2.csv -o map.png")
+    p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
+    p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
+                   help="results of 'hct localize' (CSV or JSON)")
+    p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    p.add_argument("--title", default=None, help="figure title")
+    p.set_defaults(func=run_plot)
+
+
+def run_plot(args) -> int:
+    from ..plot import plot_map
+    from ..topomap import Map
+    from .results import read_results
+
+    _check_output_folder(args.output)
+    if not os.path.exists(args.map):
+        raise FileNotFoundError(f"{args.map}: no such map file")
+    m = Map.load(args.map)
+    results = read_results(args.results) if args.results else None
+    plot_map(m, results, args.output, title=args.title)
+    _say(args, f"hct plot: {os.path.getsize(args.output)} bytes written to {args.output}")
+    return 0
+
+
+# --------------------------------------------------------------------------- #
+# demo and eval: thin wiring to modules written elsewhere
+
+def _optional_module(name: str):
+    import importlib
+
+    try:
+        mod = importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        # Only the module itself missing is "not available"; a missing dependency
+        # inside it is a real error and must not be hidden.
+        if e.name == name:
+            raise CLIError(f"{name} is not available in this installation") from None
+        raise
+    if not callable(getattr(mod, "run", None)):
+        raise CLIError(f"{name} has no run() in this installation")
+    return mod
+
+
+def add_demo(sub, common, fmt):
+    p = _add(sub, "demo", common, fmt,
+             help="run the whole pipeline on a synthetic omnidirectional tour",
+             description="Render a synthetic indoor tour seen by an omnidirectional camera (nothing is\n"
+                         "downloaded), build a map from a day run, localise a second run at night and write\n"
+                         "pictures and results to OUTDIR; prints a summary (hct.demo.run).",
+             example="hct demo -o demo/ --frames 300 --seed 1")
+    p.add_argument("-o", "--out-dir", default="hct-demo", metavar="OUTDIR", help="output folder (default hct-demo)")
+    p.add_argument("--frames", type=positive_int, default=None, metavar="N", help="frames per run")
+    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed of the floor plan")
+    p.set_defaults(func=run_demo)
+
+
+def run_demo(args) -> int:
+    mod = _optional_module("hct.demo")
+    kw = {"out_dir": args.out_dir, "progress": _progress(args)}
+    kw.update({k: v for k, v in (("frames", args.frames), ("seed", args.seed)) if v is not None})
+    summary = mod.run(**kw)
+    if summary:
+        print(summary)
+    return 0
+
+
+def add_eval(sub, common, fmt):
+    p = _add(sub, "eval", common, fmt,
+             help="run the paper's experiments on the real data",
+             description="Run the evaluation experiments on real data (hct.eval.run) and write tables and\n"
+                         "figures to OUTDIR.",
+             example="hct eval -o eval/ --data-dir ../shared/data --quick")
+    p.add_argument("-o", "--out-dir", default="hct-eval", metavar="OUTDIR", help="output folder (default hct-eval)")
+    p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets")
+    p.add_argument("--quick", action="store_true", help="a fast subset")
+    p.set_defaults(func=run_eval)
+
+
+def run_eval(args) -> int:
+    mod = _optional_module("hct.eval")
+    summary = mod.run(out_dir=args.out_dir, data_dir=args.data_dir, quick=args.quick)
+    if isinstance(summary, str) and summary:
+        print(summary)
+    return 0
+
+
+COMMANDS = (
+    ("encode", add_encode),
+    ("map", add_map),
+    ("localize", add_localize),
+    ("show", add_show),
+    ("plot", add_plot),
+    ("demo", add_demo),
+    ("eval", add_eval),
+)
