@@ -1,0 +1,119 @@
+"""Baselines run next to HCT: a 64-bit perceptual hash (pHash) and descriptor matching
+with Lowe's ratio test (the paper compared against SURF matching; SURF is not in the pip
+build of OpenCV, so KAZE -- a SURF-like 64-float descriptor -- and SIFT stand in)."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "PHASH_IMPL",
+    "phash",
+    "phash_bits",
+    "hamming_matrix",
+    "cyclic_hamming_matrix",
+    "ratio_matches",
+    "match_matrix",
+    "RATIO",
+]
+
+#: Lowe's ratio-test threshold used for every descriptor-matching baseline.
+RATIO = 0.8
+
+
+def _has_cv_phash() -> bool:
+    try:
+        cv2.img_hash.PHash_create()
+        return True
+    except Exception:  # no contrib module
+        return False
+
+
+#: Which pHash implementation is used: OpenCV's img_hash when present, else numpy.
+PHASH_IMPL = "cv2.img_hash.PHash" if _has_cv_phash() else "numpy DCT pHash"
+
+
+def _dct_matrix(n: int) -> np.ndarray:
+    k = np.arange(n)[:, None]
+    i = np.arange(n)[None, :]
+    m = np.cos(np.pi * (2 * i + 1) * k / (2 * n)) * np.sqrt(2.0 / n)
+    m[0] /= np.sqrt(2.0)
+    return m
+
+
+def _numpy_phash(gray: np.ndarray) -> np.ndarray:
+    """pHash without OpenCV contrib: 32x32 mean-filtered thumbnail, 2-D DCT, the 8x8
+    low-frequency block, each coefficient against the block's median -> 64 bits."""
+    small = cv2.resize(cv2.blur(gray, (7, 7)), (32, 32), interpolation=cv2.INTER_LINEAR_EXACT).astype(np.float64)
+    d = _dct_matrix(32)
+    coef = d @ small @ d.T
+    block = coef[:8, :8].ravel()
+    return (block > np.median(block)).astype(np.uint8)
+
+
+def phash_bits(image: np.ndarray) -> np.ndarray:
+    """64 bits (uint8 0/1 array) of the perceptual hash of a BGR or grey image."""
+    img = np.asarray(image)
+    gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+    if PHASH_IMPL.startswith("cv2"):
+        h = cv2.img_hash.PHash_create().compute(gray)  # (1, 8) uint8
+        return np.unpackbits(np.asarray(h, dtype=np.uint8).ravel())
+    return _numpy_phash(gray)
+
+
+def phash(images) -> tuple[np.ndarray, float]:
+    """(M, 64) bit matrix for many images and the mean seconds per image."""
+    t0 = time.perf_counter()
+    bits = np.array([phash_bits(im) for im in images], dtype=np.uint8).reshape(-1, 64)
+    return bits, (time.perf_counter() - t0) / max(1, len(bits))
+
+
+def hamming_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Plain Hamming distances between rows of two 0/1 matrices."""
+    a = np.asarray(a, dtype=np.int16)
+    b = np.asarray(b, dtype=np.int16)
+    return (a[:, None, :] != b[None, :, :]).sum(axis=2)
+
+
+def cyclic_hamming_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamming distance minimised over all cyclic rotations of the second bit string
+    (the same freedom HCT's comparison gets).
+
+    >>> cyclic_hamming_matrix(np.array([[1, 0, 0, 0]]), np.array([[0, 0, 1, 0]])).tolist()
+    [[0]]
+    """
+    a = np.asarray(a, dtype=bool)
+    b = np.asarray(b, dtype=bool)
+    n = a.shape[1]
+    best = np.full((len(a), len(b)), n, dtype=np.int64)
+    for s in range(n):
+        d = (a[:, None, :] != np.roll(b, s, axis=1)[None, :, :]).sum(axis=2)
+        np.minimum(best, d, out=best)
+    return best
+
+
+def _matcher(desc: np.ndarray):
+    norm = cv2.NORM_HAMMING if desc.dtype == np.uint8 else cv2.NORM_L2
+    return cv2.BFMatcher(norm)
+
+
+def ratio_matches(d1: np.ndarray | None, d2: np.ndarray | None, ratio: float = RATIO) -> int:
+    """Number of matches from ``d1`` to ``d2`` passing the ratio test."""
+    if d1 is None or d2 is None or len(d1) < 1 or len(d2) < 2:
+        return 0
+    pairs = _matcher(d1).knnMatch(d1, d2, k=2)
+    return sum(1 for p in pairs if len(p) == 2 and p[0].distance < ratio * p[1].distance)
+
+
+def match_matrix(qdesc, rdesc, ratio: float = RATIO) -> tuple[np.ndarray, float]:
+    """``M[q, r]`` = ratio-test matches from query q to reference r; mean seconds per pair."""
+    m = np.zeros((len(qdesc), len(rdesc)), dtype=np.float64)
+    t0 = time.perf_counter()
+    for i, dq in enumerate(qdesc):
+        for j, dr in enumerate(rdesc):
+            m[i, j] = ratio_matches(dq, dr, ratio)
+    n = max(1, len(qdesc) * len(rdesc))
+    return m, (time.perf_counter() - t0) / n

@@ -1,0 +1,144 @@
+"""Shared helpers: keypoints extracted once per image and detector, codes built from
+them for any layer count / strength, similarity matrices, timing."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import hct
+
+__all__ = ["Features", "extract_all", "codes_of", "similarity_matrix", "code_bytes", "Timer"]
+
+
+@dataclass
+class Features:
+    """Keypoints of one image as plain arrays (cv2.KeyPoint objects do not pickle)."""
+
+    pos: np.ndarray  # (N, 2) float64
+    response: np.ndarray  # (N,)
+    size: np.ndarray  # (N,)
+    desc: np.ndarray | None  # (N, D) or None
+    seconds: float = 0.0  # detect + describe time
+
+    def __len__(self) -> int:
+        return len(self.pos)
+
+    @property
+    def desc_bytes(self) -> int:
+        return 0 if self.desc is None else int(self.desc.nbytes)
+
+    def strength(self, which: str) -> np.ndarray:
+        if which == "response":
+            return self.response
+        if which == "size":
+            return self.size
+        if which == "norm":
+            if self.desc is None:
+                return np.zeros(len(self.pos))
+            return np.linalg.norm(self.desc.astype(np.float64), axis=1)
+        raise ValueError(f"unknown strength {which!r}")
+
+
+def extract_one(image, detector: str, mask=None) -> Features:
+    t0 = time.perf_counter()
+    kps, desc = hct.extract(image, detector=detector, mask=mask)
+    dt = time.perf_counter() - t0
+    pos = np.array([k.pt for k in kps], dtype=np.float64).reshape(-1, 2)
+    resp = np.array([k.response for k in kps], dtype=np.float64)
+    size = np.array([k.size for k in kps], dtype=np.float64)
+    return Features(pos, resp, size, desc, dt)
+
+
+def extract_all(images, detector: str, mask=None, *, progress=None) -> list[Features]:
+    out = []
+    for img in images:
+        out.append(extract_one(img, detector, mask))
+        if progress is not None:
+            progress.update(1)
+    return out
+
+
+def encode_features(f: Features, *, layers=2, strength: str = "response"):
+    """The HCT code of pre-extracted features (same as hct.encode on the keypoints)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hct.FlatStrengthWarning)
+        return hct.encode(f.pos, strength=f.strength(strength), layers=layers)
+
+
+def codes_of(feats: list[Features], *, layers=2, strength: str = "response") -> tuple[list, float]:
+    """Codes for many images, and the mean encode time per image in seconds."""
+    t0 = time.perf_counter()
+    codes = [encode_features(f, layers=layers, strength=strength) for f in feats]
+    dt = (time.perf_counter() - t0) / max(1, len(feats))
+    return codes, dt
+
+
+def similarity_matrix(queries, refs, fn=None) -> np.ndarray:
+    """``M[q, r] = fn(queries[q], refs[r])`` (default hct.similarity)."""
+    fn = hct.similarity if fn is None else fn
+    m = np.empty((len(queries), len(refs)), dtype=np.float64)
+    for i, q in enumerate(queries):
+        for j, r in enumerate(refs):
+            m[i, j] = fn(q, r)
+    return m
+
+
+def code_bytes(code) -> int:
+    return len(bytes(code))
+
+
+class Timer:
+    """``with Timer() as t: ...``; ``t.seconds`` afterwards."""
+
+    def __enter__(self):
+        self._t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        self.seconds = time.perf_counter() - self._t0
+        return False
+
+
+class Context:
+    """What every experiment gets: where to read and write, the size of the run, a
+    logger, and a memo so that keypoints are extracted once per (set, detector, mask)."""
+
+    def __init__(self, *, data_dir, img_dir, quick: bool, log=print, seed: int = 0):
+        from pathlib import Path
+
+        self.data_dir = Path(data_dir) if data_dir is not None else None
+        self.img_dir = Path(img_dir)
+        self.quick = bool(quick)
+        self.log = log
+        self.seed = seed
+        self._memo: dict = {}
+        self.timings: dict[str, float] = {}
+
+    def memo(self, key, make):
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
+
+    def features(self, name: str, images_fn, detector: str, mask=None, mask_name: str = "none") -> list[Features]:
+        """Keypoints of the image set ``name`` (images from ``images_fn()``), memoised."""
+
+        def make():
+            imgs = images_fn()
+            with Timer() as t:
+                out = extract_all(imgs, detector, mask)
+            self.log(f"  features {name:<22} {detector:<6} mask={mask_name:<5} {len(out)} images {t.seconds:6.1f} s")
+            return out
+
+        return self.memo(("features", name, detector, mask_name), make)
+
+
+def savefig(fig, path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)

@@ -1,0 +1,240 @@
+"""Loaders for the evaluation data: the real Corridor and Pepper sets under the data
+folder (see its README and PROVENANCE files) and the built-in demo tours (hct.synth).
+
+Nothing here is cached on disk; every run reads or renders from scratch."""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "Item",
+    "default_data_dir",
+    "load_corridor",
+    "Corridor",
+    "PepperConf",
+    "read_pepper_conf",
+    "load_pepper_route",
+    "DemoTours",
+    "demo_tours",
+]
+
+
+@dataclass
+class Item:
+    """One image with what is known about it."""
+
+    name: str
+    image: np.ndarray = field(repr=False)
+    label: str | None = None
+    index: int = 0
+    pose: tuple | None = None
+    group: str | None = None  # folder / segment the image came from
+
+
+def default_data_dir() -> Path | None:
+    """``$HCT_DATA_DIR``, else ``../shared/data`` next to the repository, else None."""
+    env = os.environ.get("HCT_DATA_DIR")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for up in here.parents:
+        cand = up.parent / "shared" / "data"
+        if (up / "pyproject.toml").exists() and cand.is_dir():
+            return cand
+    return None
+
+
+def _read(path: Path) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise OSError(f"cannot decode {path}")
+    return img
+
+
+# ------------------------------------------------------------------------------ Corridor
+@dataclass
+class Corridor:
+    refs: list[Item]
+    queries: list[Item]
+    positives: list[set[int]]  # per query, the matching reference indices
+
+
+def load_corridor(data_dir: Path, *, limit: int | None = None) -> Corridor:
+    """Corridor ref/query pair with its ±2-frame ground truth (ground_truth_derived.csv).
+
+    ``limit`` keeps the first ``limit`` queries and references (ground truth clipped)."""
+    root = Path(data_dir) / "corridor"
+    positives: dict[int, set[int]] = {}
+    with open(root / "ground_truth_derived.csv", newline="") as fh:
+        for row in csv.DictReader(fh):
+            positives[int(row["query_index"])] = {int(x) for x in row["positive_ref_indices"].split()}
+    n = len(positives)
+    if limit is not None:
+        n = min(n, int(limit))
+    refs = [Item(f"ref/{i:07d}.jpg", _read(root / "ref" / f"{i:07d}.jpg"), index=i) for i in range(n)]
+    queries = [Item(f"query/{i:07d}.jpg", _read(root / "query" / f"{i:07d}.jpg"), index=i) for i in range(n)]
+    pos = [{r for r in positives[i] if r < n} for i in range(n)]
+    return Corridor(refs, queries, pos)
+
+
+# -------------------------------------------------------------------------------- Pepper
+@dataclass
+class PepperConf:
+    nodes: dict[int, str]  # id -> place name
+    edges: list[tuple[str, int, int]]  # (folder, from, to) in file order
+    branches: list[tuple[str, int, int]]
+
+
+def read_pepper_conf(path: Path) -> PepperConf:
+    """Parse tmap/conf.txt (sections Nodes, Edges, Branches)."""
+    nodes: dict[int, str] = {}
+    edges, branches = [], []
+    section = None
+    for line in Path(path).read_text().splitlines():
+        parts = line.split()
+        if not parts:
+            continue
+        if len(parts) == 1 and parts[0] in ("Nodes", "Edges", "Branches"):
+            section = parts[0]
+            continue
+        if section == "Nodes" and len(parts) >= 2:
+            nodes[int(parts[1])] = parts[0]
+        elif section == "Edges" and len(parts) >= 3:
+            edges.append((parts[0], int(parts[1]), int(parts[2])))
+        elif section == "Branches" and len(parts) >= 3:
+            branches.append((parts[0], int(parts[1]), int(parts[2])))
+    return PepperConf(nodes, edges, branches)
+
+
+def route_order(edges: list[tuple[str, int, int]], start: int = 0) -> list[tuple[str, int, int]]:
+    """Chain edges into a route: start at place ``start``, always take the unused edge
+    leaving the current place (first in file order). Edges that cannot be chained are
+    appended in file order."""
+    left = list(edges)
+    out = []
+    cur = start
+    while left:
+        nxt = next((e for e in left if e[1] == cur), None)
+        if nxt is None:
+            break
+        out.append(nxt)
+        left.remove(nxt)
+        cur = nxt[2]
+    return out + left
+
+
+def segment_label(a: int, b: int) -> str:
+    """Undirected segment label, e.g. (1, 0) -> '0-1'."""
+    lo, hi = sorted((a, b))
+    return f"{lo}-{hi}"
+
+
+def load_pepper_route(data_dir: Path, edges: list[tuple[str, int, int]], *, limit_per_folder: int | None = None) -> list[Item]:
+    """Images of the given tmap folders, concatenated in the given order, each labelled with
+    its undirected segment ('0-1' for both Edge_01 and Edge_10); ``group`` is the folder."""
+    root = Path(data_dir) / "pepper" / "tmap"
+    items: list[Item] = []
+    for folder, a, b in edges:
+        files = sorted(p for p in (root / folder).iterdir() if p.suffix.lower() == ".png")
+        if limit_per_folder is not None:
+            files = files[:limit_per_folder]
+        for p in files:
+            items.append(Item(f"{folder}/{p.name}", _read(p), label=segment_label(a, b),
+                              index=len(items), group=folder))
+    return items
+
+
+# ----------------------------------------------------------------------------- demo tours
+@dataclass
+class DemoTours:
+    plan: object
+    mapping: list  # SynthFrame, day
+    second: dict  # lighting name -> list of SynthFrame along the second tour
+    ring: object  # hct.synth.RingGeometry
+    mask: object  # hct.mask.RingMask
+    render_seconds: float
+
+
+def ring_mask(ring):
+    from hct.mask import RingMask
+
+    return RingMask(center=tuple(ring.center), inner=float(ring.inner), outer=float(ring.outer))
+
+
+def demo_tours(*, seed: int = 0, frames: int = 300, second_frames: int | None = None,
+               lightings=("night", "day"), size=(512, 384)) -> DemoTours:
+    """Render the mapping tour (day) and the second tour under each named lighting."""
+    import time
+
+    from hct.synth import FloorPlan, Lighting, Tour, render_tour
+
+    t0 = time.perf_counter()
+    plan = FloorPlan.generate(seed=seed)
+    mtour = Tour.mapping(plan, frames=frames)
+    rt = render_tour(plan, mtour, size=size, lighting=Lighting.day(), seed=seed)
+    ring = rt.ring
+    mapping = list(rt)
+    stour = Tour.second(plan, frames=second_frames or frames)
+    second = {}
+    for k, name in enumerate(lightings):
+        light = getattr(Lighting, name)()
+        second[name] = list(render_tour(plan, stour, size=size, lighting=light, seed=seed + 1 + k))
+    return DemoTours(plan, mapping, second, ring, ring_mask(ring), time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------- shared, memoised sets
+def demo_frames(ctx) -> int:
+    return 60 if ctx.quick else 300
+
+
+def demo(ctx) -> DemoTours:
+    """The demo tours of this run (rendered once): mapping tour in day light, second
+    tour under night and day light."""
+
+    def make():
+        d = demo_tours(seed=ctx.seed, frames=demo_frames(ctx), lightings=("night", "day"))
+        ctx.log(f"  rendered demo tours ({len(d.mapping)} + 2 x {len(d.second['night'])} frames) "
+                f"in {d.render_seconds:.1f} s")
+        return d
+
+    return ctx.memo(("demo",), make)
+
+
+def demo_features(ctx, which: str, detector: str):
+    """Features of 'mapping', 'night' or 'day' (second tour) with the ring mask."""
+    d = demo(ctx)
+    frames = d.mapping if which == "mapping" else d.second[which]
+    return ctx.features(f"demo/{which}", lambda: [f.image for f in frames], detector, d.mask, "ring")
+
+
+def pepper_routes(ctx):
+    """(conf, forward items, reverse items): the loop PepperHome -> Harvey -> ... -> Belinda
+    -> PepperHome through the Edge_ folders of conf.txt, and the same loop driven the other
+    way (the reverse Edge_ folders), both in route order. None when the data is missing."""
+
+    def make():
+        root = ctx.data_dir / "pepper" / "tmap" if ctx.data_dir is not None else None
+        if root is None or not (root / "conf.txt").is_file():
+            return None
+        conf = read_pepper_conf(root / "conf.txt")
+        chain = route_order(conf.edges, start=0)
+        back = next((i for i, e in enumerate(chain) if e[2] == 0), len(chain) - 1)
+        fwd, rev = chain[:back + 1], chain[back + 1:]
+        limit = 6 if ctx.quick else None
+        return conf, fwd, rev, load_pepper_route(ctx.data_dir, fwd, limit_per_folder=limit), \
+            load_pepper_route(ctx.data_dir, rev, limit_per_folder=limit)
+
+    return ctx.memo(("pepper",), make)
+
+
+def pepper_features(ctx, which: str, detector: str):
+    routes = pepper_routes(ctx)
+    items = routes[3] if which == "forward" else routes[4]
+    return ctx.features(f"pepper/{which}", lambda: [i.image for i in items], detector)
