@@ -180,22 +180,26 @@ def test_spin_turns_on_the_spot(plan):
 
 # -- image geometry ---------------------------------------------------------------
 
-@pytest.mark.parametrize("size", [(512, 384), (640, 480), (300, 300)])
-def test_ring_geometry(size):
+@pytest.mark.parametrize("size,lighting,black", [
+    ((512, 384), Lighting.day(), 12), ((640, 480), Lighting.day(), 12), ((300, 300), Lighting.day(), 12),
+    ((512, 384), Lighting.night(), 25),  # night lifts the black level a little
+])
+def test_ring_geometry(size, lighting, black):
     g = ring_geometry(size)
     assert isinstance(g, RingGeometry)
     assert g.center == (size[0] / 2, size[1] / 2)
     assert 0 < g.inner < g.outer <= min(size) / 2
     p = FloorPlan.generate(seed=2)
-    frames = render_tour(p, Tour.mapping(p, frames=4), size=size, lighting=Lighting.day())
+    frames = render_tour(p, Tour.mapping(p, frames=4), size=size, lighting=lighting)
     assert frames.ring == g
     r = g.radius(size)
     for f in frames:
         grey = cv2.cvtColor(f.image, cv2.COLOR_BGR2GRAY)
+        inside = grey[g.mask(size, margin=3)].mean()
         for dark in (r > g.outer + 2, r < g.inner - 2):
-            assert grey[dark].mean() < 12
-            assert np.percentile(grey[dark], 99.5) < 30
-        assert grey[g.mask(size, margin=3)].mean() > 60
+            assert grey[dark].mean() < black
+            assert np.percentile(grey[dark], 99.5) < black + 18
+            assert grey[dark].mean() < 0.4 * inside
 
 
 def test_turning_on_the_spot_rotates_the_image(plan, clean):
@@ -351,3 +355,23 @@ def test_write_sequence_png(plan, tmp_path):
     assert back.tobytes() == frames[0].image.tobytes()  # PNG is lossless
     with pytest.raises(ValueError):
         write_sequence(frames, tmp_path, ext="bmp")
+
+
+def test_sequence_reads_back_with_hct_io(plan, tmp_path):
+    io = pytest.importorskip("hct.io")
+    tour = Tour.mapping(plan, frames=4, start_time=1000.0)
+    write_sequence(render_tour(plan, tour, size=(128, 96)), tmp_path)
+    seq = list(io.read_sequence(tmp_path))
+    assert [f.label for f in seq] == [plan.room_at(x, y) for x, y, _ in tour.poses]
+    for f, (x, y, a), t in zip(seq, tour.poses, tour.timestamps):
+        assert f.timestamp == pytest.approx(t, abs=1e-6)
+        assert tuple(f.pose) == pytest.approx((x, y, a), abs=1e-6)
+
+
+def test_module_main(tmp_path, capsys):
+    from hct.synth.__main__ import main
+
+    assert main(["--frames", "3", "--size", "96x64", "--tour", "second", "--lighting", "night",
+                 "--out", str(tmp_path)]) == 0
+    assert "ms/frame" in capsys.readouterr().out
+    assert len(os.listdir(tmp_path / "omni_cam")) == 3

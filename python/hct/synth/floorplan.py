@@ -279,7 +279,7 @@ class FloorPlan:
             room = k + 1
             dx, dw = door_x[k]
             # Walls in counter-clockwise order so that "left" is inside.
-            near_y, far_y = (y0, y1) if s > 0 else (y1, y0)
+            near_y = y0 if s > 0 else y1  # the wall shared with the corridor
             if s > 0:
                 wall_with_gaps((x0, y0), (x1, y0), (0.0, 1.0), room, [(dx, dw)])
                 segs.append(Segment((x1, y0), (x1, y1), (-1.0, 0.0), 0.0, wall_h, room))
@@ -294,7 +294,6 @@ class FloorPlan:
             segs.append(Segment((dx - dw / 2, near_y), (dx + dw / 2, near_y), None,
                                 door_h, wall_h, room, kind="lintel"))
             segs.extend(_furniture(rng, (x0, y0, x1, y1), s, room))
-            del far_y
 
         # Styles: hues spread around the colour wheel so rooms differ.
         hue0 = float(rng.uniform(0, 1))

@@ -123,6 +123,10 @@ class Renderer:
             # Horizontal distance at which each row's ray meets the floor / ceiling.
             self._fdist = np.where(self._tan < 0, hc / -self._tan, (H - hc) / self._tan)
         self._fdist = np.minimum(self._fdist, 1e4)
+        self._tan32 = self._tan[:, None].astype(np.float32)
+        self._fdist32 = self._fdist[:, None].astype(np.float32)
+        self._fdp = (self._fdist32 * np.float32(self.atlas.floor_ppm))
+        self._row_v = np.where(self._tan < 0, self.atlas.floor_v0, self.atlas.ceil_v0)[:, None].astype(np.float32)
         self._rel = np.arange(cols) * (2 * math.pi / cols)
         # Ring -> panorama maps (fixed: heading only changes which rays are cast).
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
@@ -157,38 +161,36 @@ class Renderer:
         return np.where(ok, s, np.inf), t, v
 
     def _panorama_maps(self, x, y, heading):
+        """Atlas coordinates ``(mu, mv)`` and distance seen by every panorama pixel."""
         dist, t, v = self._cast(x, y, heading)
         C = self._cols
         cols = np.arange(C)
         atl = self.atlas
         ppm, H, hc = atl.ppm, self.plan.wall_height, self.plan.camera_height
-        tan = self._tan[:, None].astype(np.float32)
-        fd = self._fdist[:, None]
+        tan = self._tan32
+        vx, vy = v[:, 0].astype(np.float32), v[:, 1].astype(np.float32)
 
-        # Floor / ceiling everywhere first.
-        px = x + fd * v[None, :, 0]
-        py = y + fd * v[None, :, 1]
+        # Floor / ceiling everywhere first (the point each row's ray meets).
         fpp = atl.floor_ppm
-        mu = ((px - atl.origin[0]) * fpp + atl.floor_u0).astype(np.float32)
-        mv = ((atl.origin[1] - py) * fpp).astype(np.float32)
-        mv += np.where(tan < 0, np.float32(atl.floor_v0), np.float32(atl.ceil_v0))
-        depth = np.broadcast_to(fd, mu.shape).astype(np.float32)
+        mu = self._fdp * vx[None, :]
+        mu += np.float32((x - atl.origin[0]) * fpp + atl.floor_u0)
+        mv = self._fdp * -vy[None, :]
+        mv += self._row_v + np.float32((atl.origin[1] - y) * fpp)
 
         # Nearest full-height wall per column; it hides everything beyond.
         fi = self._full_idx
         k = fi[np.argmin(dist[:, fi], axis=1)]
         d_w = dist[cols, k]
-        d_w = np.where(np.isfinite(d_w), d_w, 1e3)  # only outside the plan
-        t_w = t[cols, k]
-        m = fd >= d_w[None, :]
-        z = hc + d_w[None, :] * tan
-        u_w = (atl.seg_u0[k] + t_w * self._len[k] * ppm)[None, :]
-        v_w = atl.seg_v0[k][None, :] + (H - z) * ppm
-        mu = np.where(m, u_w.astype(np.float32), mu)
-        mv = np.where(m, v_w.astype(np.float32), mv)
-        depth = np.where(m, d_w[None, :].astype(np.float32), depth)
+        d_w = np.where(np.isfinite(d_w), d_w, 1e3).astype(np.float32)  # inf only outside the plan
+        u_w = (atl.seg_u0[k] + t[cols, k] * self._len[k] * ppm).astype(np.float32)
+        m = self._fdist32 >= d_w[None, :]
+        v_w = (atl.seg_v0[k] + (H - hc) * ppm).astype(np.float32)[None, :] - (d_w * np.float32(ppm))[None, :] * tan
+        np.copyto(mu, np.broadcast_to(u_w[None, :], mu.shape), where=m)
+        np.copyto(mv, v_w, where=m)
+        depth = np.where(m, d_w[None, :], self._fdist32)
 
-        # Partial-height faces in front of the wall, painted far to near.
+        # Partial-height faces (lintels, furniture) in front of the wall,
+        # painted far to near; only the columns where one is in front.
         pi = self._part_idx
         if len(pi):
             dp = dist[:, pi]
@@ -197,16 +199,17 @@ class Renderer:
             for layer in range(nl - 1, -1, -1):
                 kk = pi[order[:, layer]]
                 d_p = dist[cols, kk]
-                front = d_p < d_w
-                if not front.any():
+                cf = np.flatnonzero(d_p < d_w)
+                if not len(cf):
                     continue
-                zp = hc + np.where(front, d_p, 0.0)[None, :] * tan
-                mp = front[None, :] & (zp >= self._z0[kk][None, :]) & (zp <= self._z1[kk][None, :])
-                u_p = (atl.seg_u0[kk] + t[cols, kk] * self._len[kk] * ppm)[None, :]
-                v_p = atl.seg_v0[kk][None, :] + (H - zp) * ppm
-                mu = np.where(mp, u_p.astype(np.float32), mu)
-                mv = np.where(mp, v_p.astype(np.float32), mv)
-                depth = np.where(mp, np.where(front, d_p, 0.0)[None, :].astype(np.float32), depth)
+                kk, dpf = kk[cf], d_p[cf].astype(np.float32)
+                zp = np.float32(hc) + dpf[None, :] * tan
+                mp = (zp >= self._z0[kk][None, :]) & (zp <= self._z1[kk][None, :])
+                u_p = (atl.seg_u0[kk] + t[cf, kk] * self._len[kk] * ppm).astype(np.float32)
+                v_p = (atl.seg_v0[kk] + H * ppm).astype(np.float32)[None, :] - zp * np.float32(ppm)
+                mu[:, cf] = np.where(mp, u_p[None, :], mu[:, cf])
+                mv[:, cf] = np.where(mp, v_p, mv[:, cf])
+                depth[:, cf] = np.where(mp, dpf[None, :], depth[:, cf])
         return mu, mv, depth
 
     def panorama(self, pose) -> np.ndarray:

@@ -109,27 +109,27 @@ def _pattern(w: _Wall, style: RoomStyle, rng, length):
             u += wd
             k += 1
     elif style.wall_pattern == "tiles":
-        s = float(rng.uniform(0.15, 0.25))
-        top = s * int(1.5 / s)
-        grout = _shade(base, 0.55)
+        s = float(rng.uniform(0.25, 0.35))
+        top = s * int(1.6 / s)
+        grout = _shade(base, 0.7)
         for i in range(int(length / s) + 1):
             for j in range(int(top / s)):
-                if rng.random() < 0.12:
+                if rng.random() < 0.07:
                     w.rect(i * s, j * s, (i + 1) * s, (j + 1) * s, _shade(acc, 1.2))
         for i in range(int(length / s) + 1):
             w.line(i * s, 0, i * s, top, grout, 2)
         for j in range(int(top / s) + 1):
             w.line(0, j * s, length, j * s, grout, 2)
     elif style.wall_pattern == "brick":
-        bh, bw = 0.08, 0.24
-        mortar = _shade(base, 0.6)
+        bh, bw = 0.12, 0.36
+        mortar = _shade(base, 0.72)
         for j in range(int(H / bh) + 1):
             off = (j % 2) * bw / 2
             w.line(0, j * bh, length, j * bh, mortar, 2)
             for i in range(int(length / bw) + 2):
                 u = i * bw - off
                 w.line(u, j * bh, u, (j + 1) * bh, mortar, 2)
-                if rng.random() < 0.08:
+                if rng.random() < 0.05:
                     w.rect(u + 0.01, j * bh + 0.01, u + bw - 0.01, (j + 1) * bh - 0.01, _shade(base, 0.8))
     elif style.wall_pattern == "blobs":
         n = _smooth_noise(rng, w.img.shape[:2], 0.3 * w.ppm, 1.0)
@@ -149,7 +149,7 @@ def _pattern(w: _Wall, style: RoomStyle, rng, length):
 def _poster(w: _Wall, rng, u0, z0, pw, ph):
     bg = _rand_colour(rng, sat=(0.0, 0.5), val=(0.75, 1.0))
     w.rect(u0, z0, u0 + pw, z0 + ph, bg)
-    for _ in range(int(rng.integers(3, 8))):
+    for _ in range(int(rng.integers(2, 6))):
         kind = rng.random()
         c = _rand_colour(rng)
         a = float(rng.uniform(0, pw * 0.7))
@@ -389,9 +389,9 @@ def _floor_map(plan: FloorPlan, fppm: float, origin, shape, ceiling: bool) -> np
             yy, xx = np.mgrid[0:hh, 0:ww]
             alt = (((yy // s) + (xx // s)) % 2).astype(np.float32)
             sub[:] = base * (0.9 + 0.14 * alt)[..., None]
-            sub += _smooth_noise(rng, (hh, ww), 3, 6.0)[..., None]
+            sub += _smooth_noise(rng, (hh, ww), 10, 4.0)[..., None]
         else:  # checker
-            s = int(round(0.3 * fppm))
+            s = int(round(0.5 * fppm))
             yy, xx = np.mgrid[0:hh, 0:ww]
             alt = (((yy // s) + (xx // s)) % 2).astype(np.float32)
             sub[:] = base * (0.45 + 0.8 * alt)[..., None]
