@@ -1,0 +1,614 @@
+"""Map files: a compact, versioned, checksummed binary format, and JSON.
+
+Binary layout (format version 1)
+--------------------------------
+All integers are unsigned LEB128 varints ("varint") unless stated; floats are IEEE
+754 float64, little-endian. Offsets in bytes::
+
+    0       7   magic  b"HCTMAP\\0"
+    7       1   format version (1)
+    8       ...  sections, each:  tag (1 ASCII byte) | payload length (varint) | payload
+    end-4   4   CRC-32 (zlib.crc32) of every preceding byte, little-endian uint32
+
+Sections, written in this order (a reader takes them in any order, skips unknown tags,
+and needs ``S`` and ``N``):
+
+``S`` settings
+    Compact UTF-8 JSON: ``{"settings": Settings.to_dict() without None fields,
+    "detection": {...}, "frames_read": n, "frames_skipped": n}``.
+``L`` labels (present when any label is known)
+    varint count, then per label: varint byte length, UTF-8 bytes. Nodes and frames
+    refer to labels by their position in this table.
+``N`` nodes
+    varint count, then per node: flags byte (bit 0 timestamp, bit 1 pose, bit 2
+    label), varint code length, ``bytes(code)`` (the code's own versioned form, see
+    docs/design.md), varint frame index, then if flagged: float64 timestamp; varint
+    pose length ``d`` and ``d`` float64; varint label number.
+``E`` edges
+    varint count, then per edge: varint from, varint to.
+``F`` frames (optional, per mapping frame; large when poses are stored)
+    varint count, then per frame: flags byte (as for nodes), zigzag varint of the
+    frame index minus the previous frame's index (the first against 0), varint node
+    id, then timestamp / pose / label as for nodes.
+
+A 2-layer map of 12 nodes takes about 300 bytes without its ``F`` section (about 25 of
+them per node, the rest settings); with poses and timestamps every mapping frame adds
+about 37 bytes. :func:`save` reports both parts (:class:`FileSize`).
+
+Files are written atomically: a temporary file in the same folder, flushed and
+fsync'ed, then ``os.replace`` d over the target; if anything fails the old file is
+left intact and the temporary file is removed.
+
+Reading checks, in this order: empty file, foreign file (magic), unknown or future
+format version, truncation and checksum, then the content. Every problem raises
+:class:`MapFileError` (a ``ValueError``) whose message names the path and the problem.
+
+JSON
+----
+:func:`to_json` writes ``{"format": "hct-map", "version": 1, "settings": {...},
+"detection": {...}, "frames_read": n, "frames_skipped": n, "nodes": [{"id", "code":
+["0101...", ...one string per layer], "frame", "timestamp", "pose", "label"}],
+"edges": [[0, 1], ...], "frames": [{"index", "node", "timestamp", "pose", "label"}]}``
+(``"frames"`` is null when left out). Floats round-trip exactly.
+
+Example
+-------
+>>> import hct, os, tempfile
+>>> from hct.pipeline import Settings
+>>> from hct.topomap import build_map
+>>> m = build_map([hct.Code.from_bits(["0110", "101"])] * 3, settings=Settings(version="0.1.0"))
+>>> path = os.path.join(tempfile.mkdtemp(), "map.hctmap")
+>>> size = save(m, path)
+>>> load(path) == m
+True
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import struct
+import zlib
+from collections.abc import Iterable, Iterator
+from contextlib import suppress
+from dataclasses import dataclass
+
+from . import _core
+from .pipeline import Settings
+from .topomap import FrameInfo, Map, Node
+
+__all__ = [
+    "FORMAT_VERSION",
+    "MAGIC",
+    "FileSize",
+    "MapFileError",
+    "dumps",
+    "from_json",
+    "load",
+    "load_json",
+    "loads",
+    "save",
+    "save_json",
+    "sizes",
+    "to_json",
+]
+
+MAGIC = b"HCTMAP\0"
+#: Binary format version written by this library (and the newest it reads).
+FORMAT_VERSION = 1
+_HEADER = len(MAGIC) + 1
+_CRC = 4
+
+_TS, _POSE, _LABEL = 1, 2, 4
+
+
+class MapFileError(ValueError):
+    """A map file cannot be read: empty, foreign, truncated, corrupt or from a newer version."""
+
+
+@dataclass(frozen=True)
+class FileSize:
+    """Size of a saved map in bytes.
+
+    Attributes
+    ----------
+    total : int
+        The whole file.
+    frames : int
+        The optional per-frame section (tag, length and payload); 0 when left out.
+    """
+
+    total: int
+    frames: int
+
+    @property
+    def map(self) -> int:
+        """Everything but the per-frame section: what a robot needs to localise."""
+        return self.total - self.frames
+
+
+# --------------------------------------------------------------------------- varints
+def _uvarint(n: int) -> bytes:
+    if n < 0:
+        raise ValueError(f"varint of a negative number {n}")
+    out = bytearray()
+    while True:
+        b = n & 0x7F
+        n >>= 7
+        if n:
+            out.append(b | 0x80)
+        else:
+            out.append(b)
+            return bytes(out)
+
+
+def _zigzag(n: int) -> int:
+    return 2 * n if n >= 0 else -2 * n - 1
+
+
+def _unzigzag(z: int) -> int:
+    return z >> 1 if not z & 1 else -((z + 1) >> 1)
+
+
+class _Reader:
+    """Bounds-checked reads from one section's payload."""
+
+    def __init__(self, data: bytes, what: str):
+        self.data, self.pos, self.what = data, 0, what
+
+    def _fail(self, msg: str):
+        raise _Corrupt(f"{self.what}: {msg}")
+
+    def byte(self) -> int:
+        if self.pos >= len(self.data):
+            self._fail("ends early")
+        b = self.data[self.pos]
+        self.pos += 1
+        return b
+
+    def uvarint(self) -> int:
+        shift = n = 0
+        while True:
+            b = self.byte()
+            n |= (b & 0x7F) << shift
+            if not b & 0x80:
+                return n
+            shift += 7
+            if shift > 63:
+                self._fail("varint longer than 64 bits")
+
+    def take(self, k: int) -> bytes:
+        if k > len(self.data) - self.pos:
+            self._fail(f"needs {k} more bytes, {len(self.data) - self.pos} left")
+        out = self.data[self.pos : self.pos + k]
+        self.pos += k
+        return out
+
+    def f64(self) -> float:
+        return struct.unpack("<d", self.take(8))[0]
+
+    def done(self) -> None:
+        if self.pos != len(self.data):
+            self._fail(f"{len(self.data) - self.pos} unexpected bytes at the end")
+
+
+class _Corrupt(Exception):
+    pass
+
+
+# --------------------------------------------------------------------------- encoding
+def _labels_table(m: Map, frames: bool) -> tuple[list[str], dict[str, int]]:
+    names: dict[str, int] = {}
+    for lab in [n.label for n in m.nodes] + ([f.label for f in m.frames] if frames else []):
+        if lab is not None and lab not in names:
+            names[lab] = len(names)
+    return list(names), names
+
+
+def _meta(ts, pose, label, labels: dict[str, int]) -> tuple[int, bytes]:
+    flags, out = 0, bytearray()
+    if ts is not None:
+        flags |= _TS
+        out += struct.pack("<d", float(ts))
+    if pose is not None:
+        flags |= _POSE
+        out += _uvarint(len(pose)) + b"".join(struct.pack("<d", float(v)) for v in pose)
+    if label is not None:
+        flags |= _LABEL
+        out += _uvarint(labels[label])
+    return flags, bytes(out)
+
+
+def _section(tag: bytes, payload: bytes) -> bytes:
+    return tag + _uvarint(len(payload)) + payload
+
+
+def _header_json(m: Map) -> bytes:
+    settings = {k: v for k, v in m.settings.to_dict().items() if v is not None}
+    doc = {"settings": settings, "detection": m.detection, "frames_read": m.frames_read, "frames_skipped": m.frames_skipped}
+    return json.dumps(doc, separators=(",", ":"), ensure_ascii=False).encode("utf-8")
+
+
+def _encode_chunks(m: Map, frames: bool) -> Iterator[tuple[str, bytes]]:
+    """The file's bytes as ``(kind, chunk)``: header, one per section, CRC."""
+    if not isinstance(m, Map):
+        raise TypeError(f"expected a hct.topomap.Map, got {type(m).__name__}")
+    frames = frames and bool(m.frames)
+    names, labels = _labels_table(m, frames)
+    crc = 0
+
+    def emit(chunk: bytes) -> bytes:
+        nonlocal crc
+        crc = zlib.crc32(chunk, crc)
+        return chunk
+
+    yield "header", emit(MAGIC + bytes([FORMAT_VERSION]))
+    yield "S", emit(_section(b"S", _header_json(m)))
+    if names:
+        payload = bytearray(_uvarint(len(names)))
+        for name in names:
+            raw = name.encode("utf-8")
+            payload += _uvarint(len(raw)) + raw
+        yield "L", emit(_section(b"L", bytes(payload)))
+    payload = bytearray(_uvarint(len(m.nodes)))
+    for node in m.nodes:
+        flags, meta = _meta(node.timestamp, node.pose, node.label, labels)
+        code = bytes(node.code)
+        payload += bytes([flags]) + _uvarint(len(code)) + code + _uvarint(node.frame) + meta
+    yield "N", emit(_section(b"N", bytes(payload)))
+    payload = bytearray(_uvarint(len(m.edges)))
+    for a, b in m.edges:
+        payload += _uvarint(a) + _uvarint(b)
+    yield "E", emit(_section(b"E", bytes(payload)))
+    if frames:
+        payload = bytearray(_uvarint(len(m.frames)))
+        prev = 0
+        for info, node in zip(m.frames, m.assignment):
+            flags, meta = _meta(info.timestamp, info.pose, info.label, labels)
+            payload += bytes([flags]) + _uvarint(_zigzag(info.index - prev)) + _uvarint(node) + meta
+            prev = info.index
+        yield "F", emit(_section(b"F", bytes(payload)))
+    yield "crc", struct.pack("<I", crc)
+
+
+def dumps(m: Map, *, frames: bool = True) -> bytes:
+    """The binary map file's bytes. ``frames=False`` leaves out the per-frame section.
+
+    >>> import hct
+    >>> from hct.topomap import build_map
+    >>> data = dumps(build_map([hct.Code.from_bits(["01"])], settings=Settings()))
+    >>> data[:7], data[7]
+    (b'HCTMAP\\x00', 1)
+    """
+    return b"".join(chunk for _, chunk in _encode_chunks(m, frames))
+
+
+def sizes(m: Map, *, frames: bool = True) -> FileSize:
+    """Size of the file :func:`save` would write, without writing it."""
+    total = frames_part = 0
+    for kind, chunk in _encode_chunks(m, frames):
+        total += len(chunk)
+        if kind == "F":
+            frames_part = len(chunk)
+    return FileSize(total, frames_part)
+
+
+# --------------------------------------------------------------------------- atomic write
+def _atomic_write(path, chunks: Iterable[bytes]) -> int:
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{path}: folder {folder} does not exist")
+    tmp = os.path.join(folder, f".{os.path.basename(path)}.{secrets.token_hex(4)}.tmp")
+    # os.open with 0o666 lets the umask decide the mode, as for a plain open().
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    written = 0
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            for chunk in chunks:
+                fh.write(chunk)
+                written += len(chunk)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise
+    # Make the rename itself durable; not possible on every platform / filesystem.
+    with suppress(OSError, AttributeError):
+        dfd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+    return written
+
+
+def save(m: Map, path, *, frames: bool = True) -> FileSize:
+    """Write ``m`` to ``path`` in the binary format, atomically.
+
+    Parameters
+    ----------
+    m : Map
+    path : str or os.PathLike
+        Conventionally ``*.hctmap``. The folder must exist.
+    frames : bool
+        Include the per-frame section (assignment, frame indices, timestamps, poses,
+        labels of the mapping run). Without it the file holds what localisation needs.
+
+    Returns
+    -------
+    FileSize
+        ``total`` bytes written and the part taken by the per-frame section.
+    """
+    frames_part = 0
+
+    def counted():
+        nonlocal frames_part
+        for kind, chunk in _encode_chunks(m, frames):
+            if kind == "F":
+                frames_part = len(chunk)
+            yield chunk
+
+    total = _atomic_write(path, counted())
+    return FileSize(total, frames_part)
+
+
+# --------------------------------------------------------------------------- decoding
+def _describe_foreign(data: bytes) -> str:
+    head = data[:16]
+    if head.startswith(b"\x89PNG"):
+        return "a PNG image"
+    if head.startswith(b"\xff\xd8"):
+        return "a JPEG image"
+    if head.lstrip()[:1] in (b"{", b"["):
+        return "a JSON document (use Map.load_json / hct.mapfile.load_json)"
+    if head.startswith(b"\x1f\x8b"):
+        return "a gzip archive"
+    if head.startswith(b"PK"):
+        return "a zip archive"
+    return f"unknown content starting with {head!r}"
+
+
+def _split_sections(data: bytes) -> list[tuple[bytes, bytes]]:
+    """Sections between the header and the CRC; raises _Corrupt with a truncation hint."""
+    end = len(data) - _CRC
+    pos = _HEADER
+    out = []
+    while pos < end:
+        tag = data[pos : pos + 1]
+        r = _Reader(data[pos + 1 : end], f"section {tag!r}")
+        try:
+            n = r.uvarint()
+        except _Corrupt:
+            raise _Corrupt(f"truncated or corrupt: the length of section {tag!r} at byte {pos} runs past the end") from None
+        start = pos + 1 + r.pos
+        if start + n > end:
+            raise _Corrupt(
+                f"truncated or corrupt: section {tag!r} at byte {pos} needs {n} bytes, only {max(end - start, 0)} follow"
+            )
+        out.append((tag, data[start : start + n]))
+        pos = start + n
+    return out
+
+
+def _read_meta(r: _Reader, flags: int, labels: list[str]):
+    ts = r.f64() if flags & _TS else None
+    pose = None
+    if flags & _POSE:
+        d = r.uvarint()
+        if d > 64:
+            r._fail(f"pose of {d} values")
+        pose = tuple(r.f64() for _ in range(d))
+    label = None
+    if flags & _LABEL:
+        k = r.uvarint()
+        if k >= len(labels):
+            r._fail(f"label number {k} outside the table of {len(labels)}")
+        label = labels[k]
+    if flags & ~(_TS | _POSE | _LABEL):
+        r._fail(f"unknown flags {flags:#x}")
+    return ts, pose, label
+
+
+def _decode(data: bytes) -> Map:
+    if not data:
+        raise _Corrupt("empty file")
+    if len(data) < len(MAGIC) and MAGIC.startswith(data):
+        raise _Corrupt(f"truncated: only {len(data)} bytes")
+    if not data.startswith(MAGIC):
+        raise _Corrupt(f"not an HCT map file: it looks like {_describe_foreign(data)}")
+    if len(data) < _HEADER:
+        raise _Corrupt(f"truncated: only {len(data)} bytes")
+    version = data[len(MAGIC)]
+    if version > FORMAT_VERSION:
+        raise _Corrupt(
+            f"format version {version} is newer than this library reads (up to {FORMAT_VERSION}); "
+            "upgrade hct (or the file is damaged)"
+        )
+    if version < 1:
+        raise _Corrupt(f"unknown format version {version}")
+    if len(data) < _HEADER + _CRC:
+        raise _Corrupt(f"truncated: {len(data)} bytes, shorter than header and checksum")
+    stored = struct.unpack("<I", data[-_CRC:])[0]
+    if zlib.crc32(data[:-_CRC]) != stored:
+        _split_sections(data)  # a more precise message when the file was cut short
+        raise _Corrupt("checksum mismatch: the file is corrupt (CRC-32 does not match its content)")
+    sections: dict[bytes, bytes] = {}
+    for tag, payload in _split_sections(data):
+        if tag in sections:
+            raise _Corrupt(f"section {tag!r} appears twice")
+        sections[tag] = payload
+    for tag in (b"S", b"N"):
+        if tag not in sections:
+            raise _Corrupt(f"missing section {tag!r}")
+
+    try:
+        head = json.loads(sections[b"S"].decode("utf-8"))
+        settings = Settings.from_dict(head["settings"])
+        detection = dict(head.get("detection", {}))
+        frames_read = int(head.get("frames_read", 0))
+        frames_skipped = int(head.get("frames_skipped", 0))
+    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise _Corrupt(f"settings section: {exc}") from None
+
+    labels: list[str] = []
+    if b"L" in sections:
+        r = _Reader(sections[b"L"], "labels section")
+        for _ in range(r.uvarint()):
+            try:
+                labels.append(r.take(r.uvarint()).decode("utf-8"))
+            except UnicodeDecodeError as exc:
+                r._fail(str(exc))
+        r.done()
+
+    r = _Reader(sections[b"N"], "nodes section")
+    nodes = []
+    for i in range(r.uvarint()):
+        flags = r.byte()
+        raw = r.take(r.uvarint())
+        try:
+            code = _core.Code.from_bytes(raw)
+        except (ValueError, _core.CodeDecodeError) as exc:
+            r._fail(f"node {i}: bad code: {exc}")
+        frame = r.uvarint()
+        ts, pose, label = _read_meta(r, flags, labels)
+        nodes.append(Node(i, code, frame, ts, pose, label))
+    r.done()
+
+    edges = []
+    if b"E" in sections:
+        r = _Reader(sections[b"E"], "edges section")
+        edges = [(r.uvarint(), r.uvarint()) for _ in range(r.uvarint())]
+        r.done()
+
+    infos, assignment = [], []
+    if b"F" in sections:
+        r = _Reader(sections[b"F"], "frames section")
+        prev = 0
+        for _ in range(r.uvarint()):
+            flags = r.byte()
+            index = prev + _unzigzag(r.uvarint())
+            node = r.uvarint()
+            ts, pose, label = _read_meta(r, flags, labels)
+            infos.append(FrameInfo(index, ts, pose, label))
+            assignment.append(node)
+            prev = index
+        r.done()
+    try:
+        return Map(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read, frames_skipped, detection)
+    except (ValueError, TypeError) as exc:
+        raise _Corrupt(f"inconsistent content: {exc}") from None
+
+
+def loads(data: bytes, *, path=None) -> Map:
+    """Parse a binary map file's bytes. ``path`` only names the source in errors."""
+    try:
+        return _decode(bytes(data))
+    except _Corrupt as exc:
+        raise MapFileError(f"{path if path is not None else '<bytes>'}: {exc}") from None
+
+
+def load(path) -> Map:
+    """Read a map saved by :func:`save`.
+
+    Raises
+    ------
+    MapFileError
+        Empty, foreign (not a map file), truncated, corrupt or future-version file;
+        the message names the path and the problem.
+    FileNotFoundError
+        No such file.
+    """
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise MapFileError(f"{path}: is a folder, not a map file")
+    with open(path, "rb") as fh:
+        data = fh.read()
+    return loads(data, path=path)
+
+
+# --------------------------------------------------------------------------- JSON
+def _json_doc(m: Map, frames: bool) -> dict:
+    doc = {
+        "format": "hct-map",
+        "version": FORMAT_VERSION,
+        "settings": m.settings.to_dict(),
+        "detection": m.detection,
+        "frames_read": m.frames_read,
+        "frames_skipped": m.frames_skipped,
+        "nodes": [
+            {"id": n.id, "code": list(n.code.bits), "frame": n.frame, "timestamp": n.timestamp,
+             "pose": None if n.pose is None else list(n.pose), "label": n.label}
+            for n in m.nodes
+        ],
+        "edges": [list(e) for e in m.edges],
+        "frames": None,
+    }
+    if frames:
+        doc["frames"] = [
+            {"index": f.index, "node": a, "timestamp": f.timestamp,
+             "pose": None if f.pose is None else list(f.pose), "label": f.label}
+            for f, a in zip(m.frames, m.assignment)
+        ]
+    return doc
+
+
+def to_json(m: Map, *, frames: bool = True, indent: int | None = None) -> str:
+    """The map as a JSON document (see the module docstring for its fields)."""
+    return json.dumps(_json_doc(m, frames), indent=indent, ensure_ascii=False)
+
+
+def _pose(p):
+    return None if p is None else tuple(float(v) for v in p)
+
+
+def from_json(text: str, *, path=None) -> Map:
+    """Parse :func:`to_json` output; problems raise :class:`MapFileError`."""
+    where = path if path is not None else "<json>"
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise MapFileError(f"{where}: not valid JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != "hct-map":
+        raise MapFileError(f"{where}: not an HCT map JSON document (no \"format\": \"hct-map\")")
+    version = doc.get("version")
+    if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
+        raise MapFileError(f"{where}: unsupported map format version {version!r} (this library reads up to {FORMAT_VERSION})")
+    try:
+        nodes = tuple(
+            Node(int(n["id"]), _core.Code.from_bits(list(n["code"])), int(n["frame"]), n.get("timestamp"),
+                 _pose(n.get("pose")), n.get("label"))
+            for n in doc["nodes"]
+        )
+        frames = doc.get("frames") or []
+        infos = tuple(FrameInfo(int(f["index"]), f.get("timestamp"), _pose(f.get("pose")), f.get("label")) for f in frames)
+        assignment = tuple(int(f["node"]) for f in frames)
+        return Map(
+            nodes, tuple(tuple(e) for e in doc["edges"]), assignment, infos, Settings.from_dict(doc["settings"]),
+            int(doc.get("frames_read", 0)), int(doc.get("frames_skipped", 0)), dict(doc.get("detection") or {}),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MapFileError(f"{where}: bad map JSON: {type(exc).__name__}: {exc}") from None
+
+
+def save_json(m: Map, path, *, frames: bool = True, indent: int | None = 1) -> int:
+    """Write :func:`to_json` to ``path`` atomically (UTF-8); returns the bytes written."""
+    return _atomic_write(path, [to_json(m, frames=frames, indent=indent).encode("utf-8")])
+
+
+def load_json(path) -> Map:
+    """Read a map written by :func:`save_json`; problems raise :class:`MapFileError`."""
+    path = os.fspath(path)
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    if not raw:
+        raise MapFileError(f"{path}: empty file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        what = _describe_foreign(raw) if not raw.startswith(MAGIC) else "a binary HCT map (use Map.load)"
+        raise MapFileError(f"{path}: not a JSON map file: it looks like {what}") from None
+    return from_json(text, path=path)

@@ -1,0 +1,349 @@
+"""Topological maps from a mapping run: :class:`Node`, :class:`Map`, :func:`build_map`.
+
+A map is the paper's "nodelist" (Section III-B): every scene change in the mapping run
+starts a node, whose code is the code of that frame. Nodes are joined by edges in
+mapping order (node ``i`` to node ``i + 1``). The map also keeps, per mapping frame,
+the node it was assigned to (the node whose start it followed) and its index,
+timestamp, pose and label, plus the :class:`~hct.pipeline.Settings` it was built with,
+so that later runs are encoded the same way.
+
+Example
+-------
+>>> import hct
+>>> from hct.pipeline import Settings
+>>> from hct.topomap import build_map
+>>> a, b = hct.Code.from_bits(["00000000"]), hct.Code.from_bits(["01010101"])
+>>> m = build_map([a, a, a, b, b, b], settings=Settings(), criterion="distance", min_gap=2)
+>>> len(m), m.edges, m.assignment
+(2, ((0, 1),), (0, 0, 0, 1, 1, 1))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import Counter
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+from . import _core
+from .pipeline import FrameCode, Settings, encode_frames
+from .scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
+
+__all__ = ["FrameInfo", "Map", "Node", "build_map"]
+
+
+@dataclass(frozen=True)
+class Node:
+    """One place of the map.
+
+    Attributes
+    ----------
+    id : int
+        0-based, in mapping order.
+    code : hct.Code
+        Code of the frame that started the node (the scene-change frame).
+    frame : int
+        Index of that frame in the mapping run.
+    timestamp, pose :
+        Of that frame, when known.
+    label : str or None
+        Most common label among the mapping frames assigned to the node (labels
+        that are None are not counted); a tie goes to the start frame's label when it
+        is one of the tied labels, else to the tied label seen first. None when no
+        assigned frame has a label.
+    """
+
+    id: int
+    code: _core.Code
+    frame: int
+    timestamp: float | None = None
+    pose: tuple[float, ...] | None = None
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class FrameInfo:
+    """What the map keeps of one mapping frame (no image, no code)."""
+
+    index: int
+    timestamp: float | None = None
+    pose: tuple[float, ...] | None = None
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class Map:
+    """A topological map: nodes, edges, the mapping run's frame assignment, settings.
+
+    Attributes
+    ----------
+    nodes : tuple of Node
+    edges : tuple of (int, int)
+        Consecutive nodes in mapping order: ``(0, 1), (1, 2), ...``.
+    assignment : tuple of int
+        Node id of each mapping frame, aligned with :attr:`frames`. Empty when the map
+        was saved without its per-frame section.
+    frames : tuple of FrameInfo
+        Index, timestamp, pose and label of each mapping frame that was read.
+    settings : hct.pipeline.Settings
+        How the codes were made; later runs must use the same.
+    frames_read, frames_skipped : int
+        Frames of the mapping run that were encoded / could not be read.
+    detection : dict
+        Parameters of the scene-change detector (criterion, eta1, eta2,
+        min_similarity, min_gap).
+
+    Notes
+    -----
+    Maps compare equal field by field (codes by their bits). ``len(map)`` is the
+    number of nodes.
+    """
+
+    nodes: tuple[Node, ...]
+    edges: tuple[tuple[int, int], ...]
+    assignment: tuple[int, ...]
+    frames: tuple[FrameInfo, ...]
+    settings: Settings
+    frames_read: int = 0
+    frames_skipped: int = 0
+    detection: dict[str, Any] = field(default_factory=dict)
+
+    __hash__ = None  # type: ignore[assignment]  # holds a dict; maps are values, not keys
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "nodes", tuple(self.nodes))
+        object.__setattr__(self, "edges", tuple((int(a), int(b)) for a, b in self.edges))
+        object.__setattr__(self, "assignment", tuple(int(a) for a in self.assignment))
+        object.__setattr__(self, "frames", tuple(self.frames))
+        n = len(self.nodes)
+        for i, node in enumerate(self.nodes):
+            if not isinstance(node, Node) or node.id != i:
+                raise ValueError(f"node {i}: expected a Node with id {i}, got {node!r}")
+            if not isinstance(node.code, _core.Code):
+                raise ValueError(f"node {i}: code must be a hct.Code")
+        for a, b in self.edges:
+            if not (0 <= a < n and 0 <= b < n):
+                raise ValueError(f"edge ({a}, {b}) refers to a node outside 0..{n - 1}")
+        if len(self.assignment) != len(self.frames):
+            raise ValueError(f"{len(self.assignment)} assignments for {len(self.frames)} frames")
+        bad = [a for a in self.assignment if not 0 <= a < n]
+        if bad:
+            raise ValueError(f"assignment refers to node {bad[0]}, outside 0..{n - 1}")
+        if not isinstance(self.settings, Settings):
+            raise TypeError("settings must be a hct.pipeline.Settings")
+
+    def __len__(self) -> int:
+        return len(self.nodes)
+
+    def __repr__(self) -> str:
+        s = self.settings
+        return (
+            f"Map({len(self.nodes)} nodes, {len(self.edges)} edges, {len(self.frames)} frames, "
+            f"detector={s.detector!r}, strength={s.strength!r}, layers={s.layers!r})"
+        )
+
+    @property
+    def codes(self) -> tuple[_core.Code, ...]:
+        """The node codes, by node id."""
+        return tuple(n.code for n in self.nodes)
+
+    @property
+    def labels(self) -> tuple[str | None, ...]:
+        """The node labels, by node id."""
+        return tuple(n.label for n in self.nodes)
+
+    @cached_property
+    def index(self) -> _core.Index:
+        """A :class:`hct.Index` over the node codes (built once, on first use)."""
+        return _core.Index(list(self.codes))
+
+    @cached_property
+    def _neighbours(self) -> tuple[tuple[int, ...], ...]:
+        adj: list[set[int]] = [set() for _ in self.nodes]
+        for a, b in self.edges:
+            if a != b:
+                adj[a].add(b)
+                adj[b].add(a)
+        return tuple(tuple(sorted(s)) for s in adj)
+
+    def neighbours(self, node: int) -> tuple[int, ...]:
+        """Ids of the nodes joined to ``node`` by an edge (either direction)."""
+        return self._neighbours[node]
+
+    def without_frames(self) -> "Map":
+        """The same map without the per-frame section (assignment and frame metadata)."""
+        return dataclasses.replace(self, assignment=(), frames=())
+
+    # -- files (see hct.mapfile for the formats) ---------------------------------
+    def save(self, path, *, frames: bool = True):
+        """Save in the compact binary format, atomically; see :func:`hct.mapfile.save`."""
+        from . import mapfile
+
+        return mapfile.save(self, path, frames=frames)
+
+    @classmethod
+    def load(cls, path) -> "Map":
+        """Load a binary map file; see :func:`hct.mapfile.load`."""
+        from . import mapfile
+
+        return mapfile.load(path)
+
+    def to_bytes(self, *, frames: bool = True) -> bytes:
+        """The binary map file's content."""
+        from . import mapfile
+
+        return mapfile.dumps(self, frames=frames)
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> "Map":
+        from . import mapfile
+
+        return mapfile.loads(data)
+
+    def to_json(self, *, frames: bool = True, indent: int | None = None) -> str:
+        """A JSON document of the map, for people and other tools; see :mod:`hct.mapfile`."""
+        from . import mapfile
+
+        return mapfile.to_json(self, frames=frames, indent=indent)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Map":
+        from . import mapfile
+
+        return mapfile.from_json(text)
+
+    def save_json(self, path, *, frames: bool = True, indent: int | None = 1) -> int:
+        """Write :meth:`to_json` to ``path`` atomically; returns the bytes written."""
+        from . import mapfile
+
+        return mapfile.save_json(self, path, frames=frames, indent=indent)
+
+    @classmethod
+    def load_json(cls, path) -> "Map":
+        from . import mapfile
+
+        return mapfile.load_json(path)
+
+
+def _node_label(counts: Counter, start_label: str | None) -> str | None:
+    if not counts:
+        return None
+    best = max(counts.values())
+    tied = [lab for lab, c in counts.items() if c == best]  # Counter keeps first-seen order
+    if start_label in tied:
+        return start_label
+    return tied[0]
+
+
+_SETTINGS_FIELDS = ("detector", "strength", "layers", "max_features", "mask", "image_size")
+
+
+def build_map(
+    frames,
+    *,
+    settings: Settings | None = None,
+    detector: str | None = None,
+    strength: str | None = None,
+    layers=None,
+    max_features: int | None = None,
+    mask=None,
+    image_size: tuple[int, int] | None = None,
+    criterion: str = "paper",
+    eta1: float = 0.75,
+    eta2: float = 0.25,
+    min_similarity: float = DEFAULT_MIN_SIMILARITY,
+    min_gap: int = DEFAULT_MIN_GAP,
+    progress: bool = False,
+) -> Map:
+    """Build a topological map from a mapping run, streaming (no image is kept).
+
+    Parameters
+    ----------
+    frames : iterable of frames, hct.io.Sequence, or a folder / video path
+        Any form accepted by :func:`hct.pipeline.encode_frames`. Precomputed
+        :class:`hct.Code` s are accepted only with ``settings=`` (the settings they were
+        made with). Unreadable frames are skipped with a warning and counted.
+    settings : Settings, optional
+        How to encode. Either this or the individual fields below, not both.
+    detector, strength, layers, max_features, mask, image_size :
+        Fields of a new :class:`~hct.pipeline.Settings` (library defaults otherwise).
+        When ``image_size`` is not set and all mapping images share one size, the
+        map's settings record that size, and later runs are resized to it.
+    criterion, eta1, eta2, min_similarity, min_gap :
+        The scene-change detector, see :class:`hct.scene.SceneChangeDetector`:
+        ``"paper"`` (Eq. 10 between consecutive frames, eta1=0.75, eta2=0.25) or
+        ``"distance"`` (similarity to the current node below ``min_similarity``).
+    progress : bool
+        tqdm progress bar on stderr.
+
+    Returns
+    -------
+    Map
+
+    Raises
+    ------
+    ValueError
+        No frame could be read.
+    FileNotFoundError
+        ``frames`` is a path that does not exist.
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(1)
+    >>> imgs = (rng.integers(0, 255, (96, 128), dtype=np.uint8) for _ in range(4))
+    >>> m = build_map(imgs, detector="orb", criterion="distance", min_similarity=0.99, min_gap=2)
+    >>> m.assignment, m.settings.image_size
+    ((0, 0, 1, 1), (128, 96))
+    """
+    given = {
+        "detector": detector, "strength": strength, "layers": layers,
+        "max_features": max_features, "mask": mask, "image_size": image_size,
+    }
+    if settings is not None:
+        clash = [k for k, v in given.items() if v is not None]
+        if clash:
+            raise TypeError(f"pass either settings= or {', '.join(clash)}=, not both")
+        declared = True
+    else:
+        settings = Settings(**{k: v for k, v in given.items() if v is not None})
+        declared = False
+    scene = SceneChangeDetector(criterion=criterion, eta1=eta1, eta2=eta2, min_similarity=min_similarity, min_gap=min_gap)
+    stream = encode_frames(frames, settings, progress=progress, allow_codes=declared)
+
+    nodes: list[dict] = []
+    counts: list[Counter] = []
+    assignment: list[int] = []
+    infos: list[FrameInfo] = []
+    for fc in stream:
+        if scene.update(fc.code):
+            nodes.append({"code": fc.code, "frame": fc.index, "timestamp": fc.timestamp, "pose": fc.pose, "label": fc.label})
+            counts.append(Counter())
+        node = len(nodes) - 1
+        if fc.label is not None:
+            counts[node][fc.label] += 1
+        assignment.append(node)
+        infos.append(FrameInfo(fc.index, fc.timestamp, fc.pose, fc.label))
+
+    if not nodes:
+        raise ValueError(
+            f"no frame could be read ({len(stream.skipped)} skipped): cannot build a map from nothing"
+        )
+    if settings.image_size is None and stream.image_size is not None:
+        settings = dataclasses.replace(settings, image_size=stream.image_size)
+    node_objs = tuple(
+        Node(i, d["code"], d["frame"], d["timestamp"], d["pose"], _node_label(counts[i], d["label"]))
+        for i, d in enumerate(nodes)
+    )
+    edges = tuple((i, i + 1) for i in range(len(node_objs) - 1))
+    return Map(
+        nodes=node_objs,
+        edges=edges,
+        assignment=tuple(assignment),
+        frames=tuple(infos),
+        settings=settings,
+        frames_read=stream.read,
+        frames_skipped=len(stream.skipped),
+        detection=scene.params(),
+    )
