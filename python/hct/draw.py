@@ -96,6 +96,16 @@ def _points_of(keypoints) -> np.ndarray:
     return pts
 
 
+def _check_code(code, n_points: int) -> None:
+    for layer, idx in enumerate(code.indices):
+        idx = np.asarray(idx, dtype=np.int64)
+        if len(idx) and (idx.min() < 0 or idx.max() >= n_points):
+            raise ValueError(
+                f"code layer {layer} refers to keypoint {int(idx.max())} but only {n_points} "
+                "keypoints were given (was the code computed from these keypoints?)"
+            )
+
+
 def bit_labels(code, keypoints, *, offset: float = 10.0, scale: float = 1.0) -> list[BitLabel]:
     """Where each bit of ``code`` is written: one :class:`BitLabel` per bit.
 
@@ -128,14 +138,10 @@ def bit_labels(code, keypoints, *, offset: float = 10.0, scale: float = 1.0) -> 
     [('0', (0.0, 0.0)), ('1', (10.0, 0.0)), ('1', (10.0, 10.0)), ('1', (0.0, 10.0))]
     """
     pts = _points_of(keypoints)
+    _check_code(code, len(pts))
     out: list[BitLabel] = []
     for layer, (bits, idx) in enumerate(zip(code.bits, code.indices)):
         idx = np.asarray(idx, dtype=np.int64)
-        if len(idx) and (idx.min() < 0 or idx.max() >= len(pts)):
-            raise ValueError(
-                f"code layer {layer} refers to keypoint {int(idx.max())} but only {len(pts)} "
-                "keypoints were given (was the code computed from these keypoints?)"
-            )
         verts = (pts[idx] + 0.5) * scale - 0.5
         centre = verts.mean(axis=0) if len(verts) else np.zeros(2)
         for p, (bit, v) in enumerate(zip(bits, verts)):
@@ -304,6 +310,8 @@ def draw_hull(
     pts = _points_of(keypoints)
     if code is None:
         code = _encode.encode(keypoints, descriptors, layers=layers, strength=strength)
+    else:
+        _check_code(code, len(pts))
 
     s = _auto_scale(base.shape) if scale == "auto" else int(scale)
     if s < 1:

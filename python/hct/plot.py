@@ -246,7 +246,7 @@ def _timeline(fig_area, x, node, colours, nodes, labels, lcolours, title, *, wro
         handles.append(Line2D([], [], marker="o", linestyle="", markersize=10, markerfacecolor="0.85",
                               markeredgecolor="k", label="node start (scene change)"))
     if wrong is not None and np.any(wrong):
-        ax.scatter(x[wrong], node[wrong], s=16, marker="x", c="k", linewidths=0.7, zorder=3)
+        ax.scatter(x[wrong], node[wrong], s=10, marker="x", c="0.15", linewidths=0.6, zorder=3)
         handles.append(Line2D([], [], marker="x", linestyle="", color="k", label="wrong label"))
     if handles:
         ax.legend(handles=handles, loc="upper left", fontsize="small", frameon=True, framealpha=0.8)
