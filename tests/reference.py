@@ -1,0 +1,304 @@
+"""A plain NumPy/SciPy-free-of-tricks reference implementation of the HCT definitions.
+
+Written from ``docs/design.md`` only (not from the Rust sources), so that the tests can
+compare the Rust core against an independent reading of the same rules. Speed is not a
+goal; obvious correctness is:
+
+* geometry is exact: every finite ``float64`` is a dyadic rational, so all coordinates
+  are scaled by one common power of two into Python integers and every orientation
+  test is an exact integer cross product (int64 when the integers are small enough for
+  the products not to overflow, Python ``int`` object arrays otherwise);
+* a hull layer is found by gift wrapping (Jarvis march) on those exact predicates, then
+  every remaining site on a hull edge is added, ordered along the edge;
+* bits come from ``np.roll`` comparisons;
+* the cyclic distance is a brute force over *all* alignments ``(s, r)``;
+* Psi is a Python ``int``, Phi a :class:`fractions.Fraction` rounded once by ``float``.
+
+Conventions taken from docs/design.md (section in brackets):
+
+* positions are ``(x, y)`` pixels with ``y`` down; a layer is traversed clockwise as seen
+  in the image, i.e. ``cross(b - a, c - a) > 0`` in raw pixel arithmetic; it starts at
+  its topmost site (smallest ``y``, ties smallest ``x``)  [Coordinates and orientation];
+* bit-identical positions are one site: strength = max, representative = strongest
+  keypoint, ties to the lowest index  [Sites];
+* a layer is every site on the hull boundary; peeling stops when fewer than 3 sites
+  remain or they are collinear  [Layers];
+* ``B_p = 0 if s_p < s_{p-1} else 1`` cyclically  [Bits];
+* distance, similarity, rank product, Omega, Psi, Phi  [Comparing codes].
+
+Two points are not spelled out in docs/design.md and are taken from the documented
+behaviour of the library (its docstrings) -- both are flagged in the test report:
+
+* Psi: when several alignments reach the minimum distance, the smallest
+  ``|value_a - value_b|`` is taken (this is what makes Psi symmetric and rotation
+  invariant); Psi is 0 when the two codes share no layer (not the empty product 1).
+* rank / length of an empty (0-bit) layer counts as 0 in the rank product.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Sequence
+
+import numpy as np
+
+Bits = tuple[str, ...]
+
+# --------------------------------------------------------------------------- geometry
+
+
+def exact_integer_coords(pos: np.ndarray) -> np.ndarray:
+    """(N, 2) float64 -> (N, 2) integer array with the same geometry (one common scale).
+
+    Every finite double is ``num / 2**k``; multiplying all coordinates by the largest
+    ``2**k`` makes them integers without changing any orientation sign.
+    """
+    pos = np.asarray(pos, dtype=np.float64)
+    if not np.all(np.isfinite(pos)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(pos), axis=1))[0])
+        raise ValueError(f"position of keypoint {bad} is not finite")
+    ratios = [float(v).as_integer_ratio() for v in pos.ravel()]
+    den = max((d for _, d in ratios), default=1)
+    ints = [n * (den // d) for n, d in ratios]
+    big = max((abs(v) for v in ints), default=0)
+    if big < 2**29:  # differences < 2**30, products < 2**60, cross < 2**61: int64 is exact
+        return np.array(ints, dtype=np.int64).reshape(pos.shape)
+    out = np.empty(len(ints), dtype=object)
+    out[:] = ints
+    return out.reshape(pos.shape)
+
+
+def orient(p, q, pts: np.ndarray) -> np.ndarray:
+    """Exact ``cross(q - p, r - p)`` for every row r of ``pts`` (>0: clockwise on screen)."""
+    return (q[0] - p[0]) * (pts[:, 1] - p[1]) - (q[1] - p[1]) * (pts[:, 0] - p[0])
+
+
+def dot_along(p, q, pts: np.ndarray) -> np.ndarray:
+    """Exact ``dot(q - p, r - p)``."""
+    return (q[0] - p[0]) * (pts[:, 0] - p[0]) + (q[1] - p[1]) * (pts[:, 1] - p[1])
+
+
+def topmost(pts: np.ndarray, idx: np.ndarray) -> int:
+    """Index (into ``idx``) of the site with the smallest y, ties smallest x."""
+    best = 0
+    for j in range(1, len(idx)):
+        a, b = pts[idx[j]], pts[idx[best]]
+        if (a[1], a[0]) < (b[1], b[0]):
+            best = j
+    return best
+
+
+def hull_layer(pts: np.ndarray, idx: np.ndarray) -> list[int] | None:
+    """The boundary sites of the hull of ``pts[idx]`` (distinct), clockwise on screen,
+    starting at the topmost; None when degenerate (fewer than 3 or all collinear)."""
+    if len(idx) < 3:
+        return None
+    sub = pts[idx]
+    start = topmost(pts, idx)
+    p0 = sub[start]
+    other = 1 if start == 0 else 0
+    if not np.any(orient(p0, sub[other], sub) != 0):
+        return None  # all collinear
+    corners = [start]
+    cur = start
+    while True:
+        p = sub[cur]
+        q = (cur + 1) % len(idx)
+        # Gift wrapping: move q until no site is strictly on the negative side of p->q.
+        while True:
+            o = orient(p, sub[q], sub)
+            j = int(np.argmin(o))
+            if o[j] < 0:
+                q = j
+                continue
+            # Among sites on the line p->q beyond p, the farthest is the next corner.
+            d = dot_along(p, sub[q], sub)
+            on = np.flatnonzero((o == 0) & (d > 0))
+            q = int(on[np.argmax(d[on])])
+            break
+        if q == start:
+            break
+        corners.append(q)
+        cur = q
+        if len(corners) > len(idx):  # cannot happen with exact predicates
+            raise AssertionError("gift wrapping did not close")
+    layer: list[int] = []
+    for i, c in enumerate(corners):
+        n = corners[(i + 1) % len(corners)]
+        p, q = sub[c], sub[n]
+        o = orient(p, q, sub)
+        assert not np.any(o < 0), "a site outside the hull"
+        d = dot_along(p, q, sub)
+        length2 = dot_along(p, q, q[None, :])[0]
+        on = np.flatnonzero((o == 0) & (d > 0) & (d < length2))
+        on = on[np.argsort(np.array([d[k] for k in on], dtype=object), kind="stable")] if len(on) else on
+        layer.append(c)
+        layer.extend(int(k) for k in on)
+    return [int(idx[k]) for k in layer]
+
+
+def sites(pos: np.ndarray, strength: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Merge bit-identical positions: (site positions, site strengths, representative index)."""
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i, (x, y) in enumerate(pos.tolist()):
+        groups.setdefault((x, y), []).append(i)
+    spos, sstr, srep = [], [], []
+    for key, members in groups.items():
+        best = members[0]
+        for i in members[1:]:
+            if strength[i] > strength[best]:  # ties keep the lowest index (members ascend)
+                best = i
+        spos.append(key)
+        sstr.append(strength[best])
+        srep.append(best)
+    return (
+        np.array(spos, dtype=np.float64).reshape(-1, 2),
+        np.array(sstr, dtype=np.float64),
+        np.array(srep, dtype=np.int64),
+    )
+
+
+def peel(pos, strength, layers: int | None = 2) -> list[list[int]]:
+    """Onion layers as lists of *keypoint* indices (the site representatives)."""
+    pos = np.asarray(pos, dtype=np.float64).reshape(-1, 2)
+    strength = np.asarray(strength, dtype=np.float64).reshape(-1)
+    if len(strength) != len(pos):
+        raise ValueError("one strength per keypoint")
+    if np.any(np.isnan(strength)):
+        raise ValueError(f"strength of keypoint {int(np.flatnonzero(np.isnan(strength))[0])} is NaN")
+    spos, _, srep = sites(pos, strength)
+    ipts = exact_integer_coords(spos)
+    remaining = np.arange(len(spos))
+    out: list[list[int]] = []
+    while layers is None or len(out) < layers:
+        layer = hull_layer(ipts, remaining)
+        if layer is None:
+            break
+        out.append([int(srep[k]) for k in layer])
+        remaining = np.setdiff1d(remaining, layer)
+    return out
+
+
+def layer_bits(s: np.ndarray) -> str:
+    s = np.asarray(s, dtype=np.float64)
+    return "".join("0" if lt else "1" for lt in (s < np.roll(s, 1)))
+
+
+def encode(pos, strength, layers: int | None = 2) -> tuple[Bits, tuple[tuple[int, ...], ...]]:
+    """(bits per layer, keypoint index per bit per layer)."""
+    strength = np.asarray(strength, dtype=np.float64).reshape(-1)
+    lay = peel(pos, strength, layers)
+    return tuple(layer_bits(strength[l]) for l in lay), tuple(tuple(l) for l in lay)
+
+
+# --------------------------------------------------------------------------- comparing codes
+
+
+def _arr(bits: str) -> np.ndarray:
+    return np.frombuffer(bits.encode(), dtype=np.uint8) - ord("0")
+
+
+def layer_alignments(a: str, b: str) -> tuple[int, list[tuple[int, int]]]:
+    """Brute force over every alignment: (distance, all optimal (shift_short, shift_long))
+    with the shorter layer first (a when lengths are equal)."""
+    x, y = (a, b) if len(a) <= len(b) else (b, a)
+    m, n = len(x), len(y)
+    if m == 0:
+        return n, [(0, r) for r in range(max(n, 1))]
+    xa, ya = _arr(x), _arr(y)
+    i = np.arange(m)
+    rot_x = xa[(np.arange(m)[:, None] + i[None, :]) % m]  # (s, i)
+    arc_y = ya[(np.arange(n)[:, None] + i[None, :]) % n]  # (r, i)
+    mism = (rot_x[:, None, :] != arc_y[None, :, :]).sum(axis=2)  # (s, r)
+    best = int(mism.min())
+    opt = [(int(s), int(r)) for s, r in zip(*np.nonzero(mism == best))]
+    return (n - m) + best, opt
+
+
+def layer_distance(a: str, b: str) -> int:
+    return layer_alignments(a, b)[0]
+
+
+def _pairs(a: Sequence[str], b: Sequence[str]):
+    L = max(len(a), len(b))
+    return [(a[l] if l < len(a) else "", b[l] if l < len(b) else "") for l in range(L)]
+
+
+def layer_distances(a: Sequence[str], b: Sequence[str]) -> list[int]:
+    return [layer_distance(x, y) for x, y in _pairs(a, b)]
+
+
+def distance(a: Sequence[str], b: Sequence[str]) -> int:
+    return sum(layer_distances(a, b))
+
+
+def similarity(a: Sequence[str], b: Sequence[str]) -> float:
+    total = sum(max(len(x), len(y)) for x, y in _pairs(a, b))
+    if total == 0:
+        return 1.0
+    return 1.0 - distance(a, b) / total
+
+
+def ranks(a: Sequence[str]) -> tuple[int, ...]:
+    return tuple(x.count("1") for x in a)
+
+
+def rank_product_exact(a: Sequence[str]) -> Fraction:
+    if len(a) == 0:
+        return Fraction(0)
+    p = Fraction(1)
+    for x in a:
+        p *= Fraction(x.count("1"), len(x)) if x else Fraction(0)
+    return p
+
+
+def rank_product(a: Sequence[str]) -> float:
+    return float(rank_product_exact(a))
+
+
+def omega(prev: Sequence[str], cur: Sequence[str]) -> float:
+    p, c = rank_product_exact(prev), rank_product_exact(cur)
+    return math.sqrt(float(abs(c * c - p * p)))
+
+
+def rotate(bits: str, s: int) -> str:
+    return bits[s:] + bits[:s] if bits else bits
+
+
+def value(bits: str) -> int:
+    return int(bits, 2) if bits else 0
+
+
+def psi(a: Sequence[str], b: Sequence[str]) -> int:
+    common = min(len(a), len(b))
+    if common == 0:
+        return 0
+    out = 1
+    for l in range(common):
+        x, y = a[l], b[l]
+        _, opt = layer_alignments(x, y)
+        short, long_ = (x, y) if len(x) <= len(y) else (y, x)
+        out *= min(abs(value(rotate(short, s)) - value(rotate(long_, r))) for s, r in opt)
+    return out
+
+
+def phi_exact(a: Sequence[str], b: Sequence[str]) -> Fraction:
+    den = sum(2 ** len(x) + 2 ** len(y) for x, y in _pairs(a, b))
+    return Fraction(psi(a, b), den) if den else Fraction(0)
+
+
+def phi(a: Sequence[str], b: Sequence[str]) -> float:
+    return float(phi_exact(a, b))  # Fraction -> float rounds once, correctly
+
+
+def is_scene_change(prev, cur, eta1: float = 0.75, eta2: float = 0.25) -> bool:
+    return omega(prev, cur) >= eta1 and phi(prev, cur) >= eta2
+
+
+def knn(codes: Sequence[Sequence[str]], query: Sequence[str], k: int) -> tuple[list[int], list[int]]:
+    """Brute force k nearest, sorted by (distance, id)."""
+    d = [(distance(query, c), i) for i, c in enumerate(codes)]
+    d.sort()
+    d = d[:k]
+    return [i for _, i in d], [x for x, _ in d]
