@@ -7,6 +7,8 @@ import re
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hct.synth import (
     FloorPlan,
@@ -66,11 +68,30 @@ def test_plan_structure(plan):
     assert len({s.wall_colour for s in plan.styles}) == len(plan.styles)
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32), rooms=st.one_of(st.none(), st.integers(1, 8)))
+def test_generated_plans_and_tours_are_sound(seed, rooms):
+    plan = FloorPlan.generate(seed=seed, rooms=rooms)
+    if rooms is not None:
+        assert len(plan.rooms) == rooms + 1
+    walls = [(np.array(s.a), np.array(s.b)) for s in plan.segments if s.kind != "lintel"]
+    for make in (Tour.mapping, Tour.second):
+        p = make(plan, frames=250, spin=1).poses[:, :2]
+        assert {plan.room_at(x, y) for x, y in p} == set(plan.rooms)
+        # The robot keeps clear of walls and furniture (door gaps are ~1 m wide).
+        for a, b in walls:
+            e = b - a
+            t = np.clip((p - a) @ e / (e @ e), 0.0, 1.0)
+            assert np.hypot(*(p - (a + t[:, None] * e)).T).min() > 0.4
+
+
 def test_room_count_option():
     assert len(FloorPlan.generate(seed=5, rooms=3).rooms) == 4
     assert len(FloorPlan.generate(seed=5, rooms=5).rooms) == 6
     with pytest.raises(ValueError):
         FloorPlan.generate(seed=5, rooms=0)
+    with pytest.raises(ValueError):
+        FloorPlan.generate(seed=-1)
 
 
 # -- determinism ----------------------------------------------------------------
@@ -83,14 +104,14 @@ def _first_frames(seed, n=3):
 def test_same_seed_same_bytes():
     p1, a = _first_frames(11)
     p2, b = _first_frames(11)
-    assert p1.rooms == p2.rooms and p1.segments == p2.segments and p1.styles == p2.styles
+    assert p1 == p2 and hash(p1) == hash(p2)
     assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b))
 
 
 def test_other_seed_other_plan():
     p1, a = _first_frames(11)
     p2, b = _first_frames(12)
-    assert p1.segments != p2.segments
+    assert p1 != p2 and p1.segments != p2.segments
     assert any(x.tobytes() != y.tobytes() for x, y in zip(a, b))
 
 

@@ -107,11 +107,12 @@ def _hsv_to_bgr(h: float, s: float, v: float) -> tuple[int, int, int]:
     return (int(round(b * 255)), int(round(g * 255)), int(round(r * 255)))
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class FloorPlan:
     """A corridor with 3-5 rooms off it, generated from a seed.
 
     Use :meth:`generate`; the constructor is for code that builds plans by hand.
+    Plans are immutable and compare equal when all their fields do.
 
     Attributes
     ----------
@@ -210,6 +211,8 @@ class FloorPlan:
         5
         """
         seed = int(seed)
+        if seed < 0:
+            raise ValueError(f"seed must be >= 0, got {seed}")
         rng = np.random.default_rng([seed, 0x5EED])
         n = int(rng.integers(3, 6)) if rooms is None else int(rooms)
         if not 1 <= n <= len(ROOM_POOL):

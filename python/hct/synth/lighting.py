@@ -12,7 +12,7 @@ import numpy as np
 __all__ = ["Lighting"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Lighting:
     """Per-channel tone curve plus sensor noise.
 
@@ -62,7 +62,7 @@ class Lighting:
     @classmethod
     def night(cls) -> Lighting:
         """Artificial light at night: darker, flatter, warm (tungsten) cast, noisier."""
-        return cls(gain=0.5, colour=(0.78, 0.95, 1.15), noise_sigma=3.0, gamma=1.15, contrast=0.8)
+        return cls(gain=0.55, colour=(0.78, 0.95, 1.15), noise_sigma=3.0, gamma=1.1, contrast=0.9)
 
     @classmethod
     def cloudy(cls) -> Lighting:

@@ -247,6 +247,8 @@ class RenderedTour:
     """
 
     def __init__(self, renderer: Renderer, tour: Tour, seed: int):
+        if int(seed) < 0:
+            raise ValueError(f"seed must be >= 0, got {seed}")
         self._r = renderer
         self.plan, self.tour, self.seed = renderer.plan, tour, int(seed)
         self.size, self.lighting, self.ring = renderer.size, renderer.lighting, renderer.ring
