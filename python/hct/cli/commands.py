@@ -155,7 +155,18 @@ def _input_options(p):
     g.add_argument("--stride", type=positive_int, default=1, metavar="N", help="use every N-th frame (default 1)")
     g.add_argument("--start", type=int, default=None, metavar="I", help="first frame index (as in slicing)")
     g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index")
+    g.add_argument("--camera", choices=("omni_cam", "std_cam"), default=None,
+                   help="camera of a COLD sequence folder (default omni_cam)")
     return g
+
+
+def _open_input(source, args, *, stride: int | None = None):
+    from ..io import read_sequence
+
+    kw = {"stride": args.stride if stride is None else stride, "start": args.start, "stop": args.stop}
+    if args.camera is not None:
+        kw["camera"] = args.camera
+    return read_sequence(source, **kw)
 
 
 def _add(sub, name, common, fmt, *, help, description, example):
@@ -275,7 +286,7 @@ def run_encode(args) -> int:
             sys.stdout.write(f"{path}\t{' '.join(code.bits)}\n")
             sys.stdout.flush()
     if args.json:
-        sys.stdout.write(json.dumps(records, indent=1) + "\n")
+        sys.stdout.write(json.dumps(records, indent=2) + "\n")
     return 0
 
 
@@ -315,12 +326,9 @@ def add_map(sub, common, fmt):
 
 def _ring_sample(source, args, n: int = 24):
     """Up to ``n`` frames spread over the selection, for estimating the ring."""
-    from ..io import read_sequence
-
-    seq = read_sequence(source, stride=args.stride, start=args.start, stop=args.stop)
-    total = seq.length
+    total = _open_input(source, args).length
     step = max(1, (total or 0) // n) if total else 1
-    sample = read_sequence(source, stride=args.stride * step, start=args.start, stop=args.stop)
+    sample = _open_input(source, args, stride=args.stride * step)
     images = []
     for frame in sample:
         images.append(frame.image)
@@ -332,7 +340,6 @@ def _ring_sample(source, args, n: int = 24):
 
 
 def run_map(args) -> int:
-    from ..io import read_sequence
     from ..topomap import build_map
 
     _check_output_folder(args.output)
@@ -344,7 +351,7 @@ def run_map(args) -> int:
         mask = _resolve_mask(mask, _ring_sample(source, args), "the input frames")
         _say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                    f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
-    seq = read_sequence(source, stride=args.stride, start=args.start, stop=args.stop)
+    seq = _open_input(source, args)
     kw = {
         "detector": _detector(args), "strength": args.strength, "layers": args.layers,
         "max_features": args.max_features, "mask": mask, "image_size": args.image_size,
@@ -406,7 +413,6 @@ def add_localize(sub, common, fmt):
 
 
 def run_localize(args) -> int:
-    from ..io import read_sequence
     from ..localize import Localizer
     from ..topomap import Map
     from .results import format_records, to_record
@@ -417,7 +423,7 @@ def run_localize(args) -> int:
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
-    seq = read_sequence(_source(args.input), stride=args.stride, start=args.start, stop=args.stop)
+    seq = _open_input(_source(args.input), args)
     loc = Localizer(m, rule=args.rule, filter=None if args.filter == "none" else args.filter, k=args.k)
     t0 = time.perf_counter()
     results = loc.localize(seq, progress=_progress(args))
