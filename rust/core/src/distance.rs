@@ -19,25 +19,94 @@ pub fn lower_bound(len_a: usize, rank_a: usize, len_b: usize, rank_b: usize) -> 
     len_a.abs_diff(len_b).max(rank_a.abs_diff(rank_b))
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn mask(len: usize) -> u64 {
     if len >= 64 { u64::MAX } else { (1u64 << len) - 1 }
 }
 
 /// `len` bits of the cyclic word `w` (of `n` bits) starting at `start`.
-#[inline]
+#[inline(always)]
 pub(crate) fn window(doubled: u128, start: usize, len: usize) -> u64 {
     (doubled >> start) as u64 & mask(len)
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn doubled(w: u64, n: usize) -> u128 {
     if n == 0 { 0 } else { (w as u128) | ((w as u128) << n) }
 }
 
+/// Windows of `len` bits of the cyclic word `y` (of `n` bits), one per start.
+#[inline(always)]
+pub(crate) fn windows(y: u64, n: usize, len: usize, out: &mut [u64; 64]) {
+    let yy = doubled(y, n);
+    let mk = mask(len);
+    for (r, w) in out.iter_mut().enumerate().take(n) {
+        *w = (yy >> r) as u64 & mk;
+    }
+}
+
+/// Branch-free so that it vectorises where AVX2 is enabled.
+#[inline(always)]
+pub(crate) fn min_popcount(x: u64, wins: &[u64]) -> usize {
+    wins.iter().map(|&w| (x ^ w).count_ones()).min().unwrap_or(0) as usize
+}
+
+/// Distance of two layers of at most 64 bits each, `x` no longer than `y`.
+#[inline(always)]
+pub(crate) fn distance_words(x: u64, m: usize, y: u64, n: usize) -> usize {
+    debug_assert!(m <= n && n <= 64);
+    if m == 0 {
+        return n;
+    }
+    let gap = n - m;
+    let mut wins = [0u64; 64];
+    windows(y, n, m, &mut wins);
+    let wins = &wins[..n];
+    if m == n {
+        return min_popcount(x, wins);
+    }
+    let floor = (x.count_ones() as usize).abs_diff(y.count_ones() as usize).saturating_sub(gap);
+    let xx = doubled(x, m);
+    let mut best = usize::MAX;
+    for s in 0..m {
+        best = best.min(min_popcount(window(xx, s, m), wins));
+        if best <= floor {
+            break;
+        }
+    }
+    best + gap
+}
+
+/// `distance_words` compiled for the running CPU: a generic x86-64 build has no
+/// POPCNT instruction, and popcounts are the whole cost here.
+pub(crate) fn distance_words_dispatch(x: u64, m: usize, y: u64, n: usize) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if cpu::has_avx2() {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { cpu::distance_words_avx2(x, m, y, n) };
+        }
+    }
+    distance_words(x, m, y, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod cpu {
+    use std::sync::OnceLock;
+
+    pub fn has_avx2() -> bool {
+        static HAS: OnceLock<bool> = OnceLock::new();
+        *HAS.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("popcnt"))
+    }
+
+    #[target_feature(enable = "avx2,popcnt")]
+    pub fn distance_words_avx2(x: u64, m: usize, y: u64, n: usize) -> usize {
+        super::distance_words(x, m, y, n)
+    }
+}
+
 /// Alignment of two layers of at most 64 bits each, `x` no longer than `y`.
 /// Returns (distance, shift of x, shift of y).
-#[inline]
 pub(crate) fn align_words(x: u64, m: usize, y: u64, n: usize) -> (usize, usize, usize) {
     debug_assert!(m <= n && n <= 64);
     let gap = n - m;
@@ -46,28 +115,18 @@ pub(crate) fn align_words(x: u64, m: usize, y: u64, n: usize) -> (usize, usize, 
     }
     let floor = (x.count_ones() as usize).abs_diff(y.count_ones() as usize).saturating_sub(gap);
     let yy = doubled(y, n);
+    let xx = doubled(x, m);
     let mut best = (usize::MAX, 0, 0);
-    if m == n {
+    // Equal lengths: rotating both is one relative rotation, so x stays put.
+    let shifts = if m == n { 1 } else { m };
+    'outer: for s in 0..shifts {
+        let xs = window(xx, s, m);
         for r in 0..n {
-            let h = (x ^ window(yy, r, n)).count_ones() as usize;
+            let h = (xs ^ window(yy, r, m)).count_ones() as usize;
             if h < best.0 {
-                best = (h, 0, r);
-                if h == floor {
-                    break;
-                }
-            }
-        }
-    } else {
-        let xx = doubled(x, m);
-        'outer: for s in 0..m {
-            let xs = window(xx, s, m);
-            for r in 0..n {
-                let h = (xs ^ window(yy, r, m)).count_ones() as usize;
-                if h < best.0 {
-                    best = (h, s, r);
-                    if h == floor {
-                        break 'outer;
-                    }
+                best = (h, s, r);
+                if h <= floor {
+                    break 'outer;
                 }
             }
         }
@@ -139,9 +198,19 @@ pub fn align(a: &Code, b: &Code) -> Vec<LayerAlignment> {
     (0..n).map(|l| align_layers(a.layer_or_empty(l), b.layer_or_empty(l))).collect()
 }
 
+/// Distance of two layers (no alignment bookkeeping).
+pub fn layer_distance(a: &Layer, b: &Layer) -> usize {
+    let (x, y) = if a.len() <= b.len() { (a, b) } else { (b, a) };
+    match (x.word(), y.word()) {
+        (Some(xw), Some(yw)) => distance_words_dispatch(xw, x.len(), yw, y.len()),
+        _ => align_bits(x, y).0,
+    }
+}
+
 /// Rotation-minimised Hamming distance, summed over layers.
 pub fn distance(a: &Code, b: &Code) -> usize {
-    align(a, b).iter().map(|x| x.distance).sum()
+    let n = a.num_layers().max(b.num_layers());
+    (0..n).map(|l| layer_distance(a.layer_or_empty(l), b.layer_or_empty(l))).sum()
 }
 
 /// `1 - distance / sum_l max(len)`, in [0, 1]; 1 for two empty codes.

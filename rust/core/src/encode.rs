@@ -31,11 +31,10 @@ pub fn encode(points: &[[f64; 2]], strengths: &[f64], depth: Depth) -> Result<En
     }
     let peeling = peel(points, depth)?;
     // Strongest member represents a site; ties go to the lowest index (members ascend).
-    let rep: Vec<usize> = peeling
-        .sites
-        .iter()
-        .map(|site| {
-            site.members
+    let rep: Vec<usize> = (0..peeling.num_sites())
+        .map(|s| {
+            peeling
+                .members(s)
                 .iter()
                 .copied()
                 .reduce(|best, i| if strengths[i] > strengths[best] { i } else { best })

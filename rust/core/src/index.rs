@@ -1,7 +1,7 @@
 //! Exact k-nearest-neighbour search over many codes by rotation-minimised distance.
 
 use crate::code::{Code, Layer};
-use crate::distance::{align_layers, align_words, lower_bound};
+use crate::distance::{doubled, layer_distance, lower_bound, min_popcount, window, windows};
 use rayon::prelude::*;
 use std::collections::BinaryHeap;
 
@@ -89,6 +89,7 @@ impl Index {
 
     /// Distance from `query` to stored code `id`, or `None` once it is known to be
     /// at least `cutoff`.
+    #[inline(always)]
     fn distance_to(&self, q: &Query, id: usize, cutoff: usize) -> Option<usize> {
         let stored = self.stored(id);
         let n = q.layers.len().max(stored.len());
@@ -97,7 +98,7 @@ impl Index {
         let mut bounds = 0;
         for l in 0..n {
             let (ql, sl) = (q.layer(l), layer(l));
-            bounds += lower_bound(ql.len(), ql.rank(), sl.len as usize, sl.rank as usize);
+            bounds += lower_bound(ql.len, ql.rank, sl.len as usize, sl.rank as usize);
         }
         if bounds >= cutoff {
             return None;
@@ -105,13 +106,11 @@ impl Index {
         let mut total = 0;
         for l in 0..n {
             let (ql, sl) = (q.layer(l), layer(l));
-            bounds -= lower_bound(ql.len(), ql.rank(), sl.len as usize, sl.rank as usize);
-            total += match (ql.word(), sl.len <= 64) {
-                (Some(qw), true) => {
-                    let (m, k) = (ql.len(), sl.len as usize);
-                    if m <= k { align_words(qw, m, sl.word, k).0 } else { align_words(sl.word, k, qw, m).0 }
-                }
-                _ => align_layers(ql, &self.unpack(sl)).distance,
+            bounds -= lower_bound(ql.len, ql.rank, sl.len as usize, sl.rank as usize);
+            total += if ql.short && sl.len <= 64 {
+                ql.distance_short(sl.word, sl.len as usize)
+            } else {
+                layer_distance(&ql.layer, &self.unpack(sl))
             };
             if total + bounds >= cutoff {
                 return None;
@@ -121,6 +120,24 @@ impl Index {
     }
 
     fn scan(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::distance::cpu::has_avx2() {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                return unsafe { self.scan_avx2(q, ids, k) };
+            }
+        }
+        self.scan_generic(q, ids, k)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    fn scan_avx2(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
+        self.scan_generic(q, ids, k)
+    }
+
+    #[inline(always)]
+    fn scan_generic(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
         let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
         for id in ids {
             // Ids ascend, so a later code that only ties the k-th best loses the tie.
@@ -165,17 +182,83 @@ impl Index {
     }
 }
 
+/// A query with its rotations and windows precomputed once, so that the scan only
+/// xors and popcounts.
 struct Query {
-    layers: Vec<Layer>,
-    empty: Layer,
+    layers: Vec<QueryLayer>,
+    empty: QueryLayer,
+}
+
+struct QueryLayer {
+    layer: Layer,
+    len: usize,
+    rank: usize,
+    short: bool,
+    /// Every rotation of the layer (layers up to 64 bits).
+    rots: [u64; 64],
+    /// For each shorter length n, the windows of n bits at every start: `wins[n * len + r]`.
+    wins: Vec<u64>,
+}
+
+impl QueryLayer {
+    fn new(layer: &Layer) -> QueryLayer {
+        let len = layer.len();
+        let mut rots = [0u64; 64];
+        let mut wins = Vec::new();
+        if let Some(w) = layer.word() {
+            windows(w, len, len, &mut rots);
+            wins = vec![0u64; len * len];
+            let mut buf = [0u64; 64];
+            for n in 1..len {
+                windows(w, len, n, &mut buf);
+                wins[n * len..(n + 1) * len].copy_from_slice(&buf[..len]);
+            }
+        }
+        QueryLayer { layer: layer.clone(), len, rank: layer.rank(), short: len <= 64, rots, wins }
+    }
+
+    /// Distance to a stored layer of `n <= 64` bits.
+    #[inline(always)]
+    fn distance_short(&self, sw: u64, n: usize) -> usize {
+        let m = self.len;
+        if m == 0 || n == 0 {
+            return m.max(n);
+        }
+        if m == n {
+            return min_popcount(sw, &self.rots[..m]);
+        }
+        let gap = m.abs_diff(n);
+        let floor = self.rank.abs_diff(sw.count_ones() as usize).saturating_sub(gap);
+        let mut best = usize::MAX;
+        if m < n {
+            let mut w = [0u64; 64];
+            windows(sw, n, m, &mut w);
+            for &r in &self.rots[..m] {
+                best = best.min(min_popcount(r, &w[..n]));
+                if best <= floor {
+                    break;
+                }
+            }
+        } else {
+            let qw = &self.wins[n * m..(n + 1) * m];
+            let ss = doubled(sw, n);
+            for s in 0..n {
+                best = best.min(min_popcount(window(ss, s, n), qw));
+                if best <= floor {
+                    break;
+                }
+            }
+        }
+        best + gap
+    }
 }
 
 impl Query {
     fn new(code: &Code) -> Query {
-        Query { layers: code.layers().to_vec(), empty: Layer::default() }
+        Query { layers: code.layers().iter().map(QueryLayer::new).collect(), empty: QueryLayer::new(&Layer::default()) }
     }
 
-    fn layer(&self, l: usize) -> &Layer {
+    fn layer(&self, l: usize) -> &QueryLayer {
         self.layers.get(l).unwrap_or(&self.empty)
     }
 }

@@ -17,5 +17,5 @@ pub use distance::{LayerAlignment, align, align_layers, distance, lower_bound, s
 pub use encode::{Encoded, encode};
 pub use error::{DecodeError, HctError, Result};
 pub use index::{Hit, Index};
-pub use peel::{Depth, Peeling, Site, peel};
+pub use peel::{Depth, Peeling, peel};
 pub use stats::{is_scene_change, omega, phi, psi, rank_product};

@@ -4,14 +4,6 @@
 use crate::error::{HctError, Result};
 use robust::{Coord, orient2d};
 
-/// Keypoints at one exact position.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Site {
-    pub pos: [f64; 2],
-    /// Indices of the input points at this position, ascending.
-    pub members: Vec<usize>,
-}
-
 /// How many layers to peel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Depth {
@@ -28,12 +20,28 @@ impl Depth {
     }
 }
 
-/// The sites and, per layer (outermost first), the site ids in clockwise order as
-/// seen in the image (y down), starting at the topmost site.
+/// Sites (distinct positions, sorted by (x, y)) and, per layer (outermost first),
+/// the site ids in clockwise order as seen in the image (y down), starting at the
+/// topmost site.
 #[derive(Debug, Clone)]
 pub struct Peeling {
-    pub sites: Vec<Site>,
+    /// Position of each site.
+    pub positions: Vec<[f64; 2]>,
+    /// Input indices grouped by site; site `s` owns `members[starts[s]..starts[s + 1]]`.
+    members: Vec<usize>,
+    starts: Vec<usize>,
     pub layers: Vec<Vec<usize>>,
+}
+
+impl Peeling {
+    /// Input indices of the points at site `s`, ascending.
+    pub fn members(&self, s: usize) -> &[usize] {
+        &self.members[self.starts[s]..self.starts[s + 1]]
+    }
+
+    pub fn num_sites(&self) -> usize {
+        self.positions.len()
+    }
 }
 
 #[inline]
@@ -41,58 +49,60 @@ fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     orient2d(Coord { x: a[0], y: a[1] }, Coord { x: b[0], y: b[1] }, Coord { x: c[0], y: c[1] })
 }
 
-/// Merge coincident points into sites, sorted lexicographically by (x, y).
-pub fn sites(points: &[[f64; 2]]) -> Result<Vec<Site>> {
-    if let Some(index) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
-        return Err(HctError::NonFinitePosition { index });
-    }
-    // `+ 0.0` turns -0.0 into 0.0: the same position must be one site.
-    let norm: Vec<[f64; 2]> = points.iter().map(|p| [p[0] + 0.0, p[1] + 0.0]).collect();
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    // Finite values: partial_cmp is total. Index as last key keeps members ascending.
-    order.sort_unstable_by(|&i, &j| {
-        norm[i][0]
-            .partial_cmp(&norm[j][0])
-            .unwrap()
-            .then(norm[i][1].partial_cmp(&norm[j][1]).unwrap())
-            .then(i.cmp(&j))
-    });
-    let mut out: Vec<Site> = Vec::new();
-    for i in order {
-        match out.last_mut() {
-            Some(site) if site.pos == norm[i] => site.members.push(i),
-            _ => out.push(Site { pos: norm[i], members: vec![i] }),
-        }
-    }
-    Ok(out)
+/// An integer whose order is the order of the finite float `v` (-0.0 must not occur).
+#[inline]
+fn order_key(v: f64) -> u64 {
+    let b = v.to_bits();
+    if b >> 63 == 1 { !b } else { b | (1 << 63) }
 }
 
 /// Peel `depth` layers off `points`.
 pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
-    let sites = sites(points)?;
-    let pos = predicate_frame(&sites);
-    let mut alive: Vec<usize> = (0..sites.len()).collect();
+    if let Some(index) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        return Err(HctError::NonFinitePosition { index });
+    }
+    // `+ 0.0` turns -0.0 into 0.0: one position must be one site.
+    let mut keyed: Vec<(u64, u64, usize)> =
+        points.iter().enumerate().map(|(i, p)| (order_key(p[0] + 0.0), order_key(p[1] + 0.0), i)).collect();
+    keyed.sort_unstable();
+    let mut positions = Vec::with_capacity(points.len());
+    let mut starts = Vec::with_capacity(points.len() + 1);
+    let members: Vec<usize> = keyed.iter().map(|k| k.2).collect();
+    for (j, k) in keyed.iter().enumerate() {
+        if j == 0 || (k.0, k.1) != (keyed[j - 1].0, keyed[j - 1].1) {
+            starts.push(j);
+            positions.push([points[k.2][0] + 0.0, points[k.2][1] + 0.0]);
+        }
+    }
+    starts.push(members.len());
+
+    let pos = predicate_frame(&positions);
+    // Site ids are already in (x, y) order, which the monotone chain needs.
+    let mut alive: Vec<usize> = (0..pos.len()).collect();
+    let mut on_layer = vec![false; pos.len()];
     let mut layers = Vec::new();
     while depth.allows(layers.len()) && !is_degenerate(&pos, &alive) {
         let layer = boundary(&pos, &alive);
-        let mut on_layer = vec![false; pos.len()];
         for &s in &layer {
             on_layer[s] = true;
         }
         alive.retain(|&s| !on_layer[s]);
         layers.push(start_at_top(&pos, layer));
     }
-    Ok(Peeling { sites, layers })
+    Ok(Peeling { positions, members, starts, layers })
 }
 
 /// Site positions scaled by a power of two (exact, orientation-preserving) so that
 /// products inside the predicates neither overflow nor underflow for coordinates
 /// within 2^+-500 of the largest one.
-fn predicate_frame(sites: &[Site]) -> Vec<[f64; 2]> {
-    let max = sites.iter().flat_map(|s| s.pos).fold(0.0f64, |m, v| m.max(v.abs()));
+fn predicate_frame(positions: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let max = positions.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     let exp = if max > 0.0 { max.log2().floor() as i32 } else { 0 };
-    let scale = if exp.abs() > 500 { 2f64.powi(-exp) } else { 1.0 };
-    sites.iter().map(|s| [s.pos[0] * scale, s.pos[1] * scale]).collect()
+    if exp.abs() <= 500 {
+        return positions.to_vec();
+    }
+    let scale = 2f64.powi(-exp);
+    positions.iter().map(|p| [p[0] * scale, p[1] * scale]).collect()
 }
 
 /// Fewer than 3 sites, or all on one line: no interior, no layer.
@@ -109,32 +119,30 @@ fn is_degenerate(pos: &[[f64; 2]], alive: &[usize]) -> bool {
 /// by (x, y) and not degenerate. Monotone chain that pops only on a strict wrong turn,
 /// so collinear boundary sites stay.
 fn boundary(pos: &[[f64; 2]], alive: &[usize]) -> Vec<usize> {
-    let mut chain: Vec<usize> = Vec::with_capacity(alive.len() / 2 + 2);
-    let half = |iter: &mut dyn Iterator<Item = usize>, chain: &mut Vec<usize>, floor: usize| {
-        for s in iter {
-            while chain.len() >= floor + 2
-                && orient(pos[chain[chain.len() - 2]], pos[chain[chain.len() - 1]], pos[s]) < 0.0
-            {
-                chain.pop();
-            }
-            chain.push(s);
+    let mut chain: Vec<usize> = Vec::with_capacity(64);
+    let push = |chain: &mut Vec<usize>, s: usize, floor: usize| {
+        while chain.len() >= floor + 2
+            && orient(pos[chain[chain.len() - 2]], pos[chain[chain.len() - 1]], pos[s]) < 0.0
+        {
+            chain.pop();
         }
+        chain.push(s);
     };
-    half(&mut alive.iter().copied(), &mut chain, 0);
+    for &s in alive {
+        push(&mut chain, s, 0);
+    }
     chain.pop();
     let floor = chain.len();
-    half(&mut alive.iter().rev().copied(), &mut chain, floor);
+    for &s in alive.iter().rev() {
+        push(&mut chain, s, floor);
+    }
     chain.pop();
     chain
 }
 
 fn start_at_top(pos: &[[f64; 2]], mut layer: Vec<usize>) -> Vec<usize> {
-    let top = (0..layer.len())
-        .min_by(|&i, &j| {
-            let (a, b) = (pos[layer[i]], pos[layer[j]]);
-            a[1].partial_cmp(&b[1]).unwrap().then(a[0].partial_cmp(&b[0]).unwrap())
-        })
-        .unwrap_or(0);
+    let key = |s: usize| (order_key(pos[s][1]), order_key(pos[s][0]));
+    let top = (0..layer.len()).min_by_key(|&i| key(layer[i])).unwrap_or(0);
     layer.rotate_left(top);
     layer
 }

@@ -122,7 +122,7 @@ fn coincident_points_merge_and_the_strongest_represents() {
     assert_eq!(e.code.layers()[0].to_string01(), "0110");
     // -0.0 and 0.0 are one position.
     let p = peel(&[[-0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], Depth::All).unwrap();
-    assert_eq!(p.sites.len(), 3);
+    assert_eq!(p.num_sites(), 3);
 }
 
 #[test]
@@ -165,7 +165,7 @@ fn nearly_collinear_points_are_decided_exactly() {
     let eps = f64::EPSILON;
     let pts = [[0.0, 0.0], [1.0, 1.0], [0.5 + eps, 0.5], [12.0, 12.0], [24.0, 24.0], [0.0, 24.0]];
     let p = peel(&pts, Depth::Layers(1)).unwrap();
-    let on: Vec<[f64; 2]> = p.layers[0].iter().map(|&s| p.sites[s].pos).collect();
+    let on: Vec<[f64; 2]> = p.layers[0].iter().map(|&s| p.positions[s]).collect();
     // Below the diagonal (x > y) means outside the triangle (0,0),(24,24),(0,24).
     assert!(on.contains(&[0.5 + eps, 0.5]));
     assert!(!on.contains(&[1.0, 1.0]));
@@ -273,9 +273,9 @@ proptest! {
     #[test]
     fn layers_match_brute_force(pts in points_strategy(40, 6)) {
         let p = peel(&pts, Depth::All).unwrap();
-        let mut alive: Vec<[f64; 2]> = p.sites.iter().map(|s| s.pos).collect();
+        let mut alive: Vec<[f64; 2]> = p.positions.clone();
         for layer in &p.layers {
-            let on: Vec<[f64; 2]> = layer.iter().map(|&s| p.sites[s].pos).collect();
+            let on: Vec<[f64; 2]> = layer.iter().map(|&s| p.positions[s]).collect();
             for &q in &alive {
                 prop_assert_eq!(on.contains(&q), on_boundary(q, &alive), "{:?}", q);
             }
@@ -429,10 +429,10 @@ fn corners_of_the_first_layer_match_parry() {
         let k = layer.len();
         let mut ours: Vec<usize> = (0..k)
             .filter(|&i| {
-                let (a, b, c) = (p.sites[layer[(i + k - 1) % k]].pos, p.sites[layer[i]].pos, p.sites[layer[(i + 1) % k]].pos);
+                let (a, b, c) = (p.positions[layer[(i + k - 1) % k]], p.positions[layer[i]], p.positions[layer[(i + 1) % k]]);
                 orient(a, b, c) != 0.0
             })
-            .map(|i| p.sites[layer[i]].members[0])
+            .map(|i| p.members(layer[i])[0])
             .collect();
         let vs: Vec<Vector2> = pts.iter().map(|q| Vector2::new(q[0], q[1])).collect();
         let mut theirs = parry2d_f64::transformation::convex_hull_idx(&vs);
