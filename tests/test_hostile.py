@@ -392,17 +392,44 @@ def _encode_or_fail(pos, s):
         raise
 
 
+def test_mixed_magnitudes_within_2_500_agree_with_reference():
+    # design.md: positions are scaled by one power of two so that the largest is near 1;
+    # predicates are exact for coordinates within a factor 2^500 of the largest.
+    pos = np.array([[0, 0], [2.0**-400, 0], [0, 2.0**-400], [1, 1], [1, 0]])
+    got = enc(pos, np.arange(5.0))
+    assert tuple(map(tuple, idx(got))) == ((0, 1, 4, 3, 2),) == R.encode(pos, np.arange(5.0), None)[1]
+    assert got.bits == ("01100",)
+    rng = np.random.default_rng(3)
+    small = rng.uniform(-1, 1, (30, 2)) * 1e-100  # a tiny cluster ...
+    big = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * 1e30  # ... inside a huge square: 1e130 ~ 2^432
+    pos = np.vstack([big, small])
+    s = rng.uniform(size=len(pos))
+    assert enc(pos, s).bits == R.encode(pos, s, None)[0]
+
+
+MIXED = [
+    [[0, 0], [0, 1], [0, 2.0**-126], [2.0**-1022, 0]],
+    [[0, 0], [2.0**-600, 0], [0, 2.0**-600], [1, 1], [1, 0]],
+    [[0, 0], [1e-300, 0], [0, 1e-300], [1e300, 1e300], [1e300, 0]],
+]
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="BUG: positions spanning more than the double exponent range are peeled wrongly: "
-    "[[0,0],[1e-300,0],[0,1e-300],[1e300,1e300],[1e300,0]] with strengths 0..4 gives one layer "
-    "[0,2,1,4,3,1,2] (sites 1 and 2 twice, 7 bits from 5 points); expected [0,1,4,3,2] = '01100'",
+    reason="BUG: beyond the documented 2^500 dynamic range the predicates may be inexact, "
+    "but the peel then breaks the partition (Eq. 1): [[0,0],[2^-600,0],[0,2^-600],[1,1],[1,0]] "
+    "with strengths 0..4 gives one layer [0,2,1,4,3,2] (keypoint 2 twice, 6 bits from 5 "
+    "points); [[0,0],[1e-300,0],[0,1e-300],[1e300,1e300],[1e300,0]] gives [0,2,1,4,3,1,2]. "
+    "Exact answer for both: [0,1,4,3,2] = '01100'. Smallest: [[0,0],[0,1],[0,2^-126],"
+    "[2^-1022,0]] gives [0,2,3,1,2]; exact [0,3,1,2] (found by hypothesis)",
 )
-def test_mixed_extreme_magnitudes_agree_with_reference():
-    pos = np.array([[0, 0], [1e-300, 0], [0, 1e-300], [1e300, 1e300], [1e300, 0]], float)
-    got = _encode_or_fail(pos, np.arange(5.0))
-    assert tuple(map(tuple, idx(got))) == ((0, 1, 4, 3, 2),)
-    assert got.bits == ("01100",) == R.encode(pos, np.arange(5.0), None)[0]
+@pytest.mark.parametrize("pts", MIXED, ids=["2^-1022", "2^-600", "1e-300..1e300"])
+def test_mixed_extreme_magnitudes_still_give_a_partition(pts):
+    pos = np.array(pts, float)
+    got = _encode_or_fail(pos, np.arange(float(len(pos))))
+    flat = [i for ix in idx(got) for i in ix]
+    assert len(flat) == len(set(flat)) <= len(pos)
+    assert all(L >= 3 for L in got.lengths)
 
 
 @pytest.mark.xfail(
@@ -410,7 +437,8 @@ def test_mixed_extreme_magnitudes_agree_with_reference():
     reason="BUG: subnormal positions make the core panic (PanicException 'called "
     "Option::unwrap() on a None value' at rust/core/src/peel.rs:135): e.g. "
     "[[0,0],[5e-324,0],[0,5e-324]]; expected the triangle code '011' (design: finite "
-    "positions of any magnitude are accepted)",
+    "positions of any magnitude are accepted; all-subnormal inputs are within the exact "
+    "2^500 range after the power-of-two scaling)",
 )
 def test_subnormal_positions():
     tri = np.array([[0, 0], [5e-324, 0], [0, 5e-324]])

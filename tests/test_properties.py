@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import pickle
 import warnings
 
@@ -18,8 +19,10 @@ from hct import Code
 
 import reference as R
 
-SETTINGS = settings(deadline=None, max_examples=120, suppress_health_check=[HealthCheck.too_slow])
-FEW = settings(deadline=None, max_examples=50, suppress_health_check=[HealthCheck.too_slow])
+# Modest defaults keep the suite fast; HCT_HYPOTHESIS_SCALE=20 runs 20x more examples.
+_SCALE = float(os.environ.get("HCT_HYPOTHESIS_SCALE", "1"))
+SETTINGS = settings(deadline=None, max_examples=int(120 * _SCALE), suppress_health_check=[HealthCheck.too_slow])
+FEW = settings(deadline=None, max_examples=int(50 * _SCALE), suppress_health_check=[HealthCheck.too_slow])
 
 CENTRE = (320.0, 240.0)  # image centre of a 640x480 frame
 
@@ -51,8 +54,11 @@ def _dyadic(min_size):
 
 
 # Arbitrary finite doubles of moderate size (hypothesis likes 0, tiny and boundary values).
+# design.md promises exact predicates for coordinates within a factor 2^500 of the
+# largest; values below 1e-100 are flushed to 0 so that every set stays inside that
+# range (1e6 / 1e-100 ~ 2^352). Wider ranges (and subnormals) are in test_hostile.py.
 def _floats(min_size):
-    f = st.floats(-1e6, 1e6, allow_nan=False)
+    f = st.floats(-1e6, 1e6, allow_nan=False).map(lambda v: 0.0 if abs(v) < 1e-100 else v)
     return st.lists(st.tuples(f, f), min_size=min_size, max_size=30)
 
 
@@ -200,6 +206,32 @@ def test_arbitrary_angle_rotation_in_general_position(seed, n, angle, layers):
     assume(general_position(rot, 1e-6))
     a, b = quiet_encode(pos, s, layers), quiet_encode(rot, s, layers)
     assert_layers_are_cyclic_rotations(a, b)
+
+
+@SETTINGS
+@given(points_and_strengths(st.one_of(grid_points, dyadic_points)), st.integers(-1000, 1000), layer_choice)
+def test_power_of_two_scaling_gives_the_same_code(ps, k, layers):
+    # Grid and 1/8-dyadic coordinates lie in [2^-3, 2^13] (or are 0); times 2^k for
+    # |k| <= 1000 they stay normal doubles, so the scaling is exact: same geometry,
+    # same layers, same start vertex.
+    pos, s = ps
+    scaled = pos * 2.0**k
+    assert np.array_equal(scaled / 2.0**k, pos)
+    a, b = quiet_encode(pos, s, layers), quiet_encode(scaled, s, layers)
+    assert a.bits == b.bits and layer_indices(a) == layer_indices(b)
+
+
+@SETTINGS
+@given(points_and_strengths(st.one_of(grid_points, dyadic_points)),
+       st.integers(-2**20, 2**20), st.integers(-2**20, 2**20), layer_choice)
+def test_exact_translation_gives_the_same_code(ps, dx, dy, layers):
+    # Integer translations of 1/8-dyadic points below 2^21 are exact in float64, and a
+    # translation changes neither orientation nor which vertex is topmost.
+    pos, s = ps
+    moved = pos + np.array([dx, dy], float)
+    assert np.array_equal(moved - np.array([dx, dy], float), pos)
+    a, b = quiet_encode(pos, s, layers), quiet_encode(moved, s, layers)
+    assert a.bits == b.bits and layer_indices(a) == layer_indices(b)
 
 
 float32_positive = st.floats(min_value=2.0**-30, max_value=2.0**30, width=32, allow_subnormal=False)
