@@ -216,6 +216,12 @@ def test_localize_images_uses_the_map_settings_and_skips_unreadable(tmp_path):
     assert res[2].node == int(order[0]) and res[2].score == scores[order[0]]
 
 
+def test_localize_missing_folder(tmp_path):
+    m = map_of([hct.Code.from_bits(["0101"])])
+    with pytest.raises(FileNotFoundError):
+        Localizer(m).localize(tmp_path / "no_such_run")
+
+
 def test_true_labels_and_accuracy():
     codes = separated_codes(3, seed=5)
     fcs = [FrameCode(i, c, label=lab) for i, (c, lab) in enumerate(zip(codes, ["a", "b", "c"]))]

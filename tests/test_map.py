@@ -246,6 +246,18 @@ def test_map_equality_and_without_frames():
         hash(m1)
 
 
+def test_map_pickles_after_searching():
+    import copy
+    import pickle
+
+    m = build_map([A, B, A], settings=Settings(layers=1), **DIST)
+    m.index.search(A, 1)
+    m.neighbours(0)
+    again = pickle.loads(pickle.dumps(m))
+    assert again == m and again.index.search(B, 1)[0].tolist() == [1]
+    assert copy.deepcopy(m) == m
+
+
 def test_build_map_progress(capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

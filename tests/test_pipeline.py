@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -112,6 +113,20 @@ def test_every_frame_form_gives_the_same_code(tmp_path):
     assert out[3] == FrameCode(7, expected, len(kps), 1.5, (1.0, 2.0, 0.5), "lab", str(path))
     assert out[1].path == str(path) and out[0].path is None
     assert all(fc.n_keypoints == len(kps) for fc in out)
+
+
+def test_frame_like_objects_are_accepted():
+    @dataclass
+    class MyFrame:  # like hct.synth.SynthFrame: index, image, label, pose, timestamp; no path
+        index: int
+        image: np.ndarray
+        label: str
+        pose: tuple
+        timestamp: float
+
+    img = textured(9)
+    (fc,) = list(encode_frames([MyFrame(4, img, "hall", (1.0, 2.0, 3.0), 0.5)], ORB))
+    assert fc == FrameCode(4, direct_code(img, ORB), fc.n_keypoints, 0.5, (1.0, 2.0, 3.0), "hall", None)
 
 
 def test_colour_and_grey_images_agree():

@@ -363,8 +363,9 @@ class Localizer:
     def localize_iter(self, frames, *, settings: Settings | None = None, progress: bool = False, reset: bool = True) -> Iterator[Recognition]:
         """Like :meth:`localize`, but yields each recognition as soon as its frame is read.
 
-        Skipped frames can be read from the generator's ``.skipped`` afterwards only via
-        :meth:`localize`; here they are reported by warnings.
+        For a robot running online. Unreadable frames are skipped with a warning (use
+        :meth:`localize` to get them listed). ``reset=False`` continues from the current
+        filter belief instead of starting afresh.
         """
         stream = self._stream(frames, settings, progress)
         if reset:

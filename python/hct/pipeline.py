@@ -9,7 +9,9 @@ Frames may be given in any of these forms (mixed freely in one iterable):
 
 - a path (``str`` / ``os.PathLike``) to an image file;
 - a numpy image, ``(H, W)`` grey or ``(H, W, 3)`` BGR;
-- an :class:`hct.io.Frame` (its index, path, timestamp, pose and label are kept);
+- an :class:`hct.io.Frame` (its index, path, timestamp, pose and label are kept), or
+  any object with ``index`` and ``image`` attributes (and optionally ``path``,
+  ``timestamp``, ``pose``, ``label``), such as :class:`hct.synth.SynthFrame`;
 - a ``(keypoints, descriptors)`` pair, as returned by :func:`hct.extract`;
 - a precomputed :class:`hct.Code` or :class:`FrameCode` -- only where the caller has
   declared the settings they were made with (``allow_codes=True``).
@@ -425,8 +427,14 @@ class EncodedFrames(Iterator[FrameCode]):
         if isinstance(item, _core.Code):
             self._need_codes(pos)
             return FrameCode(pos, item)
-        if _IoFrame is not None and isinstance(item, _IoFrame):
-            return self._from_image(item.index, item.image, item.path, item.timestamp, item.pose, item.label)
+        if (_IoFrame is not None and isinstance(item, _IoFrame)) or (
+            hasattr(item, "image") and hasattr(item, "index") and not isinstance(item, np.ndarray)
+        ):
+            # hct.io.Frame, or a frame-like object such as hct.synth.SynthFrame.
+            return self._from_image(
+                int(item.index), item.image, getattr(item, "path", None), getattr(item, "timestamp", None),
+                getattr(item, "pose", None), getattr(item, "label", None),
+            )
         if item is None:
             self._skip(pos, None, "frame is None")
             return None

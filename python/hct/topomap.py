@@ -136,6 +136,13 @@ class Map:
     def __len__(self) -> int:
         return len(self.nodes)
 
+    def __getstate__(self) -> dict:
+        # The cached search index is a native object that cannot be pickled; it is rebuilt on demand.
+        state = dict(self.__dict__)
+        for cached in ("index", "_neighbours"):
+            state.pop(cached, None)
+        return state
+
     def __repr__(self) -> str:
         s = self.settings
         return (
