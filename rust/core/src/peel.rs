@@ -76,37 +76,99 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
     }
     starts.push(members.len());
 
-    let pos = predicate_frame(&positions);
     // Site ids are already in (x, y) order, which the monotone chain needs.
+    let layers = match predicate_frame(&positions) {
+        Some(pos) => peel_sites(&pos, depth, orient),
+        None => peel_sites(&positions, depth, orient_exact),
+    };
+    Ok(Peeling { positions, members, starts, layers })
+}
+
+fn peel_sites<O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy>(
+    pos: &[[f64; 2]],
+    depth: Depth,
+    orient: O,
+) -> Vec<Vec<usize>> {
     let mut alive: Vec<usize> = (0..pos.len()).collect();
     let mut on_layer = vec![false; pos.len()];
     let mut layers = Vec::new();
-    while depth.allows(layers.len()) && !is_degenerate(&pos, &alive) {
-        let layer = boundary(&pos, &alive);
+    while depth.allows(layers.len()) && !is_degenerate(pos, &alive, orient) {
+        let layer = boundary(pos, &alive, orient);
         for &s in &layer {
             on_layer[s] = true;
         }
         alive.retain(|&s| !on_layer[s]);
-        layers.push(start_at_top(&pos, layer));
+        layers.push(start_at_top(pos, layer));
     }
-    Ok(Peeling { positions, members, starts, layers })
+    layers
 }
 
-/// Site positions scaled by a power of two (exact, orientation-preserving) so that
-/// products inside the predicates neither overflow nor underflow for coordinates
-/// within 2^+-500 of the largest one.
-fn predicate_frame(positions: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let max = positions.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-    let exp = if max > 0.0 { max.log2().floor() as i32 } else { 0 };
-    if exp.abs() <= 500 {
-        return positions.to_vec();
+/// Positions scaled by one power of two (exact, orientation-preserving) so that the
+/// largest magnitude is near 1, when every nonzero coordinate is then at least 2^-400:
+/// in that range the adaptive predicate's products and error terms neither overflow
+/// nor underflow, so it is exact. `None` asks for the big-integer predicate.
+fn predicate_frame(positions: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for v in positions.iter().flatten().map(|v| v.abs()).filter(|&v| v > 0.0) {
+        lo = lo.min(v);
+        hi = hi.max(v);
     }
-    let scale = 2f64.powi(-exp);
-    positions.iter().map(|p| [p[0] * scale, p[1] * scale]).collect()
+    if hi == 0.0 {
+        return Some(positions.to_vec());
+    }
+    let exp = exponent(hi);
+    if exp - exponent(lo) > 400 {
+        return None;
+    }
+    if (-400..=400).contains(&exp) {
+        return Some(positions.to_vec());
+    }
+    // Two steps, so that 2^-exp itself cannot overflow (subnormal inputs).
+    let (s1, s2) = (pow2(-exp / 2), pow2(-exp - (-exp / 2)));
+    Some(positions.iter().map(|p| [p[0] * s1 * s2, p[1] * s1 * s2]).collect())
+}
+
+/// floor(log2(v)) for finite v > 0, subnormals included.
+fn exponent(v: f64) -> i32 {
+    let (m, e) = decompose(v);
+    e + (63 - m.leading_zeros() as i32)
+}
+
+fn pow2(e: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&e));
+    f64::from_bits(((e + 1023) as u64) << 52)
+}
+
+/// |v| = m * 2^e exactly, with m an integer.
+fn decompose(v: f64) -> (u64, i32) {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    if biased == 0 { (frac, -1074) } else { (frac | (1u64 << 52), biased - 1075) }
+}
+
+/// Exact orientation sign for any finite doubles, with big integers. Slow; used only
+/// when coordinates span more than 2^400 (see `predicate_frame`).
+fn orient_exact(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    use num_bigint::BigInt;
+    let vals = [a[0], a[1], b[0], b[1], c[0], c[1]];
+    let floor = vals.iter().filter(|v| **v != 0.0).map(|v| decompose(v.abs()).1).min().unwrap_or(0);
+    let int = |v: f64| {
+        let (m, e) = decompose(v.abs());
+        let x = BigInt::from(m) << (e - floor) as usize;
+        if v < 0.0 { -x } else { x }
+    };
+    let [ax, ay, bx, by, cx, cy] = vals.map(int);
+    let det = (&ax - &cx) * (&by - &cy) - (&ay - &cy) * (&bx - &cx);
+    match det.sign() {
+        num_bigint::Sign::Plus => 1.0,
+        num_bigint::Sign::Minus => -1.0,
+        num_bigint::Sign::NoSign => 0.0,
+    }
 }
 
 /// Fewer than 3 sites, or all on one line: no interior, no layer.
-fn is_degenerate(pos: &[[f64; 2]], alive: &[usize]) -> bool {
+fn is_degenerate(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2], [f64; 2]) -> f64) -> bool {
     if alive.len() < 3 {
         return true;
     }
@@ -118,7 +180,7 @@ fn is_degenerate(pos: &[[f64; 2]], alive: &[usize]) -> bool {
 /// orientation of raw pixel coordinates, i.e. clockwise on screen. `alive` is sorted
 /// by (x, y) and not degenerate. Monotone chain that pops only on a strict wrong turn,
 /// so collinear boundary sites stay.
-fn boundary(pos: &[[f64; 2]], alive: &[usize]) -> Vec<usize> {
+fn boundary(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2], [f64; 2]) -> f64) -> Vec<usize> {
     let mut chain: Vec<usize> = Vec::with_capacity(64);
     let push = |chain: &mut Vec<usize>, s: usize, floor: usize| {
         while chain.len() >= floor + 2

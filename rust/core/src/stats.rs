@@ -4,6 +4,7 @@
 use crate::code::{Code, Layer};
 use crate::distance::{align_layers, doubled, window};
 use num_bigint::BigUint;
+use num_integer::Integer;
 use num_traits::{ToPrimitive, Zero};
 
 /// Eq. 6: product over the code's layers of rank / length; 0 for a code with no layers.
@@ -57,14 +58,52 @@ pub fn is_scene_change(prev: &Code, cur: &Code, eta1: f64, eta2: f64) -> bool {
     omega(prev, cur) >= eta1 && phi(prev, cur) >= eta2
 }
 
-/// num / den as f64 for big integers, keeping ~64 significant bits before rounding.
-fn ratio(num: &BigUint, den: &BigUint) -> f64 {
+/// num / den as the nearest f64 (ties to even), from exact big integers.
+pub(crate) fn ratio(num: &BigUint, den: &BigUint) -> f64 {
     if num.is_zero() {
         return 0.0;
     }
+    // A quotient of 64-65 bits, with a sticky bit for a nonzero remainder, rounds
+    // correctly in one conversion; the power of two is applied exactly afterwards.
     let shift = 64 + den.bits() as i64 - num.bits() as i64;
-    let q = if shift >= 0 { (num << shift as u64) / den } else { num / (den << (-shift) as u64) };
-    q.to_f64().unwrap_or(f64::INFINITY) * 2f64.powi(-(shift.clamp(-2000, 2000) as i32))
+    let (q, r) = if shift >= 0 {
+        (num << shift as u64).div_rem(den)
+    } else {
+        num.div_rem(&(den << (-shift) as u64))
+    };
+    let q = q.to_u128().expect("quotient has at most 65 bits") | (!r.is_zero()) as u128;
+    let mut v = q as f64;
+    let mut e = -shift;
+    while e > 1000 {
+        v *= 2f64.powi(1000);
+        e -= 1000;
+    }
+    while e < -1000 {
+        v *= 2f64.powi(-1000);
+        e += 1000;
+    }
+    v * 2f64.powi(e as i32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ratio_is_correctly_rounded() {
+        // Exact doubles: IEEE division is correctly rounded, so it is the reference.
+        let cases = [(34264262688675u64, (1u64 << 46) + (1u64 << 33)), (1, 3), (2, 3), (u64::MAX, 7), (5, 1 << 60)];
+        for (n, d) in cases {
+            let want = n as f64 / d as f64;
+            if (n as f64) as u64 == n && (d as f64) as u64 == d {
+                assert_eq!(ratio(&BigUint::from(n), &BigUint::from(d)), want, "{n}/{d}");
+            }
+        }
+        // 1/3 * 2^-2000 style magnitudes do not overflow the intermediate steps.
+        let big = BigUint::from(1u8) << 3000usize;
+        assert_eq!(ratio(&big, &(BigUint::from(1u8) << 2999usize)), 2.0);
+        assert_eq!(ratio(&big, &BigUint::from(1u8)), f64::INFINITY);
+    }
 }
 
 fn value_msb_first(layer: &Layer, start: usize) -> BigUint {

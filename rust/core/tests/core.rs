@@ -457,3 +457,23 @@ fn hundred_thousand_points_all_layers() {
     assert!(e.code.num_layers() > 100);
     assert!(covered > 99_000, "{covered}");
 }
+
+#[test]
+fn mixed_magnitudes_and_subnormals_peel_exactly() {
+    let tiny = 2f64.powi(-600);
+    let cases: [(Vec<[f64; 2]>, &str); 3] = [
+        (vec![[0.0, 0.0], [tiny, 0.0], [0.0, tiny], [1.0, 1.0], [1.0, 0.0]], "01100"),
+        (vec![[0.0, 0.0], [1e-300, 0.0], [0.0, 1e-300], [1e300, 1e300], [1e300, 0.0]], "01100"),
+        (vec![[0.0, 0.0], [5e-324, 0.0], [0.0, 5e-324]], "011"),
+    ];
+    for (pts, bits) in cases {
+        let s: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
+        let e = encode(&pts, &s, Depth::All).unwrap();
+        assert_eq!(e.code.layers()[0].to_string01(), bits, "{pts:?}");
+        let mut all: Vec<usize> = e.indices.iter().flatten().copied().collect();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), e.indices.iter().map(Vec::len).sum::<usize>(), "a point on two layers: {pts:?}");
+    }
+}
+
