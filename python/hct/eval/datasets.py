@@ -191,7 +191,7 @@ def demo_tours(*, seed: int = 0, frames: int = 300, second_frames: int | None = 
 
 # ------------------------------------------------------------------- shared, memoised sets
 def demo_frames(ctx) -> int:
-    return 60 if ctx.quick else 300
+    return 40 if ctx.quick else 300
 
 
 def demo(ctx) -> DemoTours:

@@ -1,0 +1,157 @@
+"""hct.eval: metric functions on hand-made examples, and the quick evaluation end to end."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from hct.eval import metrics as M
+
+
+# ------------------------------------------------------------------------ recall@k
+def test_recall_at_k_hand_example():
+    # 3 queries x 4 refs; rows ranked: q0 -> [2, 0, 1, 3], q1 -> [3, 2, 1, 0], q2 -> [0, 1, 2, 3]
+    s = np.array([[0.5, 0.2, 0.9, 0.1],
+                  [0.1, 0.2, 0.3, 0.4],
+                  [0.9, 0.8, 0.7, 0.6]])
+    pos = [{0}, {0, 1}, {0}]
+    assert M.recall_at_k(s, pos, 1) == pytest.approx(1 / 3)
+    assert M.recall_at_k(s, pos, 2) == pytest.approx(2 / 3)
+    assert M.recall_at_k(s, pos, 3) == pytest.approx(1.0)
+
+
+def test_recall_ties_go_to_lower_index():
+    s = np.array([[1.0, 1.0, 1.0]])
+    assert M.recall_at_k(s, [{0}], 1) == 1.0
+    assert M.recall_at_k(s, [{2}], 1) == 0.0
+    assert M.recall_at_k(s, [{2}], 3) == 1.0
+
+
+def test_chance_recall_matches_formula_and_simulation():
+    pos = [{0, 1, 2}, {5}]
+    exact = M.chance_recall_at_k(10, pos, 2)
+    assert exact == pytest.approx(np.mean([1 - math.comb(7, 2) / math.comb(10, 2), 1 - math.comb(9, 2) / math.comb(10, 2)]))
+    rng = np.random.default_rng(1)
+    sim = np.mean([M.recall_at_k(rng.random((2, 10)), pos, 2) for _ in range(4000)])
+    assert sim == pytest.approx(exact, abs=0.02)
+
+
+# ------------------------------------------------------------------------- PR-AUC
+def test_average_precision_hand_example():
+    # ranked: T F T F -> precision at the hits 1/1 and 2/3 -> AP = (1 + 2/3) / 2
+    assert M.average_precision([4, 3, 2, 1], [True, False, True, False]) == pytest.approx((1 + 2 / 3) / 2)
+    # a perfect ranking has AP 1, the reversed one less
+    assert M.average_precision([3, 2, 1], [True, True, False]) == 1.0
+    assert M.average_precision([1, 2, 3], [True, True, False]) == pytest.approx((1 / 2 + 2 / 3) / 2)
+    # recall denominator larger than the hits: AP scales down
+    assert M.average_precision([2, 1], [True, False], n_positives=4) == pytest.approx(0.25)
+    assert M.average_precision([], [], n_positives=0) == 0.0
+
+
+def test_top1_and_pairwise_pr_auc():
+    s = np.array([[0.9, 0.1, 0.0],   # best 0, correct
+                  [0.2, 0.8, 0.0],   # best 1, wrong (truth 2)
+                  [0.0, 0.3, 0.7]])  # best 2, correct
+    pos = [{0}, {2}, {2}]
+    # top-1 predictions by confidence: 0.9 T, 0.8 F, 0.7 T; recall over 3 queries
+    assert M.top1_pr_auc(s, pos) == pytest.approx((1 + 2 / 3) / 3)
+    # all pairs: positives (0,0)=0.9, (1,2)=0.0, (2,2)=0.7 among 9 scores
+    ranked = sorted([(0.9, True), (0.1, False), (0.0, False), (0.2, False), (0.8, False), (0.0, True),
+                     (0.0, False), (0.3, False), (0.7, True)], key=lambda t: -t[0])
+    assert M.pairwise_pr_auc(s, pos) == pytest.approx(
+        M.average_precision([c for c, _ in ranked], [ok for _, ok in ranked]), abs=0.05)
+    assert 0.0 < M.pairwise_pr_auc(s, pos) < 1.0
+
+
+def test_roc_auc():
+    assert M.roc_auc([1, 2, 3], [0, 0]) == 1.0
+    assert M.roc_auc([0], [1]) == 0.0
+    assert M.roc_auc([1], [1]) == 0.5
+
+
+# -------------------------------------------------------------------- recognition
+def test_majority_and_previous_baselines():
+    truth = ["a", "a", "b", "b", "b", "c"]
+    assert M.majority_baseline(truth) == ("b", 0.5)
+    # previous true label: frames 1, 3, 4 are right (a->a, b->b, b->b); first counts as wrong
+    assert M.previous_label_baseline(truth) == pytest.approx(3 / 6)
+    assert M.recognition_rate(["a", "b"], ["a", "a"]) == 0.5
+    label, rate = M.majority_baseline(["x", "y"], train=["y", "y", "x"])
+    assert (label, rate) == ("y", 0.5)
+
+
+# ------------------------------------------------------------------- scene change
+def test_event_precision_recall_with_tolerance():
+    truth = [10, 30, 50]
+    # 12 hits 10 (|2| <= 5); 14 would also be near 10 but 10 is taken -> false positive;
+    # 36 is 6 from 30 -> miss; 50 exact
+    p, r, hits = M.event_precision_recall([12, 14, 36, 50], truth, tol=5)
+    assert hits == 2
+    assert p == pytest.approx(2 / 4)
+    assert r == pytest.approx(2 / 3)
+    assert M.event_precision_recall([], truth, tol=5) == (0.0, 0.0, 0)
+    assert M.event_precision_recall([3], [], tol=5) == (0.0, 1.0, 0)
+    # tolerance is inclusive
+    assert M.event_precision_recall([15], [10], tol=5)[2] == 1
+    assert M.event_precision_recall([16], [10], tol=5)[2] == 0
+
+
+def test_transitions_every_n_random():
+    assert M.transitions(["a", "a", "b", "c", "c"]) == [2, 3]
+    ev = M.every_n_events(100, 3)
+    assert ev == [25, 50, 75]
+    p, r = M.random_events_pr(100, 3, [25, 50, 75], tol=0, trials=50, seed=0)
+    assert 0.0 <= p <= 0.2 and 0.0 <= r <= 0.2
+
+
+# ---------------------------------------------------------------------- baselines
+def test_phash_and_cyclic_hamming():
+    from hct.eval import baselines as B
+
+    a = np.zeros((1, 8), np.uint8)
+    a[0, 0] = 1
+    b = np.roll(a, 3, axis=1)
+    assert B.hamming_matrix(a, b)[0, 0] == 2
+    assert B.cyclic_hamming_matrix(a, b)[0, 0] == 0
+    img = (np.arange(64 * 64).reshape(64, 64) % 251).astype(np.uint8)
+    bits = B.phash_bits(img)
+    assert bits.shape == (64,) and set(np.unique(bits)) <= {0, 1}
+    assert B.ratio_matches(None, None) == 0
+
+
+# ------------------------------------------------------------------ quick end to end
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    from hct.eval import run
+    from hct.eval.datasets import default_data_dir
+
+    out = tmp_path_factory.mktemp("eval")
+    run(out_dir=out, data_dir=default_data_dir(), quick=True, progress=False)
+    return out
+
+
+def test_quick_eval_writes_report(quick_report):
+    md = (quick_report / "results.md").read_text()
+    for heading in ("## Recommended defaults", "## Recognition with the paper's protocol",
+                    "## Frame retrieval on Corridor", "## Scene-change detection",
+                    "## Same place under changed conditions", "## Storage: Table I analogue"):
+        assert heading in md, heading
+    assert "Total runtime" in md and "hct " in md and "python -m hct.eval" in md
+    assert "66.7 %" in md  # the paper's rate is shown next to ours
+    for name in re.findall(r"\(img/([^)]+\.png)\)", md):
+        assert (quick_report / "img" / name).is_file(), name
+    assert len(list((quick_report / "img").glob("*.png"))) >= 5
+
+
+def test_quick_eval_has_real_data_sections(quick_report):
+    from hct.eval.datasets import default_data_dir
+
+    md = (quick_report / "results.md").read_text()
+    if default_data_dir() is None:
+        pytest.skip("real data folder not found")
+    assert "Pepper" in md and "Corridor" in md
+    assert "chance (random ranking)" in md
+    assert "majority" in md and "previous true label" in md
