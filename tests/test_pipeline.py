@@ -254,3 +254,20 @@ def test_progress_bar_goes_to_stderr(capsys):
     captured = capsys.readouterr()
     assert captured.out == ""
     assert "frame" in captured.err
+
+
+def test_video_source_and_video_inside_a_list(tmp_path):
+    path = str(tmp_path / "run.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 5, (160, 120))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video")
+    for i in range(4):
+        writer.write(cv2.cvtColor(textured(i), cv2.COLOR_GRAY2BGR))
+    writer.release()
+    stream = encode_frames(path, ORB)
+    assert [fc.index for fc in stream] == [0, 1, 2, 3]
+    # A video among image frames is not silently reduced to its first frame.
+    with pytest.warns(FrameSkippedWarning, match="video"):
+        stream = encode_frames([path, textured(0)], ORB)
+        out = list(stream)
+    assert [fc.index for fc in out] == [1] and stream.skipped[0][0] == 0

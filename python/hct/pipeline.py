@@ -465,20 +465,24 @@ class EncodedFrames(Iterator[FrameCode]):
         if not os.path.exists(path):
             self._skip(pos, path, "no such file")
             return None
+        f, reason = None, "not a decodable image"
         with warnings.catch_warnings():
-            # Re-reported below with the position in *this* stream.
+            # The reader's own warning is replaced by one below, with the position in *this*
+            # stream (warnings raised inside this block would be swallowed too).
             warnings.simplefilter("ignore", FrameSkippedWarning)
             try:
                 seq = read_sequence(path)
-                frames = list(seq)
+                if seq.kind == "video":
+                    reason = "is a video, not an image (pass the video itself as the source)"
+                else:
+                    f = next(iter(seq), None)
+                    if f is None and seq.skipped:
+                        reason = seq.skipped[0][2]
             except (OSError, ValueError) as exc:
-                self._skip(pos, path, str(exc))
-                return None
-        if not frames:
-            reason = seq.skipped[0][2] if seq.skipped else "not a decodable image"
+                reason = str(exc)
+        if f is None:
             self._skip(pos, path, reason)
             return None
-        f = frames[0]
         return self._from_image(pos, f.image, path, f.timestamp, f.pose, f.label)
 
     def _from_image(self, index, image, path, timestamp, pose, label) -> FrameCode | None:

@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from . import _core
 
 __all__ = ["CRITERIA", "DEFAULT_MIN_GAP", "DEFAULT_MIN_SIMILARITY", "SceneChangeDetector"]
@@ -112,9 +114,9 @@ class SceneChangeDetector:
         self.eta1 = _check_unit("eta1", eta1)
         self.eta2 = _check_unit("eta2", eta2)
         self.min_similarity = _check_unit("min_similarity", min_similarity)
-        if isinstance(min_gap, bool) or not isinstance(min_gap, int) or min_gap < 1:
+        if isinstance(min_gap, bool) or not isinstance(min_gap, (int, np.integer)) or min_gap < 1:
             raise ValueError(f"min_gap must be an int >= 1, got {min_gap!r}")
-        self.min_gap = min_gap
+        self.min_gap = int(min_gap)
         self.reset()
 
     def reset(self) -> None:
