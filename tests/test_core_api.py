@@ -292,19 +292,15 @@ def test_phi_sums_over_all_layers_missing_ones_count_as_empty():
     assert hct.phi(a, b) == float(Fraction(hct.psi(a, b), den))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: hct.phi is not correctly rounded (design: 'computed exactly and rounded "
-    "once'): Psi=34264262688675 over 2^46+2^33=70377334112256, both exact doubles, is "
-    "0.4868650272262584; hct returns 0.48686502722625835 (1 ulp low: truncation to ~64 "
-    "bits, then a second rounding)",
-)
 def test_phi_is_correctly_rounded():
+    # Psi and the denominator are exact doubles here, so Phi must be their IEEE quotient;
+    # an earlier core build truncated to ~64 bits and rounded again (1 ulp low).
     a = C(["0011111001010101001011001111010011100111001001"])
     b = C(["101101000101000101101100111110111"])
     p = hct.psi(a, b)
     den = 2**46 + 2**33
-    assert hct.phi(a, b) == float(Fraction(p, den))
+    assert p == 34264262688675
+    assert hct.phi(a, b) == float(Fraction(p, den)) == p / den == 0.4868650272262584
 
 
 def test_is_scene_change_needs_both_conditions():
@@ -426,6 +422,8 @@ def test_index_basics():
     assert ids.shape == dists.shape == (2, 2)
     assert ids.tolist() == [[0, 2], [5, 0]]
     assert dists.tolist() == [[0, 0], [0, 2]]
+    ids, dists = idx.search(C(["1111"]), 0)
+    assert len(ids) == 0 and len(dists) == 0
     empty = hct.Index([])
     assert len(empty) == 0
     ids, dists = empty.search(C(["1"]), 3)

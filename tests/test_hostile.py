@@ -408,43 +408,46 @@ def test_mixed_magnitudes_within_2_500_agree_with_reference():
 
 
 MIXED = [
-    [[0, 0], [0, 1], [0, 2.0**-126], [2.0**-1022, 0]],
-    [[0, 0], [2.0**-600, 0], [0, 2.0**-600], [1, 1], [1, 0]],
-    [[0, 0], [1e-300, 0], [0, 1e-300], [1e300, 1e300], [1e300, 0]],
+    # (points, exact layer order) -- earlier core builds broke the partition on these
+    # (a site listed twice in one layer) or panicked on subnormals.
+    ([[0, 0], [0, 1], [0, 2.0**-126], [2.0**-1022, 0]], ((0, 3, 1, 2),)),
+    ([[0, 0], [2.0**-600, 0], [0, 2.0**-600], [1, 1], [1, 0]], ((0, 1, 4, 3, 2),)),
+    ([[0, 0], [1e-300, 0], [0, 1e-300], [1e300, 1e300], [1e300, 0]], ((0, 1, 4, 3, 2),)),
+    ([[0, 0], [5e-324, 0], [0, 5e-324]], ((0, 1, 2),)),
+    ([[0, 0], [1e-310, 0], [0, 1e-310], [1e-310, 1e-310]], ((0, 1, 3, 2),)),
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: beyond the documented 2^500 dynamic range the predicates may be inexact, "
-    "but the peel then breaks the partition (Eq. 1): [[0,0],[2^-600,0],[0,2^-600],[1,1],[1,0]] "
-    "with strengths 0..4 gives one layer [0,2,1,4,3,2] (keypoint 2 twice, 6 bits from 5 "
-    "points); [[0,0],[1e-300,0],[0,1e-300],[1e300,1e300],[1e300,0]] gives [0,2,1,4,3,1,2]. "
-    "Exact answer for both: [0,1,4,3,2] = '01100'. Smallest: [[0,0],[0,1],[0,2^-126],"
-    "[2^-1022,0]] gives [0,2,3,1,2]; exact [0,3,1,2] (found by hypothesis)",
-)
-@pytest.mark.parametrize("pts", MIXED, ids=["2^-1022", "2^-600", "1e-300..1e300"])
-def test_mixed_extreme_magnitudes_still_give_a_partition(pts):
+@pytest.mark.parametrize("pts,want", MIXED, ids=["2^-1022", "2^-600", "1e-300..1e300", "5e-324", "1e-310"])
+def test_extreme_dynamic_range_and_subnormals_are_exact(pts, want):
+    # design.md: any finite doubles, subnormals included (big-integer predicates when
+    # the coordinates span more than 2^400).
     pos = np.array(pts, float)
-    got = _encode_or_fail(pos, np.arange(float(len(pos))))
+    s = np.arange(float(len(pos)))
+    got = _encode_or_fail(pos, s)
     flat = [i for ix in idx(got) for i in ix]
-    assert len(flat) == len(set(flat)) <= len(pos)
-    assert all(L >= 3 for L in got.lengths)
+    assert len(flat) == len(set(flat)) <= len(pos)  # a partition (Eq. 1)
+    assert tuple(map(tuple, idx(got))) == want == R.encode(pos, s, None)[1]
+    assert got.bits == R.encode(pos, s, None)[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: subnormal positions make the core panic (PanicException 'called "
-    "Option::unwrap() on a None value' at rust/core/src/peel.rs:135): e.g. "
-    "[[0,0],[5e-324,0],[0,5e-324]]; expected the triangle code '011' (design: finite "
-    "positions of any magnitude are accepted; all-subnormal inputs are within the exact "
-    "2^500 range after the power-of-two scaling)",
-)
 def test_subnormal_positions():
-    tri = np.array([[0, 0], [5e-324, 0], [0, 5e-324]])
-    assert _encode_or_fail(tri, [1.0, 2.0, 3.0]).bits == ("011",)
-    pos = BASE * 1e-310
+    pos = BASE * 1e-310  # all subnormal: scaled exactly by a power of two
     assert _encode_or_fail(pos, BASE_S).bits == R.encode(pos, BASE_S, None)[0]
+    assert _encode_or_fail(BASE * 2.0**-1070, BASE_S).bits == R.encode(BASE * 2.0**-1070, BASE_S, None)[0]
+
+
+def test_random_wide_range_coordinates_agree_with_reference():
+    rng = np.random.default_rng(1074)
+    for _ in range(40):
+        n = int(rng.integers(3, 20))
+        e = rng.integers(-1074, 1023, (n, 2)).astype(float)
+        pos = rng.choice([-1.0, 1.0], (n, 2)) * rng.uniform(1, 2, (n, 2)) * 2.0**e
+        pos[rng.uniform(size=(n, 2)) < 0.2] = 0.0
+        s = rng.integers(0, 4, n).astype(float)
+        got = _encode_or_fail(pos, s)
+        want_bits, want_idx = R.encode(pos, s, None)
+        assert got.bits == want_bits and tuple(map(tuple, idx(got))) == want_idx
 
 
 # --------------------------------------------------------------------------- detectors

@@ -53,20 +53,25 @@ def _dyadic(min_size):
     )
 
 
-# Arbitrary finite doubles of moderate size (hypothesis likes 0, tiny and boundary values).
-# design.md promises exact predicates for coordinates within a factor 2^500 of the
-# largest; values below 1e-100 are flushed to 0 so that every set stays inside that
-# range (1e6 / 1e-100 ~ 2^352). Wider ranges (and subnormals) are in test_hostile.py.
+# Arbitrary finite doubles of moderate size (hypothesis likes 0, subnormals and
+# boundary values), and doubles of any magnitude (design.md: exact for any finite
+# doubles, big-integer predicates beyond a 2^400 range).
 def _floats(min_size):
-    f = st.floats(-1e6, 1e6, allow_nan=False).map(lambda v: 0.0 if abs(v) < 1e-100 else v)
+    f = st.floats(-1e6, 1e6, allow_nan=False)
     return st.lists(st.tuples(f, f), min_size=min_size, max_size=30)
+
+
+def _wide(min_size):
+    f = st.floats(allow_nan=False, allow_infinity=False)
+    return st.lists(st.tuples(f, f), min_size=min_size, max_size=20)
 
 
 # Mostly sets big enough to have layers, sometimes tiny ones (0, 1, 2 points...).
 grid_points = st.one_of(_grid(0), _grid(8), _grid(8))
 dyadic_points = st.one_of(_dyadic(0), _dyadic(8), _dyadic(8))
 float_points = st.one_of(_floats(0), _floats(8), _floats(8))
-any_points = st.one_of(grid_points, dyadic_points, float_points)
+wide_points = st.one_of(_wide(0), _wide(8))
+any_points = st.one_of(grid_points, dyadic_points, float_points, wide_points)
 layer_choice = st.sampled_from([1, 2, 3, "all"])
 
 
@@ -84,7 +89,7 @@ def points_and_strengths(draw, points=any_points):
 
 bits = st.text(alphabet="01", max_size=40)
 codes = st.lists(bits, max_size=3)
-long_codes = st.lists(st.text(alphabet="01", min_size=50, max_size=100), max_size=2)
+long_codes = st.lists(st.text(alphabet="01", min_size=50, max_size=100), max_size=3)
 
 
 def rotate_code(c, shifts):
@@ -164,7 +169,7 @@ def test_exact_quarter_rotations_about_the_image_centre(ps, k, layers):
 
 
 @SETTINGS
-@given(points_and_strengths(float_points), st.integers(1, 3), layer_choice)
+@given(points_and_strengths(st.one_of(float_points, wide_points)), st.integers(1, 3), layer_choice)
 def test_exact_quarter_rotations_of_arbitrary_doubles_about_the_origin(ps, k, layers):
     # (x, y) -> (-y, x) is exact for every double: image centre at the origin.
     pos, s = ps
@@ -286,6 +291,8 @@ def test_distance_of_long_layers_agrees_with_reference(a, b):
     A, B = Code.from_bits(a), Code.from_bits(b)
     assert [x[0] for x in hct.align(A, B)] == R.layer_distances(a, b)
     assert hct.psi(A, B) == R.psi(a, b)
+    # Psi of long layers has > 53 bits: Phi must still be the correctly rounded quotient.
+    assert hct.phi(A, B) == R.phi(a, b)
 
 
 @SETTINGS
@@ -362,9 +369,8 @@ def test_statistics_agree_with_reference(a, b):
     assert isinstance(p, int)
     assert p == R.psi(a, b)
     assert p == hct.psi(B, A)
-    # Phi: same numerator and denominator; correct rounding is checked (xfail) in
-    # test_core_api.test_phi_is_correctly_rounded, here within a couple of ulp.
-    assert math.isclose(hct.phi(A, B), R.phi(a, b), rel_tol=1e-15)
+    # Phi: exact fraction, correctly rounded once (design.md) -- so equal, not close.
+    assert hct.phi(A, B) == R.phi(a, b)
     assert hct.is_scene_change(A, B, 0.75, 0.25) == (hct.omega(A, B) >= 0.75 and hct.phi(A, B) >= 0.25)
 
 
