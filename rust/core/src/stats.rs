@@ -24,19 +24,19 @@ pub fn omega(prev: &Code, cur: &Code) -> f64 {
     (c * c - p * p).abs().sqrt()
 }
 
-/// Eq. 8: product over the layers both codes have of |value_a - value_b|, the layers
-/// read as binary numbers (first bit most significant) after rotation alignment.
-/// Every joint rotation (s, r) that reaches the minimum distance is an alignment (for
-/// equal lengths too: rotating both codes moves the bits between high and low
-/// weights); the smallest difference among them is taken, so Psi is symmetric and
-/// invariant to rotating either code. 0 when the codes
-/// share no layer.
+/// Eq. 8: product over the layers of |value_a - value_b|, the layers read as binary
+/// numbers (first bit most significant) after rotation alignment. A layer missing
+/// from one code counts as an empty layer (value 0 against the other layer's smallest
+/// rotation), as in the distance. Every joint rotation (s, r) that reaches the minimum
+/// distance is an alignment (for equal lengths too: rotating both codes moves the bits
+/// between high and low weights); the smallest difference among them is taken, so Psi
+/// is symmetric and invariant to rotating either code. 0 for two codes without layers.
 pub fn psi(a: &Code, b: &Code) -> BigUint {
-    let common = a.num_layers().min(b.num_layers());
-    if common == 0 {
+    let n = a.num_layers().max(b.num_layers());
+    if n == 0 {
         return BigUint::zero();
     }
-    (0..common).map(|l| psi_layer(&a.layers()[l], &b.layers()[l])).product()
+    (0..n).map(|l| psi_layer(a.layer_or_empty(l), b.layer_or_empty(l))).product()
 }
 
 /// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, from exact integers.

@@ -226,7 +226,9 @@ fn psi_phi_omega_small_examples() {
     assert_eq!(psi(&a, &a).to_string(), "0");
     assert!(!is_scene_change(&a, &a, 0.75, 0.25));
     assert!(is_scene_change(&code(&["0000"]), &code(&["1111"]), 0.75, 0.25));
-    assert_eq!(psi(&Code::default(), &a).to_string(), "0");
+    // A missing layer is an empty one: 0 against the smallest rotation 0011 = 3.
+    assert_eq!(psi(&Code::default(), &a).to_string(), "3");
+    assert_eq!(psi(&Code::default(), &Code::default()).to_string(), "0");
     assert_eq!(phi(&Code::default(), &Code::default()), 0.0);
     // Long layers: Psi is exact beyond 64 bits.
     let ones = "1".repeat(100);
