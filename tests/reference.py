@@ -26,13 +26,13 @@ Conventions taken from docs/design.md (section in brackets):
 * ``B_p = 0 if s_p < s_{p-1} else 1`` cyclically  [Bits];
 * distance, similarity, rank product, Omega, Psi, Phi  [Comparing codes].
 
-Two points are not spelled out in docs/design.md and are taken from the documented
-behaviour of the library (its docstrings) -- both are flagged in the test report:
+Psi (design.md): over every joint rotation ``(s, r)`` reaching the minimum distance,
+the smallest ``|value_a - value_b|``; the product runs over all layers, a layer missing
+from one code being an empty layer (value 0 against the other layer's smallest
+rotation); 0 for two codes without layers.
 
-* Psi: when several alignments reach the minimum distance, the smallest
-  ``|value_a - value_b|`` is taken (this is what makes Psi symmetric and rotation
-  invariant); Psi is 0 when the two codes share no layer (not the empty product 1).
-* rank / length of an empty (0-bit) layer counts as 0 in the rank product.
+Not spelled out in docs/design.md: rank / length of an empty (0-bit) layer, which only
+``Code.from_bits`` can make, counts as 0 in the rank product (what the library does).
 """
 
 from __future__ import annotations
@@ -271,12 +271,11 @@ def value(bits: str) -> int:
 
 
 def psi(a: Sequence[str], b: Sequence[str]) -> int:
-    common = min(len(a), len(b))
-    if common == 0:
+    pairs = _pairs(a, b)  # a missing layer is an empty layer, as in the distance
+    if not pairs:
         return 0
     out = 1
-    for l in range(common):
-        x, y = a[l], b[l]
+    for x, y in pairs:
         _, opt = layer_alignments(x, y)
         short, long_ = (x, y) if len(x) <= len(y) else (y, x)
         out *= min(abs(value(rotate(short, s)) - value(rotate(long_, r))) for s, r in opt)

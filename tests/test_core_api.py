@@ -243,8 +243,13 @@ def test_psi_phi_hand_values_without_ties():
     # identical codes
     t = C([TABLE_II[0][1], "0111"])
     assert hct.psi(t, t) == 0 and hct.phi(t, t) == 0.0
-    # no common layer
-    assert hct.psi(C([]), t) == 0 and hct.phi(C([]), t) == 0.0
+    # a missing layer is an empty layer: value 0 against the smallest rotation
+    # '0000011010110100010011' (from the run of five zeros) = 109843, and '0111' = 7
+    assert int("0000011010110100010011", 2) == 109843
+    assert hct.psi(C([]), t) == hct.psi(t, C([])) == 109843 * 7 == R.psi((), t.bits)
+    assert hct.phi(C([]), t) == 109843 * 7 / ((1 + 2**22) + (1 + 2**4))
+    assert hct.psi(C([]), C([])) == 0 and hct.phi(C([]), C([])) == 0.0
+    assert hct.psi(C(["0110"]), C(["1001", "011"])) == 0 * 3
     assert isinstance(hct.psi(a, b), int)
 
 
