@@ -23,17 +23,25 @@ class FlatStrengthWarning(UserWarning):
     """The strengths on a hull layer are (nearly) all equal, so its bits are noise."""
 
 
-def _positions_and_attrs(keypoints) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Positions (N, 2) float64, and responses and sizes when keypoints are cv2.KeyPoint."""
+def _keypoint_attr(kps, name: str) -> np.ndarray:
+    return np.fromiter((getattr(k, name) for k in kps), np.float64, len(kps))
+
+
+def _positions_and_keypoints(keypoints) -> tuple[np.ndarray, list | None]:
+    """Positions (N, 2) float64, and the keypoint list when they are cv2.KeyPoint."""
     if isinstance(keypoints, np.ndarray):
         pos = keypoints
     else:
         kps = list(keypoints)
         if kps and all(hasattr(k, "pt") for k in kps):
-            pos = np.array([k.pt for k in kps], dtype=np.float64).reshape(-1, 2)
-            resp = np.array([k.response for k in kps], dtype=np.float64)
-            size = np.array([k.size for k in kps], dtype=np.float64)
-            return pos, resp, size
+            import cv2
+
+            # KeyPoint_convert reads the float32 positions in C++; exact in float64.
+            try:
+                pos = cv2.KeyPoint_convert(kps).astype(np.float64).reshape(-1, 2)
+            except cv2.error:
+                pos = np.array([k.pt for k in kps], dtype=np.float64).reshape(-1, 2)
+            return pos, kps
         if kps and any(hasattr(k, "pt") for k in kps):
             raise TypeError("keypoints mixes cv2.KeyPoint objects with other values")
         pos = np.asarray(kps, dtype=np.float64) if kps else np.empty((0, 2))
@@ -42,7 +50,7 @@ def _positions_and_attrs(keypoints) -> tuple[np.ndarray, np.ndarray | None, np.n
     pos = np.asarray(pos, dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 2:
         raise ValueError(f"keypoint positions must have shape (N, 2), got {pos.shape}")
-    return pos, None, None
+    return pos, None
 
 
 def _descriptor_norms(descriptors, n: int) -> np.ndarray:
@@ -67,7 +75,7 @@ def strengths_of(keypoints, descriptors=None, *, strength: Strength = DEFAULT_ST
     >>> s.tolist()
     [1.0, 2.0, 3.0]
     """
-    pos, resp, size = _positions_and_attrs(keypoints)
+    pos, kps = _positions_and_keypoints(keypoints)
     n = len(pos)
     if descriptors is not None and len(descriptors) != n:
         raise ValueError(f"descriptors has {len(descriptors)} rows but there are {n} keypoints")
@@ -75,15 +83,15 @@ def strengths_of(keypoints, descriptors=None, *, strength: Strength = DEFAULT_ST
         if strength == "norm":
             s = _descriptor_norms(descriptors, n)
         elif strength in ("response", "size"):
-            vals = resp if strength == "response" else size
-            if vals is None:
-                if n == 0:
-                    vals = np.empty(0)
-                else:
-                    raise TypeError(
-                        f"strength={strength!r} needs cv2.KeyPoint objects; with an array of "
-                        "positions pass strength=<array of N values> (or 'norm' with descriptors)"
-                    )
+            if kps is not None:
+                vals = _keypoint_attr(kps, strength)
+            elif n == 0:
+                vals = np.empty(0)
+            else:
+                raise TypeError(
+                    f"strength={strength!r} needs cv2.KeyPoint objects; with an array of "
+                    "positions pass strength=<array of N values> (or 'norm' with descriptors)"
+                )
             s = vals
         else:
             raise ValueError(f"strength must be 'response', 'norm', 'size' or an array, got {strength!r}")

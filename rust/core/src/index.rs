@@ -103,8 +103,17 @@ impl Index {
         if bounds >= cutoff {
             return None;
         }
+        // Cheap layers first (equal lengths cost n popcounts, unequal m*n), so that the
+        // cutoff can stop the pair before the expensive layers.
+        let cost = |l: usize| {
+            let (m, k) = (q.layer(l).len, layer(l).len as usize);
+            if m == k { k } else { m * k }
+        };
+        let mut order = [0usize, 1, 2, 3];
+        let n_fast = n.min(4);
+        order[..n_fast].sort_unstable_by_key(|&l| cost(l));
         let mut total = 0;
-        for l in 0..n {
+        for l in order[..n_fast].iter().copied().chain(4..n) {
             let (ql, sl) = (q.layer(l), layer(l));
             bounds -= lower_bound(ql.len, ql.rank, sl.len as usize, sl.rank as usize);
             total += if ql.short && sl.len <= 64 {
