@@ -4,7 +4,6 @@ subprocess), on real and synthetic images."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import types

@@ -16,7 +16,6 @@ that is measured by the evaluation, not asserted here.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import pytest

@@ -20,11 +20,11 @@ Examples
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
+
+from ._atomic import write_atomic
 
 __all__ = [
     "LAYER_COLORS",
@@ -359,41 +359,6 @@ def draw_hull(
         band = _legend(code, len(pts), img.shape[1], font_scale, font_thick, cv2)
         img = np.vstack([img, band])
     return np.ascontiguousarray(img)
-
-
-def write_atomic(path, data: bytes) -> int:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and
-    ``os.replace``, so readers never see a half-written file. Returns the byte count.
-
-    Examples
-    --------
-    >>> import tempfile, os
-    >>> p = os.path.join(tempfile.mkdtemp(), "x.bin")
-    >>> write_atomic(p, b"abc")
-    3
-    """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: the folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        # mkstemp creates 0600; give the file the permissions a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return len(data)
 
 
 def save_png(image, path) -> int:

@@ -67,14 +67,13 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import struct
 import zlib
-from collections.abc import Iterable, Iterator
-from contextlib import suppress
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from . import _core
+from ._atomic import write_atomic as _atomic_write
 from .pipeline import Settings
 from .topomap import FrameInfo, Map, Node
 
@@ -292,38 +291,6 @@ def sizes(m: Map, *, frames: bool = True) -> FileSize:
         if kind == "F":
             frames_part = len(chunk)
     return FileSize(total, frames_part)
-
-
-# --------------------------------------------------------------------------- atomic write
-def _atomic_write(path, chunks: Iterable[bytes]) -> int:
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: folder {folder} does not exist")
-    tmp = os.path.join(folder, f".{os.path.basename(path)}.{secrets.token_hex(4)}.tmp")
-    # os.open with 0o666 lets the umask decide the mode, as for a plain open().
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-    written = 0
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            for chunk in chunks:
-                fh.write(chunk)
-                written += len(chunk)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
-    # Make the rename itself durable; not possible on every platform / filesystem.
-    with suppress(OSError, AttributeError):
-        dfd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    return written
 
 
 def save(m: Map, path, *, frames: bool = True) -> FileSize:

@@ -11,7 +11,6 @@ Only numpy, OpenCV and the standard library are used.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import cv2

@@ -27,7 +27,7 @@ from functools import cached_property
 from typing import Any
 
 from . import _core
-from .pipeline import FrameCode, Settings, encode_frames
+from .pipeline import Settings, encode_frames
 from .scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
 
 __all__ = ["FrameInfo", "Map", "Node", "build_map"]

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Iterable, Mapping
 
 import cv2
+
+from .._atomic import write_atomic
 
 __all__ = ["write_sequence", "cold_filename"]
 
@@ -21,21 +22,6 @@ def cold_filename(timestamp: float, pose, ext: str = "jpeg") -> str:
     """
     x, y, a = pose
     return f"t{timestamp:.6f}_x{x:.6f}_y{y:.6f}_a{a:.6f}.{ext}"
-
-
-def _atomic_write(path: str, data: bytes) -> None:
-    # Readers never see a half-written file: write next to it, then rename.
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def write_sequence(frames: Iterable, folder, *, ext: str = "jpeg", quality: int = 95,
@@ -95,11 +81,11 @@ def write_sequence(frames: Iterable, folder, *, ext: str = "jpeg", quality: int 
         if not ok:
             raise OSError(f"could not encode frame {fr.index}")
         path = os.path.join(img_dir, name)
-        _atomic_write(path, buf.tobytes())
+        write_atomic(path, buf.tobytes())
         label = labels.get(fr.label, fr.label) if labels else fr.label
         if any(c.isspace() for c in label) or not label:
             raise ValueError(f"label {label!r} must be a non-empty word")
         lines.append(f"{name} {label}\n")
         paths.append(path)
-    _atomic_write(os.path.join(loc_dir, "places.lst"), "".join(lines).encode())
+    write_atomic(os.path.join(loc_dir, "places.lst"), "".join(lines).encode())
     return paths
