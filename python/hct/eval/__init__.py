@@ -90,6 +90,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     sections.insert(0, rec)
     elapsed = time.perf_counter() - t0
 
+    if command is None and Path(sys.argv[0]).name == "hct":
+        command = " ".join(["hct"] + sys.argv[1:])
     cmd = command or ("python -m hct.eval" + (" --quick" if quick else ""))
     import cv2
     import numpy as np

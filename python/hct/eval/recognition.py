@@ -171,9 +171,12 @@ def run(ctx: Context) -> Section:
                 for filt in (None, "hmm"):
                     recs, t_enc, t_loc = localize(proto, m, s0, rule, filt)
                     node_labels = {n.label for n in m.nodes}
+                    labs = [n.label for n in m.nodes]
+                    rand_node = float(np.mean([labs.count(t) / len(labs) for t in truth]))
                     main_rows.append(dict(info, criterion=crit, rule=rule, filter=filt or "none", nodes=len(m),
                                           node_areas=len(node_labels),
-                                          reachable=float(np.mean([t in node_labels for t in truth])), rate=rate(recs),
+                                          reachable=float(np.mean([t in node_labels for t in truth])),
+                                          random_node=rand_node, rate=rate(recs),
                                           ms_loc=1000 * t_loc, recs=recs))
         # 2) sweep over detectors / layers / strengths (distance criterion)
         for det in detectors:
@@ -234,14 +237,16 @@ Edge_ path, and the offline sequence has no labels.
 """)
     # headline table: defaults, distance and paper criteria
     head = ["test", "map criterion", "nodes", "areas with a node", "rule", "filter", "HCT rate", "reachable",
-            "majority", "previous true label", "paper (COLD)"]
+            "random node", "majority", "previous true label", "paper (COLD)"]
     rows = []
     for r in main_rows:
         rows.append([r["protocol"], r["criterion"], r["nodes"], f"{r['node_areas']}/{r['areas']}", r["rule"],
-                     r["filter"], pct(r["rate"]), pct(r["reachable"]), pct(r["majority"]), pct(r["previous"]),
+                     r["filter"], pct(r["rate"]), pct(r["reachable"]), pct(r["random_node"]), pct(r["majority"]),
+                     pct(r["previous"]),
                      pct(PAPER_RATE)])
     sec.text("`reachable` is the share of test frames whose area has at least one node, the most any "
-             "rule could get on that map.")
+             "rule could get on that map; `random node` is the expected rate of answering a uniformly random "
+             "node of that map (chance for this map).")
     sec.table(head, rows, title=f"Area-level recognition rate, library defaults (detector {det0}, "
                                f"layers {L0}, strength {st0})")
 
@@ -256,10 +261,11 @@ Edge_ path, and the offline sequence has no labels.
         bl = [b for b in base_rows if b["protocol"] == p.name]
         bb = max(bl, key=lambda b: b["rate"]) if bl else None
         cmp_maj = "above" if dist["rate"] > dist["majority"] else "not above"
+        cmp_rnd = "above" if dist["rate"] > dist["random_node"] else "not above"
         lines.append(
             f"- **{p.name}**: with the defaults (distance criterion, {dist['nodes']} nodes, per-frame hamming rule) "
             f"HCT labels {pct(dist['rate'])} of the frames correctly, {cmp_maj} the majority baseline "
-            f"({pct(dist['majority'])}); the HMM filter gives {pct(hmm['rate'])}; the paper's own pipeline "
+            f"({pct(dist['majority'])}) and {cmp_rnd} a random node ({pct(dist['random_node'])}); the HMM filter gives {pct(hmm['rate'])}; the paper's own pipeline "
             f"(Eq. 10 map: {pap['nodes']} node(s), min-Psi rule) gives {pct(pap['rate'])}. Best HCT variant of "
             f"this table: {best['criterion']} / {best['rule']} / {best['filter']} at {pct(best['rate'])}. "
             + (f"Best other descriptor on the same nodes: {bb['method']} at {pct(bb['rate'])}"

@@ -1,15 +1,16 @@
 """Experiment 7: choose the defaults from this run's measurements, as generated text.
 
-Rule (the same for every choice): the option with the highest **mean area-level
-recognition rate** over the recognition tests of this run (the paper's task; settings
-sweep: map criterion ``distance``, rule ``hamming``, no filter), with the Corridor
-recall@5 (mean over the matching variants) shown beside it as a second opinion. When
-the best option is within the noise of the current default (one standard error of a
-rate over the test frames), the current default is kept."""
+Rule for the encoding and recognition settings: compare each option with the current
+default on **paired** results -- the same recognition test, with every other setting
+equal -- and take the mean difference of the area-level recognition rate (the paper's
+task) and its standard error over the pairs. A default changes only when the best
+option beats it by more than two standard errors. The Corridor recall@5 (frame
+retrieval) is shown beside it as a second opinion, paired the same way. The map
+criterion and the scene-change threshold are chosen by scene-change F1 against the known
+transitions instead, because a one-node map scores the constant answer in recognition."""
 
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 
 import numpy as np
@@ -20,113 +21,152 @@ from hct.scene import DEFAULT_MIN_SIMILARITY
 from .report import Section, pct
 
 
-def _mean_by(rows, key, value, where=lambda r: True):
-    acc = defaultdict(list)
+def paired(rows, key, value, current, match, where=lambda r: True):
+    """Per option: (mean difference to ``current``, standard error, pairs, mean value).
+
+    Rows are paired on the fields in ``match``."""
+    table = defaultdict(dict)
     for r in rows:
         if where(r):
-            acc[r[key]].append(r[value])
-    return {k: float(np.mean(v)) for k, v in acc.items()}
+            table[tuple(r[m] for m in match)][r[key]] = r[value]
+    options = sorted({o for d in table.values() for o in d}, key=str)
+    out = {}
+    for o in options:
+        diffs = [d[o] - d[current] for d in table.values() if o in d and current in d]
+        vals = [d[o] for d in table.values() if o in d]
+        if not diffs:
+            continue
+        se = float(np.std(diffs, ddof=1) / np.sqrt(len(diffs))) if len(diffs) > 1 else float("inf")
+        out[o] = (float(np.mean(diffs)), se, len(diffs), float(np.mean(vals)))
+    return out
 
 
-def _pick(options: dict, current, noise: float):
-    if not options:
+def decide(stats, current):
+    """The option to use and why (change only when better by more than 2 standard errors)."""
+    if not stats:
         return current, "no evidence"
-    best = max(options, key=lambda k: (options[k], str(k) == str(current)))
-    cur = options.get(current)
-    if cur is not None and options[best] - cur <= noise:
-        return current, (f"keep: the best option ({best}, {pct(options[best])}) is within the noise "
-                         f"({pct(noise)}) of the current default ({pct(cur)})") if best != current else "keep: best"
-    return best, "change" if best != current else "keep: best"
+    best = max(stats, key=lambda o: (stats[o][0], o == current))
+    d, se, n, _ = stats[best]
+    if best == current or d <= 0:
+        return current, "keep: no option is better on average"
+    if d > 2 * se:
+        return best, f"change: +{100 * d:.1f} points over {n} paired results (2 SE = {200 * se:.1f})"
+    return current, f"keep: {best} is +{100 * d:.1f} points, within 2 SE ({200 * se:.1f}) over {n} pairs"
+
+
+def _fmt_stats(stats, current, as_pct=True):
+    parts = []
+    for o, (d, se, n, v) in sorted(stats.items(), key=lambda kv: -kv[1][3]):
+        val = pct(v) if as_pct else f"{v:.3f}"
+        if o == current:
+            parts.append(f"{o}: {val} (current)")
+        else:
+            dd = f"{100 * d:+.1f} pts +/- {100 * se:.1f}" if as_pct else f"{d:+.3f} +/- {se:.3f}"
+            parts.append(f"{o}: {val} ({dd})")
+    return "; ".join(parts)
+
+
+def f1(p, r):
+    return 0.0 if p + r == 0 else 2 * p * r / (p + r)
 
 
 def run(ctx, sections) -> Section:
     sec = Section("Recommended defaults (generated from this run)")
-    by = {s.title: s for s in sections}
     rec = next((s for s in sections if s.title.startswith("Recognition")), None)
     ret = next((s for s in sections if s.title.startswith("Frame retrieval")), None)
     scn = next((s for s in sections if s.title.startswith("Scene-change")), None)
     sweep = rec.data.get("sweep", []) if rec else []
     main = rec.data.get("main", []) if rec else []
     cor = [r for r in (ret.data.get("rows", []) if ret else []) if r.get("kind") == "hct"]
-    n_test = np.mean([r["query_frames"] for r in sweep]) if sweep else 1
-    n_prot = len({r["protocol"] for r in sweep}) or 1
-    mean_rate = float(np.mean([r["rate"] for r in sweep])) if sweep else 0.5
-    # standard error of a mean over n_prot protocols of rates over n_test frames
-    noise = math.sqrt(max(mean_rate * (1 - mean_rate), 1e-9) / (n_test * n_prot))
+    cor_h = [r for r in cor if r["mask"] == "none" and r["rule"] == "hamming"]
     det0, L0, st0 = hct.DEFAULT_DETECTOR, hct.DEFAULT_LAYERS, hct.DEFAULT_STRENGTH
     decisions = []
 
-    def cor_mean(key, where):
-        return _mean_by(cor, key, "R@5", lambda r: r["mask"] == "none" and r["rule"] == "hamming" and where(r))
+    st = paired(sweep, "strength", "rate", st0, ("protocol", "detector", "layers"))
+    st_c = paired(cor_h, "strength", "R@5", st0, ("detector", "layers"))
+    decisions.append(("strength (`hct._encode.DEFAULT_STRENGTH`)", st0, *decide(st, st0), st, st_c))
 
-    # strength (default detector only: 'norm' exists for it)
-    opts = _mean_by(sweep, "strength", "rate", lambda r: r["detector"] == det0)
-    c5 = cor_mean("strength", lambda r: r["detector"] == det0 and r["layers"] in (1, 2, 3))
-    choice, why = _pick(opts, st0, noise)
-    decisions.append(("strength (hct._encode.DEFAULT_STRENGTH)", st0, choice, opts, c5, why))
-    # layers
-    opts = _mean_by(sweep, "layers", "rate")
-    c5 = cor_mean("layers", lambda r: True)
-    choice, why = _pick(opts, L0, noise)
-    decisions.append(("layers (hct._encode.DEFAULT_LAYERS)", L0, choice, opts, c5, why))
-    # detector
-    opts = _mean_by(sweep, "detector", "rate")
-    c5 = cor_mean("detector", lambda r: r["layers"] in (1, 2, 3))
-    choice, why = _pick(opts, det0, noise)
-    decisions.append(("detector (hct.features.DEFAULT_DETECTOR)", det0, choice, opts, c5, why))
-    # rule
-    sel = lambda r: r["criterion"] == "distance" and r["filter"] == "none"  # noqa: E731
-    opts = _mean_by(main, "rule", "rate", sel)
-    c5 = _mean_by(cor, "rule", "R@5", lambda r: r["detector"] == "sift" and r["strength"] == "response"
-                  and r["mask"] == "none" and r["layers"] in (1, 2, 3))
-    choice, why = _pick(opts, "hamming", noise)
-    decisions.append(("similarity rule (Localizer rule=)", "hamming", choice, opts, c5, why))
-    # filter
-    sel = lambda r: r["criterion"] == "distance" and r["rule"] == "hamming"  # noqa: E731
-    opts = _mean_by(main, "filter", "rate", sel)
-    choice, why = _pick(opts, "none", noise)
-    decisions.append(("sequence filter (Localizer filter=)", "none", choice, opts, {}, why))
-    # map criterion
-    sel = lambda r: r["rule"] == "hamming" and r["filter"] == "none" and r["criterion"] != "every frame"  # noqa: E731
-    opts = _mean_by(main, "criterion", "rate", sel)
-    choice, why = _pick(opts, "paper", noise)
-    decisions.append(("map criterion (build_map criterion=)", "paper", choice, opts, {}, why))
+    ly = paired(sweep, "layers", "rate", L0, ("protocol", "detector", "strength"))
+    ly_c = paired(cor_h, "layers", "R@5", L0, ("detector", "strength"))
+    decisions.append(("layers (`hct._encode.DEFAULT_LAYERS`)", L0, *decide(ly, L0), ly, ly_c))
+
+    dt = paired(sweep, "detector", "rate", det0, ("protocol", "layers", "strength"))
+    dt_c = paired(cor_h, "detector", "R@5", det0, ("layers", "strength"))
+    decisions.append(("detector (`hct.features.DEFAULT_DETECTOR`)", det0, *decide(dt, det0), dt, dt_c))
+
+    multi = lambda r: r["criterion"] != "paper"  # noqa: E731  (the one-node maps say nothing about rules)
+    ru = paired(main, "rule", "rate", "hamming", ("protocol", "criterion", "filter"), multi)
+    ru_c = paired([r for r in cor if r["mask"] == "none" and r["detector"] == "sift" and r["strength"] == "response"
+                   and r["layers"] in (1, 2, 3)], "rule", "R@5", "hamming", ("layers",))
+    decisions.append(("similarity rule (`Localizer(rule=)`)", "hamming", *decide(ru, "hamming"), ru, ru_c))
+
+    fi = paired(main, "filter", "rate", "none", ("protocol", "criterion", "rule"), multi)
+    decisions.append(("sequence filter (`Localizer(filter=)`)", "none", *decide(fi, "none"), fi, {}))
     sec.data["decisions"] = decisions
 
+    # scene change: criterion and threshold by F1
+    crit_rows, thr_choice, thr_f1 = [], None, {}
+    if scn and scn.data.get("rows"):
+        f1s = defaultdict(list)
+        for r in scn.data["rows"]:
+            f1s["paper" if r["method"].startswith("paper") else "distance"].append(f1(r["P"], r["R"]))
+        crit_rows = {k: float(np.mean(v)) for k, v in f1s.items()}
+        for (set_name, L), cur in scn.data["curves"].items():
+            if L != L0:
+                continue
+            for th, n, p, r in cur:
+                thr_f1.setdefault(th, []).append(f1(p, r))
+        thr_f1 = {k: float(np.mean(v)) for k, v in thr_f1.items()}
+        thr_choice = max(thr_f1, key=lambda k: (thr_f1[k], -abs(k - DEFAULT_MIN_SIMILARITY)))
+
     sec.text(f"""
-How: for each setting, the mean area-level recognition rate over the {n_prot} recognition
-tests of this run (see the recognition section; sweep with map criterion `distance`, rule
-`hamming`, no filter, unless the row is about those), next to the mean Corridor recall@5 of
-the HCT variants with that setting (frame retrieval; chance R@5 = {pct(ret.data['chance']['R@5']) if ret and 'chance' in ret.data else 'n/a'}).
-Noise level: one standard error of such a mean rate, about **{pct(noise)}**; a better option
-within that margin of the current default does not change the default.
-""")
+How: each option is compared with the current default on **paired** results (the same
+recognition test with every other setting equal; {len({r['protocol'] for r in sweep})} recognition tests,
+settings sweep with map criterion `distance`, rule `hamming`, no filter). The table gives
+each option's mean area-level recognition rate, and its mean difference to the current
+default +/- the standard error of that difference. A default changes only when the best
+option is ahead by more than two standard errors. The Corridor recall@5 (frame retrieval;
+chance {ret.data['chance']['R@5']:.3f}) is paired the same way and shown as a second opinion. The
+map criterion and the scene-change threshold are chosen by the mean F1 of node positions
+against the known transitions (scene-change section), because a one-node map scores
+exactly the constant answer in the recognition test.
+""" if ret and "chance" in ret.data else "Some experiments were skipped; recommendations use what ran.")
     rows = []
-    for name, cur, choice, opts, c5, why in decisions:
-        ev = "; ".join(f"{k}: {pct(v)}" for k, v in sorted(opts.items(), key=lambda kv: -kv[1]))
-        ev5 = "; ".join(f"{k}: {v:.3f}" for k, v in sorted(c5.items(), key=lambda kv: -kv[1])) or "-"
-        rows.append([name, str(cur), f"**{choice}**", ev, ev5, why])
-    sec.table(["setting", "current default", "recommended", "mean recognition rate by option",
-               "Corridor mean R@5 by option", "decision"], rows)
+    for name, cur, choice, why, stats, cstats in decisions:
+        rows.append([name, f"`{cur}`", f"**`{choice}`**", _fmt_stats(stats, cur),
+                     _fmt_stats(cstats, cur, as_pct=False) or "-", why])
+    if crit_rows:
+        best_c = max(crit_rows, key=crit_rows.get)
+        rows.append(["map criterion (`build_map(criterion=)`)", "`paper`", f"**`{best_c}`**",
+                     "; ".join(f"{k}: mean F1 {v:.2f}" for k, v in crit_rows.items()), "-",
+                     "by scene-change F1" + (" (Eq. 10 never fired)" if crit_rows.get("paper", 1) == 0 else "")])
+        rows.append(["scene-change threshold (`hct.scene.DEFAULT_MIN_SIMILARITY`)", f"`{DEFAULT_MIN_SIMILARITY}`",
+                     f"**`{thr_choice}`**",
+                     "; ".join(f"{k}: F1 {v:.2f}" for k, v in sorted(thr_f1.items())), "-",
+                     f"by mean scene-change F1 at layers={L0}" + ("" if thr_choice != DEFAULT_MIN_SIMILARITY else " (keep)")])
+    sec.table(["setting", "current default", "recommended", "recognition rate by option (paired difference)",
+               "Corridor R@5 by option (paired difference)", "decision"], rows)
 
     lines = []
-    for name, cur, choice, opts, c5, why in decisions:
+    for name, cur, choice, why, stats, cstats in decisions:
         if str(choice) != str(cur):
-            lines.append(f"- change **{name}** from `{cur}` to `{choice}` ({pct(opts[choice])} vs {pct(opts.get(cur, float('nan')))}).")
+            lines.append(f"- change {name} from `{cur}` to `{choice}` ({why}).")
+        else:
+            lines.append(f"- keep {name} = `{cur}` ({why}).")
+    if crit_rows:
+        lines.append(f"- map criterion: `{max(crit_rows, key=crit_rows.get)}` "
+                     f"(mean F1 {max(crit_rows.values()):.2f} vs Eq. 10 {crit_rows.get('paper', float('nan')):.2f}).")
+        lines.append(f"- scene-change threshold: min_similarity {thr_choice} (mean F1 {thr_f1[thr_choice]:.2f}; "
+                     f"current {DEFAULT_MIN_SIMILARITY}: {thr_f1.get(DEFAULT_MIN_SIMILARITY, float('nan')):.2f}).")
     if ret and ret.data.get("best"):
         b = ret.data["best"]
         lines.append(f"- best R@1 on Corridor: {b['method']} ({b['R@1']:.3f}; chance {ret.data['chance']['R@1']:.3f}, "
-                     f"95 % random band up to {ret.data['r1_hi']:.3f}).")
-    if scn and scn.data.get("rows"):
-        zero = [r for r in scn.data["rows"] if r["method"].startswith("paper") and r["nodes"] <= 1]
-        if zero:
-            lines.append(f"- the paper's Eq. 10 thresholds made a one-node map in {len(zero)} of "
-                         f"{sum(1 for r in scn.data['rows'] if r['method'].startswith('paper'))} scene-change runs: "
-                         f"`build_map` should not default to `criterion=\"paper\"` with eta1 = 0.75 (the `distance` "
-                         f"criterion with min_similarity {DEFAULT_MIN_SIMILARITY} made maps with more than one node).")
+                     f"95 % random band up to {ret.data['r1_hi']:.3f}) -- one of many variants, so partly luck.")
     if sweep:
         best = max(sweep, key=lambda r: r["rate"])
         lines.append(f"- best single recognition result of the sweep: {best['protocol']}, {best['detector']} "
                      f"L={best['layers']} {best['strength']}: {pct(best['rate'])} (majority {pct(best['majority'])}).")
-    sec.text("Summary (generated):\n\n" + ("\n".join(lines) if lines else "- keep every current default."))
+    sec.text("Summary (generated):\n\n" + "\n".join(lines))
+    sec.data["criterion"] = crit_rows
+    sec.data["threshold"] = (thr_choice, thr_f1)
     return sec

@@ -132,6 +132,9 @@ def run(ctx: Context) -> Section:
     best5 = max(hct_rows, key=lambda r: (r["R@5"], r["R@1"], r["AP pairs"]))
     best_base = max(base, key=lambda r: (r["R@1"], r["R@5"]))
     n_above = sum(1 for r in hct_rows if r["R@1"] > r1_hi)
+    dflt = next((r for r in hct_rows if r["detector"] == hct.DEFAULT_DETECTOR and r["layers"] == hct.DEFAULT_LAYERS
+                 and r["strength"] == hct.DEFAULT_STRENGTH and r["mask"] == "none" and r["rule"] == "hamming"),
+                {"R@1": float("nan"), "R@5": float("nan")})
     sec.data.update(rows=rows, base=base, chance=chance, r1_hi=r1_hi, best=best, best5=best5,
                     best_base=best_base, nq=nq, nr=nr)
 
@@ -157,7 +160,9 @@ is **{r1_hi:.3f}**, so an R@1 below that is indistinguishable from chance
     sec.text(f"""
 Result: the best HCT variant by R@1 is **{best['method']}** with R@1 {best['R@1']:.3f}
 (R@5 {best['R@5']:.3f}, R@10 {best['R@10']:.3f}) against chance R@1 {chance['R@1']:.3f}
-(95 % band up to {r1_hi:.3f}); {n_above} of {len(hct_rows)} HCT variants are above that band at R@1.
+(95 % band up to {r1_hi:.3f}); {n_above} of {len(hct_rows)} HCT variants are above that band at R@1
+(about {0.05 * len(hct_rows):.0f} would be by luck alone if the variants were independent). The library
+defaults (`{hct.DEFAULT_DETECTOR}`, L={hct.DEFAULT_LAYERS}, `{hct.DEFAULT_STRENGTH}`) give R@1 {dflt['R@1']:.3f}, R@5 {dflt['R@5']:.3f}.
 The best baseline, **{best_base['method']}**, reaches R@1 {best_base['R@1']:.3f}
 (R@5 {best_base['R@5']:.3f}). {"HCT loses to it." if best_base['R@1'] > best['R@1'] else "HCT is not worse than it at R@1."}
 """)

@@ -30,7 +30,7 @@ def _jpg(img, q=90) -> int:
 
 
 def _kb(b: float) -> str:
-    return f"{b / 1000:.1f}" if b >= 100 else f"{b / 1000:.3f}"
+    return f"{b / 1000:.1f}" if b >= 10000 else f"{b / 1000:.3f}"
 
 
 def run(ctx: Context) -> Section:
