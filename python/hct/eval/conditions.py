@@ -148,8 +148,10 @@ against query i vs refs more than 5 frames away.
     for c in list(CONDITIONS) + (["Corridor"] if cor_rows else []):
         r = [x for x in rows + cor_rows if (x[0] == c or (c == "Corridor" and x[0].startswith("Corridor")))]
         h = next(x for x in r if x[1] == hname)
+        ph = next(x for x in r if x[1].startswith("pHash similarity (1"))
         best = max(r, key=lambda x: x[4])
-        lines.append(f"- {c}: HCT (defaults) AUC {h[4]:.2f}; best: {best[1]} AUC {best[4]:.2f}.")
+        lines.append(f"- {c}: HCT (defaults) AUC {h[4]:.2f} (medians {h[2]:.2f} same vs {h[3]:.2f} different); "
+                     f"pHash AUC {ph[4]:.2f}; best: {best[1]} AUC {best[4]:.2f}.")
     sec.text("Reading the table (generated):\n\n" + "\n".join(lines))
 
     # Table II-style example: one pose, day / cloudy / night

@@ -125,7 +125,8 @@ recognition test with every other setting equal; {len({r['protocol'] for r in sw
 settings sweep with map criterion `distance`, rule `hamming`, no filter). The table gives
 each option's mean area-level recognition rate, and its mean difference to the current
 default +/- the standard error of that difference. A default changes only when the best
-option is ahead by more than two standard errors. The Corridor recall@5 (frame retrieval;
+option is ahead by more than two standard errors. (An option's mean rate is over the results
+where it exists -- `norm` only with SIFT -- so compare options by the paired difference.) The Corridor recall@5 (frame retrieval;
 chance {ret.data['chance']['R@5']:.3f}) is paired the same way and shown as a second opinion. The
 map criterion and the scene-change threshold are chosen by the mean F1 of node positions
 against the known transitions (scene-change section), because a one-node map scores
