@@ -4,6 +4,7 @@ use crate::code::{Code, Layer};
 use crate::distance::{doubled, layer_distance, lower_bound, min_popcount, window, windows};
 use rayon::prelude::*;
 use std::collections::BinaryHeap;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Layers of at most 64 bits are stored inline; longer ones by reference.
 #[derive(Clone, Copy)]
@@ -128,33 +129,43 @@ impl Index {
         Some(total)
     }
 
-    fn scan(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
+    fn scan(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
         #[cfg(target_arch = "x86_64")]
         {
             if crate::distance::cpu::has_avx2() {
                 // SAFETY: the CPU supports the features the function is compiled for.
-                return unsafe { self.scan_avx2(q, ids, k) };
+                return unsafe { self.scan_avx2(q, chunk, ids, k, shared) };
             }
         }
-        self.scan_generic(q, ids, k)
+        self.scan_generic(q, chunk, ids, k, shared)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    fn scan_avx2(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
-        self.scan_generic(q, ids, k)
+    fn scan_avx2(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
+        self.scan_generic(q, chunk, ids, k, shared)
     }
 
+    /// `shared` packs `(k-th distance << 32) | chunk` of the best full heap any thread
+    /// has seen: a code farther than that distance cannot make the global top k, and
+    /// one at that distance cannot either when that heap's chunk holds smaller ids.
     #[inline(always)]
-    fn scan_generic(&self, q: &Query, ids: std::ops::Range<usize>, k: usize) -> Vec<Hit> {
+    fn scan_generic(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
         let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
         for id in ids {
-            // Ids ascend, so a later code that only ties the k-th best loses the tie.
-            let cutoff = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
-            if let Some(distance) = self.distance_to(q, id, cutoff) {
+            // Ids ascend, so a later code that only ties the local k-th best loses the tie.
+            let local = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
+            let packed = shared.load(Ordering::Relaxed);
+            let (best, from) = ((packed >> 32) as usize, (packed & 0xffff_ffff) as usize);
+            let global = if packed == u64::MAX { usize::MAX } else if from < chunk { best } else { best + 1 };
+            if let Some(distance) = self.distance_to(q, id, local.min(global)) {
                 heap.push(Hit { distance, id });
                 if heap.len() > k {
                     heap.pop();
+                }
+                if heap.len() == k {
+                    let kth = heap.peek().map_or(u32::MAX as usize, |h| h.distance).min(u32::MAX as usize - 1);
+                    shared.fetch_min(((kth as u64) << 32) | chunk as u64, Ordering::Relaxed);
                 }
             }
         }
@@ -168,9 +179,10 @@ impl Index {
         }
         let q = Query::new(query);
         let n = self.len();
+        let shared = AtomicU64::new(u64::MAX);
         let mut hits: Vec<Hit> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .flat_map_iter(|c| self.scan(&q, c * CHUNK..((c + 1) * CHUNK).min(n), k))
+            .flat_map_iter(|c| self.scan(&q, c, c * CHUNK..((c + 1) * CHUNK).min(n), k, &shared))
             .collect();
         hits.sort_unstable();
         hits.truncate(k);
@@ -182,7 +194,7 @@ impl Index {
         if k == 0 {
             return Vec::new();
         }
-        self.scan(&Query::new(query), 0..self.len(), k)
+        self.scan(&Query::new(query), 0, 0..self.len(), k, &AtomicU64::new(u64::MAX))
     }
 
     /// One `search` per query, queries spread over rayon's threads.

@@ -479,3 +479,39 @@ fn mixed_magnitudes_and_subnormals_peel_exactly() {
     }
 }
 
+
+#[test]
+fn parallel_search_over_many_chunks_equals_brute_force() {
+    // More codes than one scan chunk (16384), with many ties, so that the cutoff
+    // shared between threads and the tie-break by id are both exercised.
+    let mut x = 0x2545f4914f6cdd1du64;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let mut mk = |lens: [u64; 2]| {
+        let layers = lens
+            .iter()
+            .map(|&lo| {
+                let len = (lo + next() % 4) as usize;
+                let w = next();
+                Layer::from_bools(&(0..len).map(|i| (w >> i) & 1 == 1).collect::<Vec<_>>())
+            })
+            .collect();
+        Code::new(layers)
+    };
+    let codes: Vec<Code> = (0..50_000).map(|_| mk([6, 4])).collect();
+    let idx = Index::from_codes(&codes);
+    for _ in 0..6 {
+        let q = mk([6, 4]);
+        for k in [1, 10, 200] {
+            let mut brute: Vec<Hit> = codes.iter().enumerate().map(|(id, c)| Hit { distance: distance(&q, c), id }).collect();
+            brute.sort();
+            brute.truncate(k);
+            assert_eq!(idx.search(&q, k), brute);
+            assert_eq!(idx.search_serial(&q, k), brute);
+        }
+    }
+}
