@@ -62,17 +62,34 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
         return Err(HctError::NonFinitePosition { index });
     }
     // `+ 0.0` turns -0.0 into 0.0: one position must be one site.
-    let mut keyed: Vec<(u64, u64, usize)> =
-        points.iter().enumerate().map(|(i, p)| (order_key(p[0] + 0.0), order_key(p[1] + 0.0), i)).collect();
-    keyed.sort_unstable();
+    if points.len() > u32::MAX as usize {
+        return Err(HctError::InvalidArgument(format!("{} points: at most 2^32 - 1 are supported", points.len())));
+    }
+    // One u128 key per point (x then y), with the index alongside: integer compares
+    // make the sort cheap. Indices within a site are put in ascending order after.
+    let mut keyed: Vec<(u128, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (((order_key(p[0] + 0.0) as u128) << 64) | order_key(p[1] + 0.0) as u128, i as u32))
+        .collect();
+    keyed.sort_unstable_by_key(|k| k.0);
     let mut positions = Vec::with_capacity(points.len());
     let mut starts = Vec::with_capacity(points.len() + 1);
-    let members: Vec<usize> = keyed.iter().map(|k| k.2).collect();
-    for (j, k) in keyed.iter().enumerate() {
-        if j == 0 || (k.0, k.1) != (keyed[j - 1].0, keyed[j - 1].1) {
+    let mut members: Vec<usize> = keyed.iter().map(|k| k.1 as usize).collect();
+    for j in 0..keyed.len() {
+        if j == 0 || keyed[j].0 != keyed[j - 1].0 {
             starts.push(j);
-            positions.push([points[k.2][0] + 0.0, points[k.2][1] + 0.0]);
+            let p = points[keyed[j].1 as usize];
+            positions.push([p[0] + 0.0, p[1] + 0.0]);
         }
+    }
+    for w in starts.windows(2) {
+        if w[1] - w[0] > 1 {
+            members[w[0]..w[1]].sort_unstable();
+        }
+    }
+    if let Some(&last) = starts.last() {
+        members[last..].sort_unstable();
     }
     starts.push(members.len());
 
