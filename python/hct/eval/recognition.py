@@ -267,7 +267,8 @@ Edge_ path, and the offline sequence has no labels.
             f"HCT labels {pct(dist['rate'])} of the frames correctly, {cmp_maj} the majority baseline "
             f"({pct(dist['majority'])}) and {cmp_rnd} a random node ({pct(dist['random_node'])}); the HMM filter gives {pct(hmm['rate'])}; the paper's own pipeline "
             f"(Eq. 10 map: {pap['nodes']} node(s), min-Psi rule) gives {pct(pap['rate'])}. Best HCT variant of "
-            f"this table: {best['criterion']} / {best['rule']} / {best['filter']} at {pct(best['rate'])}. "
+            f"this table: {best['criterion']} / {best['rule']} / {best['filter']} at {pct(best['rate'])}"
+            + (" (a one-node map, i.e. the constant answer). " if best["nodes"] <= 1 else ". ")
             + (f"Best other descriptor on the same nodes: {bb['method']} at {pct(bb['rate'])}"
                + (" -- better than HCT." if bb["rate"] > dist["rate"] else " -- not better than HCT.") if bb else ""))
     sec.text("Reading the table (generated from the numbers):\n\n" + "\n".join(lines))
