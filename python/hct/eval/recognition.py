@@ -321,8 +321,9 @@ Edge_ path, and the offline sequence has no labels.
     ax.axhline(PAPER_RATE, color="k", ls="--", lw=1, label="paper (COLD)")
     ax.set_xticks(x, names, fontsize=8)
     ax.set_ylabel("area-level recognition rate")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize=6, ncol=4)
+    ax.set_ylim(0, 1.25)
+    ax.set_yticks(np.arange(0, 1.01, 0.2))
+    ax.legend(fontsize=6, ncol=4, loc="upper center")
     savefig(fig, ctx.img_dir / "recognition_rates.png")
     sec.figure("recognition_rates.png", "Recognition rates: HCT (defaults), other descriptors on the same nodes, baselines")
     for r in main_rows:
