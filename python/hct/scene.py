@@ -45,10 +45,15 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["CRITERIA", "DEFAULT_MIN_GAP", "DEFAULT_MIN_SIMILARITY", "SceneChangeDetector"]
+__all__ = ["CRITERIA", "DEFAULT_MAP_CRITERION", "DEFAULT_MIN_GAP", "DEFAULT_MIN_SIMILARITY", "SceneChangeDetector"]
 
 #: Available criteria.
 CRITERIA = ("paper", "distance")
+#: Criterion that :func:`hct.build_map` uses by default. The detector itself defaults to
+#: the paper's Eq. 10, but measured on the demo tours and the real Pepper runs Eq. 10 with
+#: eta1 = 0.75 never fired (one-node maps, scene-change F1 0.00, against 0.30 for
+#: "distance"; docs/results.md), so maps default to "distance".
+DEFAULT_MAP_CRITERION = "distance"
 #: Default minimum gap in frames between two node starts. At the paper's ~0.3 m/s and
 #: a few frames per second this is one to two metres of travel.
 DEFAULT_MIN_GAP = 5

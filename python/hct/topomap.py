@@ -28,7 +28,7 @@ from typing import Any
 
 from . import _core
 from .pipeline import Settings, encode_frames
-from .scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
+from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
 
 __all__ = ["FrameInfo", "Map", "Node", "build_map"]
 
@@ -256,7 +256,7 @@ def build_map(
     max_features: int | None = None,
     mask=None,
     image_size: tuple[int, int] | None = None,
-    criterion: str = "paper",
+    criterion: str = DEFAULT_MAP_CRITERION,
     eta1: float = 0.75,
     eta2: float = 0.25,
     min_similarity: float = DEFAULT_MIN_SIMILARITY,
@@ -279,8 +279,10 @@ def build_map(
         map's settings record that size, and later runs are resized to it.
     criterion, eta1, eta2, min_similarity, min_gap :
         The scene-change detector, see :class:`hct.scene.SceneChangeDetector`:
-        ``"paper"`` (Eq. 10 between consecutive frames, eta1=0.75, eta2=0.25) or
-        ``"distance"`` (similarity to the current node below ``min_similarity``).
+        ``"distance"`` (default: similarity to the current node below
+        ``min_similarity``) or ``"paper"`` (Eq. 10 between consecutive frames,
+        eta1=0.75, eta2=0.25). The default is "distance" because Eq. 10 never fired on
+        the measured runs (docs/results.md), which gives one-node maps.
     progress : bool
         tqdm progress bar on stderr.
 

@@ -296,8 +296,9 @@ def run_encode(args) -> int:
 def add_map(sub, common, fmt):
     p = _add(sub, "map", common, fmt,
              help="build a topological map from a sequence",
-             description="Encode every frame of INPUT, detect scene changes (paper Eq. 10: Omega >= eta1\n"
-                         "and Phi >= eta2, at least --min-gap frames apart) and save the topological map:\n"
+             description="Encode every frame of INPUT, detect scene changes (by default when the similarity\n"
+                         "to the current node drops below --min-similarity; --criterion paper for Eq. 10:\n"
+                         "Omega >= eta1 and Phi >= eta2), at least --min-gap frames apart, and save the map:\n"
                          "one node per scene, each mapping frame assigned to a node.\n\n"
                          "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
                          "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
@@ -312,8 +313,9 @@ def add_map(sub, common, fmt):
     g.add_argument("--min-gap", type=nonneg_int, default=None, metavar="N",
                    help="at least N frames between two scene changes (default: the library's)")
     g.add_argument("--criterion", choices=("paper", "distance"), default=None,
-                   help="scene change rule: 'paper' (Eq. 10 between consecutive frames, the default) "
-                        "or 'distance' (similarity to the current node below --min-similarity)")
+                   help="scene change rule: 'distance' (similarity to the current node below "
+                        "--min-similarity; the default) or 'paper' (Eq. 10 between consecutive frames, "
+                        "which never fired on the measured runs: see docs/results.md)")
     g.add_argument("--min-similarity", type=unit_float, default=None, metavar="S",
                    help="for --criterion distance: start a node when the similarity to the current "
                         "node drops below S (default: the library's)")
@@ -569,9 +571,13 @@ def add_eval(sub, common, fmt):
     p = _add(sub, "eval", common, fmt,
              help="run the paper's experiments on the real data",
              description="Run the evaluation experiments on real data (hct.eval.run) and write tables and\n"
-                         "figures to OUTDIR.",
+                         "figures to OUTDIR (results.md and img/*.png). The real data is looked for in\n"
+                         "--data-dir, $HCT_DATA_DIR, or ../shared/data beside the checkout; sections\n"
+                         "whose data is missing are reported as skipped. The full run takes about 5\n"
+                         "minutes on 2 cores, --quick well under one.",
              example="hct eval -o eval/ --data-dir ../shared/data --quick")
-    p.add_argument("-o", "--out-dir", default="hct-eval", metavar="OUTDIR", help="output folder (default hct-eval)")
+    p.add_argument("-o", "--out-dir", default=None, metavar="OUTDIR",
+                   help="output folder (default: docs/ of the source checkout when run from one, else ./hct-eval)")
     p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets")
     p.add_argument("--quick", action="store_true", help="a fast subset")
     p.set_defaults(func=run_eval)

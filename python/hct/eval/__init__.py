@@ -34,10 +34,11 @@ __all__ = ["run", "main", "default_out_dir"]
 
 def default_out_dir() -> Path:
     """``docs/`` of the source checkout when running from one, else ``./hct-eval``."""
-    here = Path(__file__).resolve()
-    for up in here.parents:
-        if (up / "pyproject.toml").exists() and (up / "docs").is_dir():
-            return up / "docs"
+    from .datasets import checkout_root
+
+    root = checkout_root()
+    if root is not None and (root / "docs").is_dir():
+        return root / "docs"
     return Path.cwd() / "hct-eval"
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "Item",
+    "checkout_root",
     "default_data_dir",
     "load_corridor",
     "Corridor",
@@ -38,16 +39,25 @@ class Item:
     group: str | None = None  # folder / segment the image came from
 
 
+def checkout_root() -> Path | None:
+    """The source checkout of this project: above this file (editable install) or
+    above the working directory (an installed package run from the checkout)."""
+    for start in (Path(__file__).resolve(), Path.cwd().resolve() / "_"):
+        for up in start.parents:
+            pyproject = up / "pyproject.toml"
+            if pyproject.is_file() and 'name = "hull-census"' in pyproject.read_text(errors="replace"):
+                return up
+    return None
+
+
 def default_data_dir() -> Path | None:
-    """``$HCT_DATA_DIR``, else ``../shared/data`` next to the repository, else None."""
+    """``$HCT_DATA_DIR``, else ``../shared/data`` next to the checkout, else None."""
     env = os.environ.get("HCT_DATA_DIR")
     if env:
         return Path(env)
-    here = Path(__file__).resolve()
-    for up in here.parents:
-        cand = up.parent / "shared" / "data"
-        if (up / "pyproject.toml").exists() and cand.is_dir():
-            return cand
+    root = checkout_root()
+    if root is not None and (root.parent / "shared" / "data").is_dir():
+        return root.parent / "shared" / "data"
     return None
 
 
