@@ -138,7 +138,9 @@ exactly the constant answer in the recognition test.
                      _fmt_stats(cstats, cur, as_pct=False) or "-", why])
     if crit_rows:
         best_c = max(crit_rows, key=crit_rows.get)
-        rows.append(["map criterion (`build_map(criterion=)`)", "`paper`", f"**`{best_c}`**",
+        from hct.scene import DEFAULT_MAP_CRITERION
+
+        rows.append(["map criterion (`build_map(criterion=)`)", f"`{DEFAULT_MAP_CRITERION}`", f"**`{best_c}`**",
                      "; ".join(f"{k}: mean F1 {v:.2f}" for k, v in crit_rows.items()), "-",
                      "by scene-change F1" + (" (Eq. 10 never fired)" if crit_rows.get("paper", 1) == 0 else "")])
         rows.append(["scene-change threshold (`hct.scene.DEFAULT_MIN_SIMILARITY`)", f"`{DEFAULT_MIN_SIMILARITY}`",
