@@ -366,23 +366,11 @@ def run_map(args) -> int:
     m = build_map(seq, progress=_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
-    # mapfile.save reports a FileSize (total, per-frame part); an int is fine too.
-    n_bytes = getattr(written, "total", written)
-    if not isinstance(n_bytes, int):
-        n_bytes = os.path.getsize(args.output)
-    frames_part = getattr(written, "frames", None)
-    extra = ""
-    if args.json:
-        json_bytes = m.save_json(args.json)
-        if not isinstance(json_bytes, int):
-            json_bytes = os.path.getsize(args.json)
-        extra = f" (JSON: {json_bytes} bytes to {args.json})"
-    read = getattr(m, "frames_read", None) or len(m.assignment)
-    skipped = getattr(m, "frames_skipped", len(seq.skipped))
-    rate = f"{read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
-    detail = f" ({n_bytes - frames_part} for the nodes)" if frames_part else ""
-    _say(args, f"hct map: {read} frames read, {skipped} skipped, {len(m.nodes)} nodes, "
-               f"{n_bytes} bytes{detail} written to {args.output}{extra}, {rate}")
+    extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
+    rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
+    detail = f" ({written.map} for the nodes)" if written.frames else ""
+    _say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
+               f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0
 
 
@@ -434,8 +422,7 @@ def run_localize(args) -> int:
     _write_text_output(args.output, format_records(records, fmt))
     n = len(records)
     judged = [r["correct"] for r in records if r["correct"] is not None]
-    skipped = getattr(results, "frames_skipped", len(seq.skipped))
-    parts = [f"hct localize: {n} frames", f"{skipped} skipped",
+    parts = [f"hct localize: {n} frames", f"{results.frames_skipped} skipped",
              f"{n / elapsed:.1f} frames/s" if elapsed > 0 else "instant"]
     if judged:
         good = sum(judged)
