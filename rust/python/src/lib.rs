@@ -21,7 +21,14 @@ fn to_py(e: core::HctError) -> PyErr {
     }
 }
 
-/// An immutable, hashable HCT code. Equality and hash use the bits only.
+/// An immutable, hashable HCT code: one cyclic bit string per hull layer, outermost
+/// first. Equality and hash use the bits only (not the keypoint indices).
+///
+/// >>> c = hct.Code.from_bits(["0110000011010110100010", "0101"])
+/// >>> c.lengths, c.ranks, len(bytes(c))
+/// ((22, 4), (9, 2), 9)
+/// >>> hct.Code.from_bytes(bytes(c)) == c
+/// True
 #[pyclass(frozen, module = "hct", name = "Code")]
 struct PyCode {
     code: core::Code,
@@ -134,7 +141,8 @@ impl PyCode {
     }
 }
 
-/// Encode positions (N, 2) with strengths (N,). Returns the code and the flat layers.
+/// Encode positions (N, 2) with strengths (N,); `layers=None` peels all layers.
+/// Returns the code and the flat layers. Use `hct.encode`, which validates and warns.
 #[pyfunction]
 #[pyo3(signature = (positions, strengths, layers))]
 fn encode_arrays(
@@ -159,48 +167,90 @@ fn encode_arrays(
     Ok((code, encoded.flat_layers))
 }
 
+/// Rotation-minimised Hamming distance, summed over layers (docs/design.md). Layers of
+/// unequal length are compared on the best arc; surplus bits count as mismatches.
+///
+/// >>> hct.distance(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["1001"]))
+/// 0
+/// >>> hct.distance(hct.Code.from_bits(["0110100"]), hct.Code.from_bits(["01101100"]))
+/// 1
 #[pyfunction]
 fn distance(a: &PyCode, b: &PyCode) -> usize {
     core::distance(&a.code, &b.code)
 }
 
-/// Per layer: (distance, shift of a, shift of b).
+/// Per layer: (distance, shift of a, shift of b); `a` read from `shift_a` is compared
+/// with `b` read from `shift_b`.
+///
+/// >>> hct.align(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["1001"]))
+/// [(0, 0, 1)]
 #[pyfunction]
 fn align(a: &PyCode, b: &PyCode) -> Vec<(usize, usize, usize)> {
     core::align(&a.code, &b.code).into_iter().map(|x| (x.distance, x.shift_a, x.shift_b)).collect()
 }
 
+/// `1 - distance / sum of the longer layer lengths`, in [0, 1]; 1 for two empty codes.
+///
+/// >>> hct.similarity(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["0001"]))
+/// 0.75
 #[pyfunction]
 fn similarity(a: &PyCode, b: &PyCode) -> f64 {
     core::similarity(&a.code, &b.code)
 }
 
+/// Eq. 6: product over layers of rank / length (0 for a code without layers).
+///
+/// >>> hct.rank_product(hct.Code.from_bits(["0110", "1"]))
+/// 0.5
 #[pyfunction]
 fn rank_product(code: &PyCode) -> f64 {
     core::rank_product(&code.code)
 }
 
+/// Eq. 7 with an absolute value: `sqrt(|phi_cur^2 - phi_prev^2|)`.
+///
+/// >>> hct.omega(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["1111"]))
+/// 1.0
 #[pyfunction]
 fn omega(prev: &PyCode, cur: &PyCode) -> f64 {
     core::omega(&prev.code, &cur.code)
 }
 
+/// Eq. 8 after rotation alignment, as an exact integer (docs/design.md).
+///
+/// >>> hct.psi(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"]))
+/// 1
 #[pyfunction]
 fn psi(a: &PyCode, b: &PyCode) -> BigUint {
     core::psi(&a.code, &b.code)
 }
 
+/// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, correctly rounded (not bounded by 1).
+///
+/// >>> hct.phi(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"]))
+/// 0.03125
 #[pyfunction]
 fn phi(a: &PyCode, b: &PyCode) -> f64 {
     core::phi(&a.code, &b.code)
 }
 
+/// Eq. 10: `omega(prev, cur) >= eta1 and phi(prev, cur) >= eta2`.
+///
+/// >>> hct.is_scene_change(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["1111"]))
+/// True
 #[pyfunction]
+#[pyo3(signature = (prev, cur, eta1 = 0.75, eta2 = 0.25))]
 fn is_scene_change(prev: &PyCode, cur: &PyCode, eta1: f64, eta2: f64) -> bool {
     core::is_scene_change(&prev.code, &cur.code, eta1, eta2)
 }
 
-/// Many codes, searchable by rotation-minimised distance.
+/// Many codes, searchable by rotation-minimised distance: exact k nearest, ties to the
+/// smaller id, multi-threaded, GIL released.
+///
+/// >>> index = hct.Index([hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"])])
+/// >>> ids, dists = index.search(hct.Code.from_bits(["1110"]), k=2)
+/// >>> ids.tolist(), dists.tolist()
+/// ([1, 0], [0, 1])
 #[pyclass(module = "hct", name = "Index")]
 struct PyIndex {
     index: core::Index,
