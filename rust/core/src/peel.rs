@@ -198,23 +198,6 @@ fn is_degenerate(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f
 /// by (x, y) and not degenerate. Monotone chain that pops only on a strict wrong turn,
 /// so collinear boundary sites stay.
 fn boundary(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2], [f64; 2]) -> f64) -> Vec<usize> {
-    // Each half of the hull only holds sites on its side of the line from the first
-    // to the last site (or on the line, when that side is empty): splitting first
-    // halves the work of each pass without changing its result.
-    let (first, last) = (alive[0], alive[alive.len() - 1]);
-    let (mut below, mut above, mut on) = (Vec::new(), Vec::new(), Vec::new());
-    for &s in &alive[1..alive.len() - 1] {
-        let side = orient(pos[first], pos[last], pos[s]);
-        if side < 0.0 {
-            below.push(s);
-        } else if side > 0.0 {
-            above.push(s);
-        } else {
-            on.push(s);
-        }
-    }
-    let lower = if below.is_empty() { &on } else { &below };
-    let upper = if above.is_empty() { &on } else { &above };
     let mut chain: Vec<usize> = Vec::with_capacity(64);
     let push = |chain: &mut Vec<usize>, s: usize, floor: usize| {
         while chain.len() >= floor + 2
@@ -224,14 +207,12 @@ fn boundary(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2
         }
         chain.push(s);
     };
-    chain.push(first);
-    for &s in lower.iter().chain([&last]) {
+    for &s in alive {
         push(&mut chain, s, 0);
     }
     chain.pop();
     let floor = chain.len();
-    chain.push(last);
-    for &s in upper.iter().rev().chain([&first]) {
+    for &s in alive.iter().rev() {
         push(&mut chain, s, floor);
     }
     chain.pop();
