@@ -198,14 +198,14 @@ fn is_degenerate(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f
 /// by (x, y) and not degenerate. Monotone chain that pops only on a strict wrong turn,
 /// so collinear boundary sites stay.
 fn boundary(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2], [f64; 2]) -> f64) -> Vec<usize> {
-    let mut chain: Vec<usize> = Vec::with_capacity(64);
-    let push = |chain: &mut Vec<usize>, s: usize, floor: usize| {
-        while chain.len() >= floor + 2
-            && orient(pos[chain[chain.len() - 2]], pos[chain[chain.len() - 1]], pos[s]) < 0.0
-        {
+    // The chain keeps each site's position beside its id: one load less per test.
+    let mut chain: Vec<(usize, [f64; 2])> = Vec::with_capacity(64);
+    let push = |chain: &mut Vec<(usize, [f64; 2])>, s: usize, floor: usize| {
+        let p = pos[s];
+        while chain.len() >= floor + 2 && orient(chain[chain.len() - 2].1, chain[chain.len() - 1].1, p) < 0.0 {
             chain.pop();
         }
-        chain.push(s);
+        chain.push((s, p));
     };
     for &s in alive {
         push(&mut chain, s, 0);
@@ -216,7 +216,7 @@ fn boundary(pos: &[[f64; 2]], alive: &[usize], orient: impl Fn([f64; 2], [f64; 2
         push(&mut chain, s, floor);
     }
     chain.pop();
-    chain
+    chain.into_iter().map(|(s, _)| s).collect()
 }
 
 fn start_at_top(pos: &[[f64; 2]], mut layer: Vec<usize>) -> Vec<usize> {
