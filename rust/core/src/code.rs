@@ -47,6 +47,17 @@ impl Layer {
         }
     }
 
+    /// The layer as one 128-bit word, for layers of at most 128 bits.
+    #[inline]
+    pub fn wide(&self) -> Option<u128> {
+        match self.len {
+            0 => Some(0),
+            1..=64 => Some(self.words[0] as u128),
+            65..=128 => Some(self.words[0] as u128 | (self.words[1] as u128) << 64),
+            _ => None,
+        }
+    }
+
     /// Number of ones: the rank transform of Eq. 5.
     pub fn rank(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()

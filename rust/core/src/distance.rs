@@ -134,6 +134,41 @@ pub(crate) fn align_words(x: u64, m: usize, y: u64, n: usize) -> (usize, usize, 
     (best.0 + gap, best.1, best.2)
 }
 
+/// `len` bits of the cyclic `n`-bit word `y` from position `start`, for n <= 128.
+#[inline(always)]
+fn window_wide(y: u128, n: usize, start: usize, len: usize) -> u128 {
+    let rotated = if start == 0 { y } else { (y >> start) | (y << (n - start)) };
+    let mask = if len >= 128 { u128::MAX } else { (1u128 << len) - 1 };
+    rotated & mask
+}
+
+/// Alignment of two layers of at most 128 bits each, `x` no longer than `y`.
+/// Returns (distance, shift of x, shift of y).
+fn align_wide(x: u128, m: usize, y: u128, n: usize) -> (usize, usize, usize) {
+    debug_assert!(m <= n && n <= 128);
+    let gap = n - m;
+    if m == 0 {
+        return (n, 0, 0);
+    }
+    let floor = (x.count_ones() as usize).abs_diff(y.count_ones() as usize).saturating_sub(gap);
+    let wins: Vec<u128> = (0..n).map(|r| window_wide(y, n, r, m)).collect();
+    let mut best = (usize::MAX, 0, 0);
+    let shifts = if m == n { 1 } else { m };
+    'outer: for s in 0..shifts {
+        let xs = window_wide(x, m, s, m);
+        for (r, &w) in wins.iter().enumerate() {
+            let h = (xs ^ w).count_ones() as usize;
+            if h < best.0 {
+                best = (h, s, r);
+                if h <= floor {
+                    break 'outer;
+                }
+            }
+        }
+    }
+    (best.0 + gap, best.1, best.2)
+}
+
 /// General alignment for layers of any length, `x` no longer than `y`.
 fn align_bits(x: &Layer, y: &Layer) -> (usize, usize, usize) {
     let (m, n) = (x.len(), y.len());
@@ -184,8 +219,9 @@ fn align_bits(x: &Layer, y: &Layer) -> (usize, usize, usize) {
 pub fn align_layers(a: &Layer, b: &Layer) -> LayerAlignment {
     let swap = a.len() > b.len();
     let (x, y) = if swap { (b, a) } else { (a, b) };
-    let (distance, sx, sy) = match (x.word(), y.word()) {
-        (Some(xw), Some(yw)) => align_words(xw, x.len(), yw, y.len()),
+    let (distance, sx, sy) = match (x.word(), y.word(), x.wide(), y.wide()) {
+        (Some(xw), Some(yw), _, _) => align_words(xw, x.len(), yw, y.len()),
+        (_, _, Some(xw), Some(yw)) => align_wide(xw, x.len(), yw, y.len()),
         _ => align_bits(x, y),
     };
     let (shift_a, shift_b) = if swap { (sy, sx) } else { (sx, sy) };
@@ -201,8 +237,9 @@ pub fn align(a: &Code, b: &Code) -> Vec<LayerAlignment> {
 /// Distance of two layers (no alignment bookkeeping).
 pub fn layer_distance(a: &Layer, b: &Layer) -> usize {
     let (x, y) = if a.len() <= b.len() { (a, b) } else { (b, a) };
-    match (x.word(), y.word()) {
-        (Some(xw), Some(yw)) => distance_words_dispatch(xw, x.len(), yw, y.len()),
+    match (x.word(), y.word(), x.wide(), y.wide()) {
+        (Some(xw), Some(yw), _, _) => distance_words_dispatch(xw, x.len(), yw, y.len()),
+        (_, _, Some(xw), Some(yw)) => align_wide(xw, x.len(), yw, y.len()).0,
         _ => align_bits(x, y).0,
     }
 }

@@ -363,6 +363,21 @@ proptest! {
     }
 
     #[test]
+    fn long_layer_distance_matches_the_definition(a in code_strategy(1, 220), b in code_strategy(1, 220), r in 0usize..300) {
+        // Covers the 65-128-bit path and the general path beyond it.
+        prop_assert_eq!(distance(&a, &b), naive(&a, &b));
+        prop_assert_eq!(distance(&rotate_layer(&a, 0, r), &b), distance(&a, &b));
+        for (l, al) in align(&a, &b).iter().enumerate() {
+            let (x, y) = (a.layer_or_empty(l), b.layer_or_empty(l));
+            let m = x.len().min(y.len());
+            let h = (0..m)
+                .filter(|&i| x.bit((al.shift_a + i) % x.len()) != y.bit((al.shift_b + i) % y.len()))
+                .count();
+            prop_assert_eq!(al.distance, h + x.len().abs_diff(y.len()));
+        }
+    }
+
+    #[test]
     fn distance_ignores_rotation(a in code_strategy(3, 70), b in code_strategy(3, 70), r in 0usize..100, l in 0usize..3) {
         let d = distance(&a, &b);
         prop_assert_eq!(distance(&rotate_layer(&a, l, r), &b), d);
