@@ -246,6 +246,16 @@ fn index_empty_and_zero_k() {
     assert_eq!(idx.get(1), None);
 }
 
+/// Comparing the bits at the reported shifts gives the reported distance.
+fn alignment_reproduces_distance(a: &Code, b: &Code) -> bool {
+    align(a, b).iter().enumerate().all(|(l, al)| {
+        let (x, y) = (a.layer_or_empty(l), b.layer_or_empty(l));
+        let m = x.len().min(y.len());
+        let h = (0..m).filter(|&i| x.bit((al.shift_a + i) % x.len()) != y.bit((al.shift_b + i) % y.len())).count();
+        al.distance == h + x.len().abs_diff(y.len())
+    })
+}
+
 // ---------------------------------------------------------------- properties
 
 fn layer_strategy(max: usize) -> impl Strategy<Value = String> {
@@ -350,14 +360,9 @@ proptest! {
         prop_assert_eq!(distance(&a, &b), distance(&b, &a));
         let sim = similarity(&a, &b);
         prop_assert!((0.0..=1.0).contains(&sim));
-        // The reported alignment reproduces the distance.
+        prop_assert!(alignment_reproduces_distance(&a, &b));
         for (l, al) in align(&a, &b).iter().enumerate() {
             let (x, y) = (a.layer_or_empty(l), b.layer_or_empty(l));
-            let m = x.len().min(y.len());
-            let h = (0..m)
-                .filter(|&i| x.bit((al.shift_a + i) % x.len()) != y.bit((al.shift_b + i) % y.len()))
-                .count();
-            prop_assert_eq!(al.distance, h + x.len().abs_diff(y.len()));
             prop_assert!(al.distance >= lower_bound(x.len(), x.rank(), y.len(), y.rank()));
         }
     }
@@ -367,14 +372,7 @@ proptest! {
         // Covers the 65-128-bit path and the general path beyond it.
         prop_assert_eq!(distance(&a, &b), naive(&a, &b));
         prop_assert_eq!(distance(&rotate_layer(&a, 0, r), &b), distance(&a, &b));
-        for (l, al) in align(&a, &b).iter().enumerate() {
-            let (x, y) = (a.layer_or_empty(l), b.layer_or_empty(l));
-            let m = x.len().min(y.len());
-            let h = (0..m)
-                .filter(|&i| x.bit((al.shift_a + i) % x.len()) != y.bit((al.shift_b + i) % y.len()))
-                .count();
-            prop_assert_eq!(al.distance, h + x.len().abs_diff(y.len()));
-        }
+        prop_assert!(alignment_reproduces_distance(&a, &b));
     }
 
     #[test]
