@@ -57,6 +57,8 @@ pub fn encode(points: &[[f64; 2]], strengths: &[f64], depth: Depth) -> Result<En
 }
 
 /// Eq. 3, cyclic: 0 where a strength is below its predecessor's, else 1.
+// "Not below" is Eq. 3's wording; it stays 1 on ties.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn census_bits(s: &[f64]) -> Vec<bool> {
     let k = s.len();
     (0..k).map(|p| !(s[p] < s[(p + k - 1) % k])).collect()

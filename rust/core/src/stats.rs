@@ -85,26 +85,6 @@ pub(crate) fn ratio(num: &BigUint, den: &BigUint) -> f64 {
     v * 2f64.powi(e as i32)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ratio_is_correctly_rounded() {
-        // Exact doubles: IEEE division is correctly rounded, so it is the reference.
-        let cases = [(34264262688675u64, (1u64 << 46) + (1u64 << 33)), (1, 3), (2, 3), (u64::MAX, 7), (5, 1 << 60)];
-        for (n, d) in cases {
-            let want = n as f64 / d as f64;
-            if (n as f64) as u64 == n && (d as f64) as u64 == d {
-                assert_eq!(ratio(&BigUint::from(n), &BigUint::from(d)), want, "{n}/{d}");
-            }
-        }
-        // 1/3 * 2^-2000 style magnitudes do not overflow the intermediate steps.
-        let big = BigUint::from(1u8) << 3000usize;
-        assert_eq!(ratio(&big, &(BigUint::from(1u8) << 2999usize)), 2.0);
-        assert_eq!(ratio(&big, &BigUint::from(1u8)), f64::INFINITY);
-    }
-}
 
 fn value_msb_first(layer: &Layer, start: usize) -> BigUint {
     let n = layer.len();
@@ -155,4 +135,25 @@ fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
         }
     }
     min_diff.expect("the minimum is reached by some alignment")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ratio_is_correctly_rounded() {
+        // Exact doubles: IEEE division is correctly rounded, so it is the reference.
+        let cases = [(34264262688675u64, (1u64 << 46) + (1u64 << 33)), (1, 3), (2, 3), (u64::MAX, 7), (5, 1 << 60)];
+        for (n, d) in cases {
+            let want = n as f64 / d as f64;
+            if (n as f64) as u64 == n && (d as f64) as u64 == d {
+                assert_eq!(ratio(&BigUint::from(n), &BigUint::from(d)), want, "{n}/{d}");
+            }
+        }
+        // 1/3 * 2^-2000 style magnitudes do not overflow the intermediate steps.
+        let big = BigUint::from(1u8) << 3000usize;
+        assert_eq!(ratio(&big, &(BigUint::from(1u8) << 2999usize)), 2.0);
+        assert_eq!(ratio(&big, &BigUint::from(1u8)), f64::INFINITY);
+    }
 }

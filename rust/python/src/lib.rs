@@ -257,6 +257,7 @@ struct PyIndex {
 }
 
 type Hits<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
+type HitRows<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
 
 #[pymethods]
 impl PyIndex {
@@ -314,7 +315,7 @@ impl PyIndex {
         py: Python<'py>,
         queries: &Bound<'py, PyAny>,
         k: usize,
-    ) -> PyResult<(Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>)> {
+    ) -> PyResult<HitRows<'py>> {
         let qs = codes_of(queries)?;
         let rows = py.detach(|| self.index.search_batch(&qs, k));
         let width = k.min(self.index.len());
@@ -322,7 +323,7 @@ impl PyIndex {
         let ds: Vec<Vec<i64>> = rows.iter().map(|r| r.iter().map(|h| h.distance as i64).collect()).collect();
         let shape = |v: Vec<Vec<i64>>| -> PyResult<Bound<'py, PyArray2<i64>>> {
             let flat: Vec<i64> = v.into_iter().flatten().collect();
-            Ok(PyArray1::from_vec(py, flat).reshape([qs.len(), width])?)
+            PyArray1::from_vec(py, flat).reshape([qs.len(), width])
         };
         Ok((shape(ids)?, shape(ds)?))
     }
