@@ -245,9 +245,7 @@ fn write_varint(out: &mut Vec<u8>, mut v: u64) {
 fn read_varint(data: &[u8], pos: &mut usize) -> Result<u64> {
     let mut v = 0u64;
     for shift in (0..64).step_by(7) {
-        let byte = *data
-            .get(*pos)
-            .ok_or(DecodeError::Truncated { needed: *pos + 1, got: data.len() })?;
+        let byte = *data.get(*pos).ok_or(DecodeError::Truncated { needed: *pos + 1, got: data.len() })?;
         *pos += 1;
         let part = (byte & 0x7f) as u64;
         if shift == 63 && part > 1 {

@@ -20,11 +20,7 @@ pub struct Encoded {
 /// Encode keypoints at `points` with strengths `strengths`.
 pub fn encode(points: &[[f64; 2]], strengths: &[f64], depth: Depth) -> Result<Encoded> {
     if strengths.len() != points.len() {
-        return Err(HctError::LengthMismatch {
-            what: "strengths",
-            expected: points.len(),
-            got: strengths.len(),
-        });
+        return Err(HctError::LengthMismatch { what: "strengths", expected: points.len(), got: strengths.len() });
     }
     if let Some(index) = strengths.iter().position(|s| s.is_nan()) {
         return Err(HctError::NanStrength { index });

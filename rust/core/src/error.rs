@@ -60,10 +60,9 @@ impl fmt::Display for HctError {
             HctError::LengthMismatch { what, expected, got } => {
                 write!(f, "{what}: expected {expected} entries (one per keypoint), got {got}")
             }
-            HctError::InvalidBit { layer, position, found } => write!(
-                f,
-                "layer {layer}, position {position}: expected '0' or '1', found {found:?}"
-            ),
+            HctError::InvalidBit { layer, position, found } => {
+                write!(f, "layer {layer}, position {position}: expected '0' or '1', found {found:?}")
+            }
             HctError::Decode(e) => write!(f, "cannot decode HCT code: {e}"),
             HctError::InvalidArgument(msg) => write!(f, "{msg}"),
         }

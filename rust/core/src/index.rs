@@ -142,7 +142,14 @@ impl Index {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    fn scan_avx2(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
+    fn scan_avx2(
+        &self,
+        q: &Query,
+        chunk: usize,
+        ids: std::ops::Range<usize>,
+        k: usize,
+        shared: &AtomicU64,
+    ) -> Vec<Hit> {
         self.scan_generic(q, chunk, ids, k, shared)
     }
 
@@ -150,14 +157,27 @@ impl Index {
     /// has seen: a code farther than that distance cannot make the global top k, and
     /// one at that distance cannot either when that heap's chunk holds smaller ids.
     #[inline(always)]
-    fn scan_generic(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
+    fn scan_generic(
+        &self,
+        q: &Query,
+        chunk: usize,
+        ids: std::ops::Range<usize>,
+        k: usize,
+        shared: &AtomicU64,
+    ) -> Vec<Hit> {
         let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
         for id in ids {
             // Ids ascend, so a later code that only ties the local k-th best loses the tie.
             let local = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
             let packed = shared.load(Ordering::Relaxed);
             let (best, from) = ((packed >> 32) as usize, (packed & 0xffff_ffff) as usize);
-            let global = if packed == u64::MAX { usize::MAX } else if from < chunk { best } else { best + 1 };
+            let global = if packed == u64::MAX {
+                usize::MAX
+            } else if from < chunk {
+                best
+            } else {
+                best + 1
+            };
             if let Some(distance) = self.distance_to(q, id, local.min(global)) {
                 heap.push(Hit { distance, id });
                 if heap.len() > k {

@@ -12,10 +12,7 @@ pub fn rank_product(code: &Code) -> f64 {
     if code.num_layers() == 0 {
         return 0.0;
     }
-    code.layers()
-        .iter()
-        .map(|l| if l.is_empty() { 0.0 } else { l.rank() as f64 / l.len() as f64 })
-        .product()
+    code.layers().iter().map(|l| if l.is_empty() { 0.0 } else { l.rank() as f64 / l.len() as f64 }).product()
 }
 
 /// Eq. 7 with an absolute value: `sqrt(|phi_cur^2 - phi_prev^2|)`.
@@ -66,11 +63,7 @@ pub(crate) fn ratio(num: &BigUint, den: &BigUint) -> f64 {
     // A quotient of 64-65 bits, with a sticky bit for a nonzero remainder, rounds
     // correctly in one conversion; the power of two is applied exactly afterwards.
     let shift = 64 + den.bits() as i64 - num.bits() as i64;
-    let (q, r) = if shift >= 0 {
-        (num << shift as u64).div_rem(den)
-    } else {
-        num.div_rem(&(den << (-shift) as u64))
-    };
+    let (q, r) = if shift >= 0 { (num << shift as u64).div_rem(den) } else { num.div_rem(&(den << (-shift) as u64)) };
     let q = q.to_u128().expect("quotient has at most 65 bits") | (!r.is_zero()) as u128;
     let mut v = q as f64;
     let mut e = -shift;
@@ -84,7 +77,6 @@ pub(crate) fn ratio(num: &BigUint, den: &BigUint) -> f64 {
     }
     v * 2f64.powi(e as i32)
 }
-
 
 fn value_msb_first(layer: &Layer, start: usize) -> BigUint {
     let n = layer.len();

@@ -51,11 +51,9 @@ fn rotate_layer(c: &Code, l: usize, by: usize) -> Code {
 
 #[test]
 fn table_ii_row_k_vectors() {
-    for (bits, rank, len) in [
-        ("0110000011010110100010", 9, 22),
-        ("01101010110110010110", 11, 20),
-        ("10101001110100011011", 11, 20),
-    ] {
+    for (bits, rank, len) in
+        [("0110000011010110100010", 9, 22), ("01101010110110010110", 11, 20), ("10101001110100011011", 11, 20)]
+    {
         let c = code(&[bits]);
         assert_eq!(c.ranks(), vec![rank]);
         assert_eq!(c.lengths(), vec![len]);
@@ -194,7 +192,10 @@ fn binary_form_is_compact_and_checked() {
     assert_eq!(err(&pad), DecodeError::NonZeroPadding);
     // A huge declared length must not allocate or panic.
     assert!(matches!(err(&[b'H', 1, 1, 0xff, 0xff, 0xff, 0xff, 0x0f]), DecodeError::Truncated { .. }));
-    assert!(matches!(err(&[b'H', 1, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x7f]), DecodeError::VarintOverflow));
+    assert!(matches!(
+        err(&[b'H', 1, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x7f]),
+        DecodeError::VarintOverflow
+    ));
 }
 
 #[test]
@@ -274,9 +275,9 @@ fn points_strategy(max: usize, coord: i32) -> impl Strategy<Value = Vec<[f64; 2]
 /// Boundary of a non-degenerate set by brute force: p is on it iff some line through
 /// p and another point has every point on one closed side.
 fn on_boundary(p: [f64; 2], set: &[[f64; 2]]) -> bool {
-    set.iter().filter(|&&q| q != p).any(|&q| {
-        set.iter().all(|&r| orient(p, q, r) >= 0.0) || set.iter().all(|&r| orient(p, q, r) <= 0.0)
-    })
+    set.iter()
+        .filter(|&&q| q != p)
+        .any(|&q| set.iter().all(|&r| orient(p, q, r) >= 0.0) || set.iter().all(|&r| orient(p, q, r) <= 0.0))
 }
 
 proptest! {
@@ -444,7 +445,8 @@ fn corners_of_the_first_layer_match_parry() {
         let k = layer.len();
         let mut ours: Vec<usize> = (0..k)
             .filter(|&i| {
-                let (a, b, c) = (p.positions[layer[(i + k - 1) % k]], p.positions[layer[i]], p.positions[layer[(i + 1) % k]]);
+                let (a, b, c) =
+                    (p.positions[layer[(i + k - 1) % k]], p.positions[layer[i]], p.positions[layer[(i + 1) % k]]);
                 orient(a, b, c) != 0.0
             })
             .map(|i| p.members(layer[i])[0])
@@ -492,7 +494,6 @@ fn mixed_magnitudes_and_subnormals_peel_exactly() {
     }
 }
 
-
 #[test]
 fn parallel_search_over_many_chunks_equals_brute_force() {
     // More codes than one scan chunk (16384), with many ties, so that the cutoff
@@ -520,7 +521,8 @@ fn parallel_search_over_many_chunks_equals_brute_force() {
     for _ in 0..6 {
         let q = mk([6, 4]);
         for k in [1, 10, 200] {
-            let mut brute: Vec<Hit> = codes.iter().enumerate().map(|(id, c)| Hit { distance: distance(&q, c), id }).collect();
+            let mut brute: Vec<Hit> =
+                codes.iter().enumerate().map(|(id, c)| Hit { distance: distance(&q, c), id }).collect();
             brute.sort();
             brute.truncate(k);
             assert_eq!(idx.search(&q, k), brute);

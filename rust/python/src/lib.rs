@@ -310,12 +310,7 @@ impl PyIndex {
 
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
     #[pyo3(signature = (queries, k = 1))]
-    fn search_batch<'py>(
-        &self,
-        py: Python<'py>,
-        queries: &Bound<'py, PyAny>,
-        k: usize,
-    ) -> PyResult<HitRows<'py>> {
+    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: usize) -> PyResult<HitRows<'py>> {
         let qs = codes_of(queries)?;
         let rows = py.detach(|| self.index.search_batch(&qs, k));
         let width = k.min(self.index.len());
