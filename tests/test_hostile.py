@@ -302,8 +302,10 @@ def test_bad_code_and_index_arguments():
     with pytest.raises(TypeError):
         hct.distance("01", "10")
     idx_ = hct.Index([hct.Code.from_bits(["01"])])
-    with pytest.raises((ValueError, TypeError, OverflowError)):
+    with pytest.raises(ValueError, match="k must be at least 0"):
         idx_.search(hct.Code.from_bits(["0"]), -1)
+    with pytest.raises(ValueError, match="k must be at least 0"):
+        idx_.search_batch([hct.Code.from_bits(["0"])], -3)
     with pytest.raises(TypeError):
         idx_.search_batch([1], 1)
     with pytest.raises(IndexError):

@@ -256,6 +256,10 @@ struct PyIndex {
     index: core::Index,
 }
 
+fn count(k: i64) -> PyResult<usize> {
+    usize::try_from(k).map_err(|_| PyValueError::new_err(format!("k must be at least 0, got {k}")))
+}
+
 type Hits<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
 type HitRows<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
 
@@ -300,17 +304,19 @@ impl PyIndex {
 
     /// The ids and distances of the k nearest codes, by (distance, id).
     #[pyo3(signature = (query, k = 1))]
-    fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: usize) -> Hits<'py> {
+    fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: i64) -> PyResult<Hits<'py>> {
+        let k = count(k)?;
         let hits = py.detach(|| self.index.search(&query.code, k));
-        (
+        Ok((
             PyArray1::from_iter(py, hits.iter().map(|h| h.id as i64)),
             PyArray1::from_iter(py, hits.iter().map(|h| h.distance as i64)),
-        )
+        ))
     }
 
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
     #[pyo3(signature = (queries, k = 1))]
-    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: usize) -> PyResult<HitRows<'py>> {
+    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: i64) -> PyResult<HitRows<'py>> {
+        let k = count(k)?;
         let qs = codes_of(queries)?;
         let rows = py.detach(|| self.index.search_batch(&qs, k));
         let width = k.min(self.index.len());
