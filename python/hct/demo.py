@@ -24,7 +24,6 @@ Example
 from __future__ import annotations
 
 import csv
-import dataclasses
 import sys
 import time
 import warnings

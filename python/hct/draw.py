@@ -33,7 +33,6 @@ __all__ = [
     "draw_hull",
     "layer_color",
     "save_png",
-    "write_atomic",
 ]
 
 #: BGR colours of the layers, outermost first; bright so that they read on dark

@@ -89,7 +89,7 @@ def label_colors(labels) -> dict[str, tuple[float, float, float]]:
 
 def save_figure(fig, path, *, dpi: int = 120) -> str:
     """Render ``fig`` to PNG and write it atomically to ``path``; returns ``path``."""
-    from .draw import write_atomic
+    from ._atomic import write_atomic
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)

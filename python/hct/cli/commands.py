@@ -223,7 +223,7 @@ def _detector(args) -> str:
 
 
 def _write_text_output(path: str | None, text: str) -> int:
-    from ..draw import write_atomic
+    from .._atomic import write_atomic
 
     if path in (None, "-"):
         sys.stdout.write(text)

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 import hct
+from hct._encode import _keypoint_attr, _positions_and_keypoints
 
 __all__ = ["Features", "extract_all", "codes_of", "similarity_matrix", "code_bytes", "Timer"]
 
@@ -47,9 +48,9 @@ def extract_one(image, detector: str, mask=None) -> Features:
     t0 = time.perf_counter()
     kps, desc = hct.extract(image, detector=detector, mask=mask)
     dt = time.perf_counter() - t0
-    pos = np.array([k.pt for k in kps], dtype=np.float64).reshape(-1, 2)
-    resp = np.array([k.response for k in kps], dtype=np.float64)
-    size = np.array([k.size for k in kps], dtype=np.float64)
+    pos, kp_list = _positions_and_keypoints(kps)
+    kp_list = kp_list or []
+    resp, size = _keypoint_attr(kp_list, "response"), _keypoint_attr(kp_list, "size")
     return Features(pos, resp, size, desc, dt)
 
 
@@ -137,8 +138,10 @@ class Context:
 
 
 def savefig(fig, path) -> None:
+    from hct.plot import save_figure
+
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)  # atomic, like every file the library writes
     import matplotlib.pyplot as plt
 
     plt.close(fig)

@@ -9,7 +9,6 @@ matched against the *same* map nodes, and next to the paper's 66.7 %."""
 from __future__ import annotations
 
 import time
-import warnings
 
 import numpy as np
 
@@ -275,7 +274,7 @@ Edge_ path, and the offline sequence has no labels.
 
     sec.table(["test", "method", "nodes", "rate", "ms/test frame", "bytes/node"],
               [[b["protocol"], b["method"], b["nodes"], pct(b["rate"]), b["ms"], b["bytes"]] for b in base_rows]
-              + [[r["protocol"], f"HCT defaults, hamming, no filter", r["nodes"], pct(r["rate"]), None, None]
+              + [[r["protocol"], "HCT defaults, hamming, no filter", r["nodes"], pct(r["rate"]), None, None]
                  for r in main_rows if r["criterion"] == "distance" and r["rule"] == "hamming" and r["filter"] == "none"],
               title="Other descriptors against the same map nodes", digits=1)
 

@@ -14,7 +14,7 @@ from . import baselines as B
 from . import metrics as M
 from .common import Context, Timer, codes_of, savefig, similarity_matrix
 from .datasets import load_corridor
-from .report import Section, fmt, pct
+from .report import Section
 
 KS = (1, 5, 10)
 

@@ -95,7 +95,7 @@ the map. The paper's Table I is shown for scale (its rows: 12 nodes, SURF-128 fe
         ["map file, binary, nodes only", size_nodes],
         ["map file, JSON, nodes only", size_json],
         [f"HCT codes of all {len(all_codes)} mapping frames (sum of len(bytes(code)))", all_bytes],
-        [f"  per frame", round(all_bytes / len(all_codes), 1)],
+        ["  per frame", round(all_bytes / len(all_codes), 1)],
     ])
     sec.table(["paper Table I", "kB"], [[k, v] for k, v in PAPER_TABLE_I.items()])
 

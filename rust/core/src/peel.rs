@@ -3,6 +3,7 @@
 
 use crate::error::{HctError, Result};
 use robust::{Coord, orient2d};
+use std::borrow::Cow;
 
 /// How many layers to peel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,21 +125,21 @@ fn peel_sites<O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy>(
 /// largest magnitude is near 1, when every nonzero coordinate is then at least 2^-400:
 /// in that range the adaptive predicate's products and error terms neither overflow
 /// nor underflow, so it is exact. `None` asks for the big-integer predicate.
-fn predicate_frame(positions: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
+fn predicate_frame(positions: &[[f64; 2]]) -> Option<Cow<'_, [[f64; 2]]>> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for v in positions.iter().flatten().map(|v| v.abs()).filter(|&v| v > 0.0) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
     if hi == 0.0 {
-        return Some(positions.to_vec());
+        return Some(Cow::Borrowed(positions));
     }
     let exp = exponent(hi);
     if exp - exponent(lo) > 400 {
         return None;
     }
     if (-400..=400).contains(&exp) {
-        return Some(positions.to_vec());
+        return Some(Cow::Borrowed(positions));
     }
     // Two steps, so that 2^-exp itself cannot overflow (subnormal inputs).
     let (s1, s2) = (pow2(-exp / 2), pow2(-exp - (-exp / 2)));
