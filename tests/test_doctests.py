@@ -11,7 +11,7 @@ import hct
 MODULES = [
     "hct",
     "hct._core",
-    "hct._encode",
+    "hct.codes.hull",
     "hct._atomic",
     "hct.features",
     "hct.scene",

@@ -30,7 +30,7 @@ from ._core import (
     rank_product,
     similarity,
 )
-from ._encode import DEFAULT_LAYERS, DEFAULT_STRENGTH, FlatStrengthWarning, encode
+from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, FlatStrengthWarning, encode
 from .features import DEFAULT_DETECTOR, DetectorUnavailableError, extract
 
 try:

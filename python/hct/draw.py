@@ -297,7 +297,8 @@ def draw_hull(
     """
     import cv2
 
-    from . import _encode, features
+    from . import features
+    from .codes import hull as _encode
 
     base = _as_bgr(image)
     if keypoints is None:

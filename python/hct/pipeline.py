@@ -46,7 +46,7 @@ from typing import Any, Union
 import numpy as np
 
 from . import _core
-from ._encode import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
+from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
 from .features import DEFAULT_DETECTOR, DETECTORS, _gray, make_detector
 
 try:  # the frame sources are optional at import time (they are developed alongside)

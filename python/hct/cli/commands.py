@@ -259,7 +259,7 @@ def add_encode(sub, common, fmt):
 
 
 def run_encode(args) -> int:
-    from .._encode import encode
+    from ..codes.hull import encode
     from ..features import extract
 
     detector = _detector(args)

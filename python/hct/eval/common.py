@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import hct
-from hct._encode import _keypoint_attr, _positions_and_keypoints
+from hct.codes.hull import _keypoint_attr, _positions_and_keypoints
 
 __all__ = ["Features", "extract_all", "codes_of", "similarity_matrix", "code_bytes", "Timer"]
 

@@ -84,11 +84,11 @@ def run(ctx, sections) -> Section:
 
     st = paired(sweep, "strength", "rate", st0, ("protocol", "detector", "layers"))
     st_c = paired(cor_h, "strength", "R@5", st0, ("detector", "layers"))
-    decisions.append(("strength (`hct._encode.DEFAULT_STRENGTH`)", st0, *decide(st, st0), st, st_c))
+    decisions.append(("strength (`hct.codes.hull.DEFAULT_STRENGTH`)", st0, *decide(st, st0), st, st_c))
 
     ly = paired(sweep, "layers", "rate", L0, ("protocol", "detector", "strength"))
     ly_c = paired(cor_h, "layers", "R@5", L0, ("detector", "strength"))
-    decisions.append(("layers (`hct._encode.DEFAULT_LAYERS`)", L0, *decide(ly, L0), ly, ly_c))
+    decisions.append(("layers (`hct.codes.hull.DEFAULT_LAYERS`)", L0, *decide(ly, L0), ly, ly_c))
 
     dt = paired(sweep, "detector", "rate", det0, ("protocol", "layers", "strength"))
     dt_c = paired(cor_h, "detector", "R@5", det0, ("layers", "strength"))

@@ -1,21 +1,22 @@
-//! Hull Census Transform core: onion-peeled convex layers of keypoints, a cyclic bit
-//! per hull vertex, and rotation-minimised comparison and search. No Python here;
-//! the PyO3 crate in `rust/python` only converts types and errors.
+//! Census scene codes: binary strings compared by rotation-minimised Hamming distance.
 //!
-//! Every rule the paper leaves open is decided in `docs/design.md`.
+//! Two code kinds live behind one protocol (encode, pack to bytes, distance, exact
+//! index scan):
+//! - `hull`: the paper's Hull Census Transform, onion-peeled convex layers of
+//!   keypoints with one cyclic bit per hull site (decisions in `docs/design.md`);
+//! - `census`: ordinal census bits of a cell grid of the image (polar ring,
+//!   panorama or plain grid), all rows shifted jointly.
+//!
+//! No Python here; the PyO3 crate in `rust/python` only converts types and errors.
 
-pub mod code;
-pub mod distance;
-pub mod encode;
+pub mod cpu;
 pub mod error;
-pub mod index;
-pub mod peel;
-pub mod stats;
+pub mod hull;
 
-pub use code::{Code, Layer};
-pub use distance::{LayerAlignment, align, align_layers, distance, lower_bound, similarity};
-pub use encode::{Encoded, encode};
 pub use error::{DecodeError, HctError, Result};
-pub use index::{Hit, Index};
-pub use peel::{Depth, Peeling, peel};
-pub use stats::{is_scene_change, omega, phi, psi, rank_product};
+pub use hull::code::{Code, Layer};
+pub use hull::distance::{LayerAlignment, align, align_layers, distance, lower_bound, similarity};
+pub use hull::encode::{Encoded, encode};
+pub use hull::index::{Hit, Index};
+pub use hull::peel::{Depth, Peeling, peel};
+pub use hull::stats::{is_scene_change, omega, phi, psi, rank_product};

@@ -78,8 +78,8 @@ fn square_is_clockwise_on_screen_from_the_top_left() {
 
 #[test]
 fn ties_give_one() {
-    assert_eq!(encode::census_bits(&[2.0, 2.0, 2.0]), vec![true, true, true]);
-    assert_eq!(encode::census_bits(&[1.0, 2.0, 1.0]), vec![true, true, false]);
+    assert_eq!(hull::encode::census_bits(&[2.0, 2.0, 2.0]), vec![true, true, true]);
+    assert_eq!(hull::encode::census_bits(&[1.0, 2.0, 1.0]), vec![true, true, false]);
 }
 
 #[test]

@@ -335,7 +335,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCode>()?;
     m.add_class::<PyIndex>()?;
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
-    m.add("FLAT_TOLERANCE", core::encode::FLAT_TOLERANCE)?;
+    m.add("FLAT_TOLERANCE", core::hull::encode::FLAT_TOLERANCE)?;
     m.add_function(wrap_pyfunction!(encode_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(distance, m)?)?;
     m.add_function(wrap_pyfunction!(align, m)?)?;

@@ -1,8 +1,8 @@
 //! The paper's statistics (Eq. 5-10), kept literal where they are well defined and
 //! made well defined where they are not (docs/design.md).
 
-use crate::code::{Code, Layer};
-use crate::distance::{align_layers, doubled, window};
+use crate::hull::code::{Code, Layer};
+use crate::hull::distance::{align_layers, doubled, window};
 use num_bigint::BigUint;
 use num_integer::Integer;
 use num_traits::{ToPrimitive, Zero};

@@ -8,7 +8,7 @@ from typing import Literal, Union
 
 import numpy as np
 
-from . import _core
+from .. import _core
 
 Strength = Union[Literal["response", "norm", "size"], np.ndarray, Sequence[float]]
 Layers = Union[int, Literal["all"]]

@@ -1,8 +1,8 @@
 //! From keypoints to a code: peel, then one bit per site (Eq. 3-4).
 
-use crate::code::{Code, Layer};
+use crate::hull::code::{Code, Layer};
 use crate::error::{HctError, Result};
-use crate::peel::{Depth, peel};
+use crate::hull::peel::{Depth, peel};
 
 /// Relative spread below which a layer's strengths count as all equal.
 pub const FLAT_TOLERANCE: f64 = 1e-6;

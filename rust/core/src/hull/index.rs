@@ -1,7 +1,7 @@
 //! Exact k-nearest-neighbour search over many codes by rotation-minimised distance.
 
-use crate::code::{Code, Layer};
-use crate::distance::{doubled, layer_distance, lower_bound, min_popcount, window, windows};
+use crate::hull::code::{Code, Layer};
+use crate::hull::distance::{doubled, layer_distance, lower_bound, min_popcount, window, windows};
 use rayon::prelude::*;
 use std::collections::BinaryHeap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -132,7 +132,7 @@ impl Index {
     fn scan(&self, q: &Query, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
         #[cfg(target_arch = "x86_64")]
         {
-            if crate::distance::cpu::has_avx2() {
+            if crate::hull::distance::cpu::has_avx2() {
                 // SAFETY: the CPU supports the features the function is compiled for.
                 return unsafe { self.scan_avx2(q, chunk, ids, k, shared) };
             }

@@ -1,7 +1,7 @@
 //! Rotation-minimised Hamming distance between cyclic layers, also for layers of
 //! unequal length (definition and properties in docs/design.md).
 
-use crate::code::{Code, Layer};
+use crate::hull::code::{Code, Layer};
 
 /// The best alignment of two layers: `rotate(a, shift_a)[i]` is compared with
 /// `rotate(b, shift_b)[i]` for `i < min(len_a, len_b)`; the surplus bits of the
@@ -92,12 +92,7 @@ pub(crate) fn distance_words_dispatch(x: u64, m: usize, y: u64, n: usize) -> usi
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod cpu {
-    use std::sync::OnceLock;
-
-    pub fn has_avx2() -> bool {
-        static HAS: OnceLock<bool> = OnceLock::new();
-        *HAS.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("popcnt"))
-    }
+    pub use crate::cpu::has_avx2;
 
     #[target_feature(enable = "avx2,popcnt")]
     pub fn distance_words_avx2(x: u64, m: usize, y: u64, n: usize) -> usize {
