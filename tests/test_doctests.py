@@ -11,7 +11,11 @@ import hct
 MODULES = [
     "hct",
     "hct._core",
+    "hct.codes",
     "hct.codes.hull",
+    "hct.codes.polar",
+    "hct.codes.grid",
+    "hct.codes.panorama",
     "hct._atomic",
     "hct.features",
     "hct.scene",

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 from ._core import (
     Code,
     CodeDecodeError,
+    IncompatibleCodesError,
     Index,
     align,
     distance,
@@ -30,6 +31,7 @@ from ._core import (
     rank_product,
     similarity,
 )
+from .codes import encode_image
 from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, FlatStrengthWarning, encode
 from .features import DEFAULT_DETECTOR, DetectorUnavailableError, extract
 
@@ -98,10 +100,12 @@ __all__ = [
     "DEFAULT_STRENGTH",
     "DetectorUnavailableError",
     "FlatStrengthWarning",
+    "IncompatibleCodesError",
     "Index",
     "align",
     "distance",
     "encode",
+    "encode_image",
     "extract",
     "is_scene_change",
     "omega",

@@ -17,6 +17,8 @@ pub enum HctError {
     Decode(DecodeError),
     /// An argument is out of its documented range.
     InvalidArgument(String),
+    /// Two codes of different kinds or parameters cannot be compared.
+    Incompatible { a: String, b: String },
 }
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -29,13 +31,14 @@ pub enum DecodeError {
     NonZeroPadding,
     VarintOverflow,
     TooLarge { bits: u64 },
+    Malformed(String),
 }
 
 impl fmt::Display for DecodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             DecodeError::Empty => write!(f, "empty input"),
-            DecodeError::BadMagic(b) => write!(f, "not an HCT code (first byte 0x{b:02x}, expected 0x48)"),
+            DecodeError::BadMagic(b) => write!(f, "not an hct code (first byte 0x{b:02x}, expected 0x48 'H' or 0x43 'C')"),
             DecodeError::UnsupportedVersion(v) => {
                 write!(f, "unsupported code format version {v} (this library reads version 1)")
             }
@@ -46,6 +49,7 @@ impl fmt::Display for DecodeError {
             DecodeError::NonZeroPadding => write!(f, "padding bits are not zero"),
             DecodeError::VarintOverflow => write!(f, "malformed length field"),
             DecodeError::TooLarge { bits } => write!(f, "declares {bits} bits, more than the data holds"),
+            DecodeError::Malformed(msg) => write!(f, "{msg}"),
         }
     }
 }
@@ -65,6 +69,9 @@ impl fmt::Display for HctError {
             }
             HctError::Decode(e) => write!(f, "cannot decode HCT code: {e}"),
             HctError::InvalidArgument(msg) => write!(f, "{msg}"),
+            HctError::Incompatible { a, b } => {
+                write!(f, "cannot compare codes of different kinds or parameters: {a} vs {b}")
+            }
         }
     }
 }

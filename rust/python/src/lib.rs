@@ -2,22 +2,74 @@
 //! releases the GIL around real work; all logic lives in the core crate.
 
 use hct_core as core;
+use hct_core::census::{self, CensusCode, CensusIndex};
 use num_bigint::BigUint;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
-use std::sync::Arc;
+use std::sync::{Arc, RwLock};
 
 create_exception!(hct, CodeDecodeError, PyValueError, "A serialised HCT code could not be decoded.");
+create_exception!(
+    hct,
+    IncompatibleCodesError,
+    PyValueError,
+    "Two codes of different kinds or parameters were compared (or mixed in one Index)."
+);
 
 /// The one place where core errors become Python exceptions.
 fn to_py(e: core::HctError) -> PyErr {
     match e {
         core::HctError::Decode(_) => CodeDecodeError::new_err(e.to_string()),
+        core::HctError::Incompatible { .. } => IncompatibleCodesError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// A code of any kind: the paper's hull census, or a census of image cells.
+#[derive(Clone, PartialEq, Eq, Hash)]
+enum AnyCode {
+    Hull(core::Code),
+    Census(CensusCode),
+}
+
+impl AnyCode {
+    fn kind(&self) -> &'static str {
+        match self {
+            AnyCode::Hull(_) => "hull",
+            AnyCode::Census(c) => c.spec().kind.name(),
+        }
+    }
+
+    fn to_bytes(&self) -> Vec<u8> {
+        match self {
+            AnyCode::Hull(c) => c.to_bytes(),
+            AnyCode::Census(c) => c.to_bytes(),
+        }
+    }
+
+    fn from_bytes(data: &[u8]) -> core::Result<AnyCode> {
+        match data.first() {
+            Some(&census::code::MAGIC) => CensusCode::from_bytes(data).map(AnyCode::Census),
+            _ => core::Code::from_bytes(data).map(AnyCode::Hull),
+        }
+    }
+}
+
+fn mixed(a: &AnyCode, b: &AnyCode) -> PyErr {
+    IncompatibleCodesError::new_err(format!("cannot compare a {} code with a {} code", a.kind(), b.kind()))
+}
+
+fn hull_only<'a>(what: &str, code: &'a PyCode) -> PyResult<&'a core::Code> {
+    match &code.code {
+        AnyCode::Hull(c) => Ok(c),
+        other => Err(PyTypeError::new_err(format!(
+            "{what} is the paper's statistic of hull codes; this is a {} code",
+            other.kind()
+        ))),
     }
 }
 
@@ -31,18 +83,29 @@ fn to_py(e: core::HctError) -> PyErr {
 /// True
 #[pyclass(frozen, module = "hct", name = "Code")]
 struct PyCode {
-    code: core::Code,
+    code: AnyCode,
     /// Input index of each layer's keypoints, when the code came from `encode`.
     indices: Option<Arc<Vec<Vec<usize>>>>,
 }
 
 impl PyCode {
-    fn plain(code: core::Code) -> PyCode {
+    fn plain(code: AnyCode) -> PyCode {
         PyCode { code, indices: None }
+    }
+
+    /// Per bit row (census) or per layer (hull): length, ones and bits.
+    fn rows(&self) -> (Vec<usize>, Vec<usize>, Vec<String>) {
+        match &self.code {
+            AnyCode::Hull(c) => (c.lengths(), c.ranks(), c.layers().iter().map(|l| l.to_string01()).collect()),
+            AnyCode::Census(c) => {
+                let bits = c.bit_rows();
+                (bits.iter().map(String::len).collect(), c.ranks(), bits)
+            }
+        }
     }
 }
 
-fn codes_of(items: &Bound<'_, PyAny>) -> PyResult<Vec<core::Code>> {
+fn codes_of(items: &Bound<'_, PyAny>) -> PyResult<Vec<AnyCode>> {
     let mut out = Vec::new();
     for item in items.try_iter()? {
         let item = item?;
@@ -59,48 +122,73 @@ fn codes_of(items: &Bound<'_, PyAny>) -> PyResult<Vec<core::Code>> {
 
 #[pymethods]
 impl PyCode {
-    /// Build a code from one '0'/'1' string per layer, outermost first.
+    /// Build a hull code from one '0'/'1' string per layer, outermost first.
     #[staticmethod]
     fn from_bits(layers: Vec<String>) -> PyResult<PyCode> {
-        core::Code::from_strs(&layers).map(PyCode::plain).map_err(to_py)
+        core::Code::from_strs(&layers).map(|c| PyCode::plain(AnyCode::Hull(c))).map_err(to_py)
     }
 
-    /// Decode the binary form written by `bytes(code)`.
+    /// Decode the binary form written by `bytes(code)` (any kind).
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<PyCode> {
-        core::Code::from_bytes(data).map(PyCode::plain).map_err(to_py)
+        AnyCode::from_bytes(data).map(PyCode::plain).map_err(to_py)
     }
 
     fn __bytes__<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
         PyBytes::new(py, &self.code.to_bytes())
     }
 
-    /// Per layer, the bits as a string of '0' and '1'.
+    /// The code kind: "hull", "polar", "panorama" or "grid".
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.code.kind()
+    }
+
+    /// The parameters that make codes comparable: {} for hull codes; for census codes
+    /// {"cols", "rows", "planes", "stat"} (cell grid, (dr, dc) bit planes, statistic).
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        if let AnyCode::Census(c) = &self.code {
+            let s = c.spec();
+            d.set_item("cols", s.cols)?;
+            d.set_item("rows", s.rows)?;
+            d.set_item("planes", PyTuple::new(py, s.planes.iter().map(|p| (p.dr, p.dc)))?)?;
+            d.set_item("stat", s.stat.name())?;
+        }
+        Ok(d)
+    }
+
+    /// Per layer (hull) or bit row (census), the bits as a string of '0' and '1'.
     #[getter]
     fn bits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        PyTuple::new(py, self.code.layers().iter().map(|l| l.to_string01()))
+        PyTuple::new(py, self.rows().2)
     }
 
-    /// Number of bits (hull sites) per layer.
+    /// Number of bits per layer (hull sites) or per bit row (census).
     #[getter]
     fn lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        PyTuple::new(py, self.code.lengths())
+        PyTuple::new(py, self.rows().0)
     }
 
-    /// Number of ones per layer (the rank transform, Eq. 5).
+    /// Number of ones per layer (the rank transform, Eq. 5) or per bit row.
     #[getter]
     fn ranks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        PyTuple::new(py, self.code.ranks())
+        PyTuple::new(py, self.rows().1)
     }
 
+    /// Hull layers, or census bit rows.
     #[getter]
     fn num_layers(&self) -> usize {
-        self.code.num_layers()
+        self.rows().0.len()
     }
 
     #[getter]
     fn total_bits(&self) -> usize {
-        self.code.total_bits()
+        match &self.code {
+            AnyCode::Hull(c) => c.total_bits(),
+            AnyCode::Census(c) => c.total_bits(),
+        }
     }
 
     /// Per layer, the keypoint index of each bit (in code order), or None for codes not
@@ -131,8 +219,13 @@ impl PyCode {
     }
 
     fn __repr__(&self) -> String {
-        let bits: Vec<String> = self.code.layers().iter().map(|l| format!("'{}'", l.to_string01())).collect();
-        format!("hct.Code([{}])", bits.join(", "))
+        match &self.code {
+            AnyCode::Hull(c) => {
+                let bits: Vec<String> = c.layers().iter().map(|l| format!("'{}'", l.to_string01())).collect();
+                format!("hct.Code([{}])", bits.join(", "))
+            }
+            AnyCode::Census(c) => format!("<hct.Code {}, {} bits>", c.spec().describe(), c.total_bits()),
+        }
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
@@ -163,7 +256,7 @@ fn encode_arrays(
         None => core::Depth::All,
     };
     let encoded = py.detach(|| core::encode(&points, &s, depth)).map_err(to_py)?;
-    let code = PyCode { code: encoded.code, indices: Some(Arc::new(encoded.indices)) };
+    let code = PyCode { code: AnyCode::Hull(encoded.code), indices: Some(Arc::new(encoded.indices)) };
     Ok((code, encoded.flat_layers))
 }
 
@@ -174,9 +267,17 @@ fn encode_arrays(
 /// 0
 /// >>> hct.distance(hct.Code.from_bits(["0110100"]), hct.Code.from_bits(["01101100"]))
 /// 1
+///
+/// Census codes (polar, panorama, grid) are compared by Hamming distance minimised
+/// over one joint cyclic shift of all rows (none for grid codes). Codes of different
+/// kinds or parameters raise `hct.IncompatibleCodesError`.
 #[pyfunction]
-fn distance(a: &PyCode, b: &PyCode) -> usize {
-    core::distance(&a.code, &b.code)
+fn distance(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<usize> {
+    match (&a.code, &b.code) {
+        (AnyCode::Hull(x), AnyCode::Hull(y)) => Ok(py.detach(|| core::distance(x, y))),
+        (AnyCode::Census(x), AnyCode::Census(y)) => py.detach(|| census::distance(x, y)).map_err(to_py),
+        (x, y) => Err(mixed(x, y)),
+    }
 }
 
 /// Per layer: (distance, shift of a, shift of b); `a` read from `shift_a` is compared
@@ -184,18 +285,34 @@ fn distance(a: &PyCode, b: &PyCode) -> usize {
 ///
 /// >>> hct.align(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["1001"]))
 /// [(0, 0, 1)]
+///
+/// For census codes, one entry `(distance, 0, s)`: `a` matches `b` read from column
+/// `s`, i.e. the heading changed by `s` sectors (clockwise as seen in the image).
 #[pyfunction]
-fn align(a: &PyCode, b: &PyCode) -> Vec<(usize, usize, usize)> {
-    core::align(&a.code, &b.code).into_iter().map(|x| (x.distance, x.shift_a, x.shift_b)).collect()
+fn align(a: &PyCode, b: &PyCode) -> PyResult<Vec<(usize, usize, usize)>> {
+    match (&a.code, &b.code) {
+        (AnyCode::Hull(x), AnyCode::Hull(y)) => {
+            Ok(core::align(x, y).into_iter().map(|x| (x.distance, x.shift_a, x.shift_b)).collect())
+        }
+        (AnyCode::Census(x), AnyCode::Census(y)) => {
+            census::align(x, y).map(|(d, s)| vec![(d, 0, s)]).map_err(to_py)
+        }
+        (x, y) => Err(mixed(x, y)),
+    }
 }
 
 /// `1 - distance / sum of the longer layer lengths`, in [0, 1]; 1 for two empty codes.
 ///
 /// >>> hct.similarity(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["0001"]))
 /// 0.75
+/// For census codes, `1 - distance / bits`.
 #[pyfunction]
-fn similarity(a: &PyCode, b: &PyCode) -> f64 {
-    core::similarity(&a.code, &b.code)
+fn similarity(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<f64> {
+    match (&a.code, &b.code) {
+        (AnyCode::Hull(x), AnyCode::Hull(y)) => Ok(py.detach(|| core::similarity(x, y))),
+        (AnyCode::Census(x), AnyCode::Census(y)) => py.detach(|| census::similarity(x, y)).map_err(to_py),
+        (x, y) => Err(mixed(x, y)),
+    }
 }
 
 /// Eq. 6: product over layers of rank / length (0 for a code without layers).
@@ -203,8 +320,8 @@ fn similarity(a: &PyCode, b: &PyCode) -> f64 {
 /// >>> hct.rank_product(hct.Code.from_bits(["0110", "1"]))
 /// 0.5
 #[pyfunction]
-fn rank_product(code: &PyCode) -> f64 {
-    core::rank_product(&code.code)
+fn rank_product(code: &PyCode) -> PyResult<f64> {
+    Ok(core::rank_product(hull_only("rank_product", code)?))
 }
 
 /// Eq. 7 with an absolute value: `sqrt(|phi_cur^2 - phi_prev^2|)`.
@@ -212,8 +329,8 @@ fn rank_product(code: &PyCode) -> f64 {
 /// >>> hct.omega(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["1111"]))
 /// 1.0
 #[pyfunction]
-fn omega(prev: &PyCode, cur: &PyCode) -> f64 {
-    core::omega(&prev.code, &cur.code)
+fn omega(prev: &PyCode, cur: &PyCode) -> PyResult<f64> {
+    Ok(core::omega(hull_only("omega", prev)?, hull_only("omega", cur)?))
 }
 
 /// Eq. 8 after rotation alignment, as an exact integer (docs/design.md).
@@ -221,8 +338,9 @@ fn omega(prev: &PyCode, cur: &PyCode) -> f64 {
 /// >>> hct.psi(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"]))
 /// 1
 #[pyfunction]
-fn psi(a: &PyCode, b: &PyCode) -> BigUint {
-    core::psi(&a.code, &b.code)
+fn psi(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<BigUint> {
+    let (a, b) = (hull_only("psi", a)?, hull_only("psi", b)?);
+    Ok(py.detach(|| core::psi(a, b)))
 }
 
 /// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, correctly rounded (not bounded by 1).
@@ -230,8 +348,9 @@ fn psi(a: &PyCode, b: &PyCode) -> BigUint {
 /// >>> hct.phi(hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"]))
 /// 0.03125
 #[pyfunction]
-fn phi(a: &PyCode, b: &PyCode) -> f64 {
-    core::phi(&a.code, &b.code)
+fn phi(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<f64> {
+    let (a, b) = (hull_only("phi", a)?, hull_only("phi", b)?);
+    Ok(py.detach(|| core::phi(a, b)))
 }
 
 /// Eq. 10: `omega(prev, cur) >= eta1 and phi(prev, cur) >= eta2`.
@@ -240,8 +359,9 @@ fn phi(a: &PyCode, b: &PyCode) -> f64 {
 /// True
 #[pyfunction]
 #[pyo3(signature = (prev, cur, eta1 = 0.75, eta2 = 0.25))]
-fn is_scene_change(prev: &PyCode, cur: &PyCode, eta1: f64, eta2: f64) -> bool {
-    core::is_scene_change(&prev.code, &cur.code, eta1, eta2)
+fn is_scene_change(py: Python<'_>, prev: &PyCode, cur: &PyCode, eta1: f64, eta2: f64) -> PyResult<bool> {
+    let (a, b) = (hull_only("is_scene_change", prev)?, hull_only("is_scene_change", cur)?);
+    Ok(py.detach(|| core::is_scene_change(a, b, eta1, eta2)))
 }
 
 /// Many codes, searchable by rotation-minimised distance: exact k nearest, ties to the
@@ -251,9 +371,106 @@ fn is_scene_change(prev: &PyCode, cur: &PyCode, eta1: f64, eta2: f64) -> bool {
 /// >>> ids, dists = index.search(hct.Code.from_bits(["1110"]), k=2)
 /// >>> ids.tolist(), dists.tolist()
 /// ([1, 0], [0, 1])
-#[pyclass(module = "hct", name = "Index")]
+#[pyclass(frozen, module = "hct", name = "Index")]
 struct PyIndex {
-    index: core::Index,
+    /// Searches share the lock; `add`/`extend` wait for running searches to finish,
+    /// so an index can be grown from one thread while others search it.
+    inner: RwLock<Backend>,
+}
+
+/// The first code added fixes the kind (and, for census codes, the parameters).
+enum Backend {
+    Empty,
+    Hull(core::Index),
+    Census(CensusIndex),
+}
+
+impl Backend {
+    fn len(&self) -> usize {
+        match self {
+            Backend::Empty => 0,
+            Backend::Hull(i) => i.len(),
+            Backend::Census(i) => i.len(),
+        }
+    }
+
+    fn kind(&self) -> Option<&'static str> {
+        match self {
+            Backend::Empty => None,
+            Backend::Hull(_) => Some("hull"),
+            Backend::Census(i) => i.spec().map(|s| s.kind.name()),
+        }
+    }
+
+    fn push(&mut self, code: &AnyCode) -> core::Result<()> {
+        if let Backend::Empty = self {
+            *self = match code {
+                AnyCode::Hull(_) => Backend::Hull(core::Index::new()),
+                AnyCode::Census(_) => Backend::Census(CensusIndex::new()),
+            };
+        }
+        match (self, code) {
+            (Backend::Hull(i), AnyCode::Hull(c)) => {
+                i.push(c);
+                Ok(())
+            }
+            (Backend::Census(i), AnyCode::Census(c)) => i.push(c),
+            (b, c) => Err(core::HctError::Incompatible {
+                a: format!("an index of {} codes", b.kind().unwrap_or("no")),
+                b: format!("a {} code", c.kind()),
+            }),
+        }
+    }
+
+    fn search(&self, q: &AnyCode, k: usize) -> core::Result<Vec<core::Hit>> {
+        match (self, q) {
+            (Backend::Empty, _) => Ok(Vec::new()),
+            (Backend::Hull(i), AnyCode::Hull(c)) => Ok(i.search(c, k)),
+            (Backend::Census(i), AnyCode::Census(c)) => i.search(c, k),
+            (b, c) => Err(self.mismatch(b, c)),
+        }
+    }
+
+    fn search_batch(&self, qs: &[AnyCode], k: usize) -> core::Result<Vec<Vec<core::Hit>>> {
+        match self {
+            Backend::Empty => Ok(vec![Vec::new(); qs.len()]),
+            Backend::Hull(i) => {
+                let hull: core::Result<Vec<core::Code>> = qs
+                    .iter()
+                    .map(|q| match q {
+                        AnyCode::Hull(c) => Ok(c.clone()),
+                        c => Err(self.mismatch(self, c)),
+                    })
+                    .collect();
+                Ok(i.search_batch(&hull?, k))
+            }
+            Backend::Census(i) => {
+                let census: core::Result<Vec<CensusCode>> = qs
+                    .iter()
+                    .map(|q| match q {
+                        AnyCode::Census(c) => Ok(c.clone()),
+                        c => Err(self.mismatch(self, c)),
+                    })
+                    .collect();
+                i.search_batch(&census?, k)
+            }
+        }
+    }
+
+    fn mismatch(&self, b: &Backend, c: &AnyCode) -> core::HctError {
+        core::HctError::Incompatible {
+            a: format!("an index of {} codes", b.kind().unwrap_or("no")),
+            b: format!("a {} query", c.kind()),
+        }
+    }
+
+    fn get(&self, id: usize) -> Option<AnyCode> {
+        match self {
+            Backend::Empty => None,
+            Backend::Hull(i) => i.get(id).map(AnyCode::Hull),
+            Backend::Census(i) => i.get(id).map(AnyCode::Census),
+        }
+    }
 }
 
 fn count(k: i64) -> PyResult<usize> {
@@ -263,50 +480,81 @@ fn count(k: i64) -> PyResult<usize> {
 type Hits<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
 type HitRows<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
 
+impl PyIndex {
+    fn read(&self) -> std::sync::RwLockReadGuard<'_, Backend> {
+        self.inner.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn add_all(&self, py: Python<'_>, codes: &[AnyCode]) -> PyResult<()> {
+        py.detach(|| {
+            let mut g = self.inner.write().unwrap_or_else(|e| e.into_inner());
+            // All or nothing: check every code before storing any.
+            let mut probe = Backend::Empty;
+            if let Some(first) = g.get(0) {
+                probe.push(&first)?;
+            }
+            for c in codes {
+                probe.push(c)?;
+            }
+            for c in codes {
+                g.push(c)?;
+            }
+            Ok(())
+        })
+        .map_err(to_py)
+    }
+}
+
 #[pymethods]
 impl PyIndex {
     #[new]
     #[pyo3(signature = (codes = None))]
-    fn new(codes: Option<&Bound<'_, PyAny>>) -> PyResult<PyIndex> {
-        let codes = match codes {
-            Some(c) => codes_of(c)?,
-            None => Vec::new(),
-        };
-        Ok(PyIndex { index: core::Index::from_codes(&codes) })
+    fn new(py: Python<'_>, codes: Option<&Bound<'_, PyAny>>) -> PyResult<PyIndex> {
+        let index = PyIndex { inner: RwLock::new(Backend::Empty) };
+        if let Some(c) = codes {
+            index.add_all(py, &codes_of(c)?)?;
+        }
+        Ok(index)
     }
 
     fn __len__(&self) -> usize {
-        self.index.len()
+        self.read().len()
     }
 
-    /// Append a code; its id is the previous length.
-    fn add(&mut self, code: &PyCode) -> usize {
-        self.index.push(&code.code);
-        self.index.len() - 1
+    /// The kind of the stored codes, or None while the index is empty.
+    #[getter]
+    fn kind(&self) -> Option<&'static str> {
+        self.read().kind()
     }
 
-    /// Append many codes.
-    fn extend(&mut self, codes: &Bound<'_, PyAny>) -> PyResult<()> {
-        for c in codes_of(codes)? {
-            self.index.push(&c);
-        }
-        Ok(())
+    /// Append a code; its id is the previous length. Every code of an index has one
+    /// kind and parameters (`hct.IncompatibleCodesError` otherwise).
+    fn add(&self, py: Python<'_>, code: &PyCode) -> PyResult<usize> {
+        self.add_all(py, std::slice::from_ref(&code.code))?;
+        Ok(self.read().len() - 1)
+    }
+
+    /// Append many codes (all or none).
+    fn extend(&self, py: Python<'_>, codes: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.add_all(py, &codes_of(codes)?)
     }
 
     fn __getitem__(&self, id: isize) -> PyResult<PyCode> {
-        let n = self.index.len() as isize;
+        let g = self.read();
+        let n = g.len() as isize;
         let i = if id < 0 { id + n } else { id };
         if i < 0 || i >= n {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!("index {id} out of range for {n} codes")));
         }
-        Ok(PyCode::plain(self.index.get(i as usize).expect("checked range")))
+        Ok(PyCode::plain(g.get(i as usize).expect("checked range")))
     }
 
-    /// The ids and distances of the k nearest codes, by (distance, id).
+    /// The ids and distances of the k nearest codes, by (distance, id); at most
+    /// `len(index)` of them.
     #[pyo3(signature = (query, k = 1))]
     fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: i64) -> PyResult<Hits<'py>> {
         let k = count(k)?;
-        let hits = py.detach(|| self.index.search(&query.code, k));
+        let hits = py.detach(|| self.read().search(&query.code, k)).map_err(to_py)?;
         Ok((
             PyArray1::from_iter(py, hits.iter().map(|h| h.id as i64)),
             PyArray1::from_iter(py, hits.iter().map(|h| h.distance as i64)),
@@ -318,23 +566,242 @@ impl PyIndex {
     fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: i64) -> PyResult<HitRows<'py>> {
         let k = count(k)?;
         let qs = codes_of(queries)?;
-        let rows = py.detach(|| self.index.search_batch(&qs, k));
-        let width = k.min(self.index.len());
-        let ids: Vec<Vec<i64>> = rows.iter().map(|r| r.iter().map(|h| h.id as i64).collect()).collect();
-        let ds: Vec<Vec<i64>> = rows.iter().map(|r| r.iter().map(|h| h.distance as i64).collect()).collect();
-        let shape = |v: Vec<Vec<i64>>| -> PyResult<Bound<'py, PyArray2<i64>>> {
-            let flat: Vec<i64> = v.into_iter().flatten().collect();
-            PyArray1::from_vec(py, flat).reshape([qs.len(), width])
-        };
-        Ok((shape(ids)?, shape(ds)?))
+        let (rows, len) = py
+            .detach(|| {
+                let g = self.read();
+                g.search_batch(&qs, k).map(|r| (r, g.len()))
+            })
+            .map_err(to_py)?;
+        let width = k.min(len);
+        let ids: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.id as i64)).collect();
+        let ds: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.distance as i64)).collect();
+        Ok((
+            PyArray1::from_vec(py, ids).reshape([qs.len(), width])?,
+            PyArray1::from_vec(py, ds).reshape([qs.len(), width])?,
+        ))
     }
+}
+
+/// Which pixels of an image of one size make which census cell; build it once per
+/// geometry with `polar_layout` or `grid_layout`, then encode many frames.
+#[pyclass(frozen, module = "hct._core", name = "CensusLayout")]
+struct PyLayout {
+    layout: census::Layout,
+    rows: u16,
+    cols: u16,
+}
+
+#[pymethods]
+impl PyLayout {
+    #[getter]
+    fn width(&self) -> usize {
+        self.layout.width()
+    }
+
+    #[getter]
+    fn height(&self) -> usize {
+        self.layout.height()
+    }
+
+    /// Pixels per cell, shape (rows, cols).
+    fn counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u64>>> {
+        PyArray1::from_slice(py, self.layout.counts()).reshape([self.rows as usize, self.cols as usize])
+    }
+}
+
+fn cell_count(name: &str, v: usize) -> PyResult<u16> {
+    u16::try_from(v)
+        .ok()
+        .filter(|&n| (1..=census::spec::MAX_COLS).contains(&n))
+        .ok_or_else(|| PyValueError::new_err(format!("{name} must be in 1..={}, got {v}", census::spec::MAX_COLS)))
+}
+
+/// Cells of a mirror ring in an image of `width x height`: `sectors` angles x `bands`
+/// radii between `inner` and `outer` around `center` (x, y).
+#[pyfunction]
+#[pyo3(signature = (width, height, center, inner, outer, bands, sectors))]
+fn polar_layout(
+    py: Python<'_>,
+    width: usize,
+    height: usize,
+    center: (f64, f64),
+    inner: f64,
+    outer: f64,
+    bands: usize,
+    sectors: usize,
+) -> PyResult<PyLayout> {
+    let (rows, cols) = (cell_count("bands", bands)?, cell_count("sectors", sectors)?);
+    let layout = py
+        .detach(|| census::Layout::polar(width, height, [center.0, center.1], inner, outer, bands, sectors))
+        .map_err(to_py)?;
+    Ok(PyLayout { layout, rows, cols })
+}
+
+/// Cells of the field `(x0, y0, x1, y1)` of an image of `width x height`, split into
+/// `cols x rows` cells.
+#[pyfunction]
+#[pyo3(signature = (width, height, field, rows, cols))]
+fn grid_layout(
+    py: Python<'_>,
+    width: usize,
+    height: usize,
+    field: (usize, usize, usize, usize),
+    rows: usize,
+    cols: usize,
+) -> PyResult<PyLayout> {
+    let (r, c) = (cell_count("rows", rows)?, cell_count("cols", cols)?);
+    let layout = py
+        .detach(|| census::Layout::grid(width, height, [field.0, field.1, field.2, field.3], rows, cols))
+        .map_err(to_py)?;
+    Ok(PyLayout { layout, rows: r, cols: c })
+}
+
+fn spec_of(kind: &str, rows: u16, cols: u16, planes: &[(u8, u8)], stat: &str) -> PyResult<census::Spec> {
+    let kind = match kind {
+        "polar" => census::Kind::Polar,
+        "panorama" => census::Kind::Panorama,
+        "grid" => census::Kind::Grid,
+        other => return Err(PyValueError::new_err(format!("unknown census kind {other:?}"))),
+    };
+    let stat = match stat {
+        "mean" => census::Stat::Mean,
+        other => return Err(PyValueError::new_err(format!("unknown cell statistic {other:?}"))),
+    };
+    let planes = planes.iter().map(|&(dr, dc)| census::Plane { dr, dc }).collect();
+    census::Spec::new(kind, rows, cols, planes, stat).map_err(to_py)
+}
+
+/// Mean gray level of every cell, shape (rows, cols), of a C-contiguous uint8 or
+/// uint16 image (H, W), (H, W, 3) BGR or (H, W, 4) BGRA of the layout's size.
+#[pyfunction]
+fn census_cells<'py>(
+    py: Python<'py>,
+    layout: &PyLayout,
+    image: &Bound<'py, PyUntypedArray>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let means = with_pixels(py, layout, image, |l, px, ch| px.means(l, ch, l.width()))?;
+    PyArray1::from_vec(py, means).reshape([layout.rows as usize, layout.cols as usize])
+}
+
+/// Runs `f` on the image's pixels (uint8 or uint16, C-contiguous, of the layout's
+/// size) with its channel count, GIL released.
+fn with_pixels<T: Send>(
+    py: Python<'_>,
+    layout: &PyLayout,
+    image: &Bound<'_, PyUntypedArray>,
+    f: impl Fn(&census::Layout, Pixels<'_>, usize) -> core::Result<T> + Send + Sync,
+) -> PyResult<T> {
+    let shape = image.shape().to_vec();
+    let (h, w, ch) = match shape[..] {
+        [h, w] => (h, w, 1),
+        [h, w, c] => (h, w, c),
+        _ => return Err(PyValueError::new_err(format!("an image must be (H, W) or (H, W, C), got shape {shape:?}"))),
+    };
+    if (w, h) != (layout.layout.width(), layout.layout.height()) {
+        return Err(PyValueError::new_err(format!(
+            "image is {w}x{h}, the layout is for {}x{}",
+            layout.layout.width(),
+            layout.layout.height()
+        )));
+    }
+    let contiguous = || PyValueError::new_err("the image must be C-contiguous");
+    if let Ok(a) = image.cast::<numpy::PyArrayDyn<u8>>() {
+        let a = a.try_readonly()?;
+        let px = a.as_slice().map_err(|_| contiguous())?;
+        return py.detach(|| f(&layout.layout, Pixels::U8(px), ch)).map_err(to_py);
+    }
+    if let Ok(a) = image.cast::<numpy::PyArrayDyn<u16>>() {
+        let a = a.try_readonly()?;
+        let px = a.as_slice().map_err(|_| contiguous())?;
+        return py.detach(|| f(&layout.layout, Pixels::U16(px), ch)).map_err(to_py);
+    }
+    Err(PyTypeError::new_err(format!("images must be uint8 or uint16, got dtype {}", image.dtype())))
+}
+
+enum Pixels<'a> {
+    U8(&'a [u8]),
+    U16(&'a [u16]),
+}
+
+impl Pixels<'_> {
+    fn sums(&self, l: &census::Layout, ch: usize, w: usize) -> core::Result<Vec<u64>> {
+        match self {
+            Pixels::U8(p) => l.sums(p, ch, w * ch),
+            Pixels::U16(p) => l.sums(p, ch, w * ch),
+        }
+    }
+
+    fn means(&self, l: &census::Layout, ch: usize, w: usize) -> core::Result<Vec<f64>> {
+        match self {
+            Pixels::U8(p) => l.means(p, ch, w * ch),
+            Pixels::U16(p) => l.means(p, ch, w * ch),
+        }
+    }
+}
+
+/// The census code of an image through `layout` (cells -> ordinal bits), GIL released.
+#[pyfunction]
+#[pyo3(signature = (layout, image, kind, planes, stat = "mean"))]
+fn census_encode(
+    py: Python<'_>,
+    layout: &PyLayout,
+    image: &Bound<'_, PyUntypedArray>,
+    kind: &str,
+    planes: Vec<(u8, u8)>,
+    stat: &str,
+) -> PyResult<PyCode> {
+    let spec = spec_of(kind, layout.rows, layout.cols, &planes, stat)?;
+    let code = with_pixels(py, layout, image, |l, px, ch| {
+        CensusCode::from_sums(spec.clone(), &px.sums(l, ch, l.width())?, l.counts())
+    })?;
+    Ok(PyCode::plain(AnyCode::Census(code)))
+}
+
+/// The census code of a grid of cell values (rows, cols) that you computed yourself.
+#[pyfunction]
+#[pyo3(signature = (cells, kind, planes, stat = "mean"))]
+fn census_from_cells(
+    cells: PyReadonlyArray2<'_, f64>,
+    kind: &str,
+    planes: Vec<(u8, u8)>,
+    stat: &str,
+) -> PyResult<PyCode> {
+    let a = cells.as_array();
+    let (rows, cols) = (cell_count("rows", a.nrows())?, cell_count("cols", a.ncols())?);
+    let spec = spec_of(kind, rows, cols, &planes, stat)?;
+    let values: Vec<f64> = a.iter().copied().collect();
+    CensusCode::from_cells(spec, &values).map(|c| PyCode::plain(AnyCode::Census(c))).map_err(to_py)
+}
+
+/// Census code rows from '0'/'1' strings (as `code.bits` gives them).
+#[pyfunction]
+#[pyo3(signature = (bits, kind, rows, cols, planes, stat = "mean"))]
+fn census_from_bits(
+    bits: Vec<String>,
+    kind: &str,
+    rows: usize,
+    cols: usize,
+    planes: Vec<(u8, u8)>,
+    stat: &str,
+) -> PyResult<PyCode> {
+    let spec = spec_of(kind, cell_count("rows", rows)?, cell_count("cols", cols)?, &planes, stat)?;
+    CensusCode::from_strs(spec, &bits).map(|c| PyCode::plain(AnyCode::Census(c))).map_err(to_py)
 }
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCode>()?;
     m.add_class::<PyIndex>()?;
+    m.add_class::<PyLayout>()?;
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
+    m.add("IncompatibleCodesError", m.py().get_type::<IncompatibleCodesError>())?;
+    m.add("MAX_CENSUS_BITS", census::spec::MAX_BITS)?;
+    m.add_function(wrap_pyfunction!(polar_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(grid_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(census_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(census_encode, m)?)?;
+    m.add_function(wrap_pyfunction!(census_from_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(census_from_bits, m)?)?;
     m.add("FLAT_TOLERANCE", core::hull::encode::FLAT_TOLERANCE)?;
     m.add_function(wrap_pyfunction!(encode_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(distance, m)?)?;

@@ -1,0 +1,86 @@
+"""What every census kind shares: reading the image, the cell layout cache, the call
+into the core. Each kind module (:mod:`.polar`, :mod:`.panorama`, :mod:`.grid`)
+only says which pixels make which cell and which cells are compared.
+
+Cells are exact area means (every pixel whose centre falls in a cell counts once),
+of gray computed with OpenCV's BGR weights. A bit is 1 when a cell is at least its
+neighbour, so ties give 1: an all-black (or any constant) frame has every bit 1.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+
+import numpy as np
+
+from .. import _core
+
+__all__ = ["as_image", "check_planes", "encode_with", "layout"]
+
+#: Layouts kept per process (one per image size and geometry).
+_CACHE_SIZE = 16
+_layouts: OrderedDict[tuple, object] = OrderedDict()
+
+
+def as_image(image) -> np.ndarray:
+    """A C-contiguous uint8/uint16 array (H, W), (H, W, 3) BGR or (H, W, 4) BGRA.
+
+    A path is read with OpenCV (16-bit files stay 16-bit). Anything else is refused
+    with a ``TypeError`` (wrong type or dtype) or ``ValueError`` (wrong shape, empty).
+    """
+    if isinstance(image, (str, os.PathLike)):
+        import cv2
+
+        path = os.fspath(image)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"no such image file: {path}")
+        img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise ValueError(f"not a decodable image: {path}")
+        image = img
+    if not isinstance(image, np.ndarray):
+        raise TypeError(f"image must be a numpy array or a path, got {type(image).__name__}")
+    if image.dtype not in (np.uint8, np.uint16):
+        raise TypeError(
+            f"image dtype must be uint8 or uint16, got {image.dtype} "
+            "(convert float images explicitly, e.g. (img * 255).astype(np.uint8))"
+        )
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (3, 4))):
+        raise ValueError(f"image must be (H, W) gray, (H, W, 3) BGR or (H, W, 4) BGRA, got shape {image.shape}")
+    if image.size == 0:
+        raise ValueError(f"empty image of shape {image.shape}")
+    return np.ascontiguousarray(image)
+
+
+def check_planes(planes) -> tuple[tuple[int, int], ...]:
+    """Bit planes as a tuple of ``(dr, dc)`` pairs of small non-negative ints."""
+    try:
+        out = tuple((int(dr), int(dc)) for dr, dc in planes)
+        ok = all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for p in planes for v in p
+        ) and all(0 <= v < 256 for p in out for v in p)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or not out:
+        raise ValueError(f"planes must be a non-empty sequence of (row, column) offsets in 0..255, got {planes!r}")
+    return out
+
+
+def layout(key: tuple, make):
+    """The layout for ``key`` (kind, image size, geometry, cells), built once."""
+    found = _layouts.get(key)
+    if found is not None:
+        _layouts.move_to_end(key)
+        return found
+    made = make()
+    _layouts[key] = made
+    if len(_layouts) > _CACHE_SIZE:
+        _layouts.popitem(last=False)
+    return made
+
+
+def encode_with(lay, image: np.ndarray, kind: str, planes) -> _core.Code:
+    return _core.census_encode(lay, image, kind, list(planes))

@@ -1,0 +1,61 @@
+"""The grid census for ordinary (perspective or fisheye) cameras: an area-averaged
+thumbnail of ``cols x rows`` cells and ordinal bits between neighbouring cells,
+compared by plain Hamming distance (no shift: a perspective camera that turns sees
+another scene, not a shifted one).
+"""
+
+from __future__ import annotations
+
+from . import census
+from .polar import _count
+
+__all__ = ["DEFAULTS", "encode"]
+
+#: Default options, chosen by measurement (docs/design.md, "Census codes").
+DEFAULTS = {"cols": 32, "rows": 16, "planes": ((0, 1), (1, 0))}
+
+
+def encode(image, *, cols: int = 32, rows: int = 16, planes=DEFAULTS["planes"], field=None):
+    """Grid census code of an image.
+
+    Parameters
+    ----------
+    image : array or path
+        uint8/uint16 gray, BGR or BGRA.
+    cols, rows : int
+        Thumbnail size in cells.
+    planes : sequence of (dr, dc)
+        ``(0, 1)``: each cell against its right neighbour; ``(1, 0)``: against the one
+        below; larger offsets compare cells further apart.
+    field : (x0, y0, x1, y1), optional
+        The part of the image to use, in pixels (default: all of it).
+
+    Examples
+    --------
+    >>> import numpy as np, hct
+    >>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
+    >>> c = hct.encode_image(img, kind="grid")
+    >>> brighter = img.astype(np.uint16) * 3            # a gain change keeps every bit
+    >>> c.kind, c.total_bits, hct.distance(c, hct.encode_image(brighter, kind="grid"))
+    ('grid', 976, 0)
+    """
+    img = census.as_image(image)
+    cols, rows = _count("cols", cols), _count("rows", rows)
+    planes = census.check_planes(planes)
+    h, w = img.shape[:2]
+    fx = field_of(field, w, h)
+    key = ("grid", w, h, fx, rows, cols)
+    lay = census.layout(key, lambda: census._core.grid_layout(w, h, fx, rows, cols))
+    return census.encode_with(lay, img, "grid", planes)
+
+
+def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:
+    if field is None:
+        return (0, 0, w, h)
+    try:
+        x0, y0, x1, y1 = (int(v) for v in field)
+    except (TypeError, ValueError):
+        raise ValueError(f"field must be (x0, y0, x1, y1) in pixels, got {field!r}") from None
+    if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
+        raise ValueError(f"field {field!r} is empty or outside the {w}x{h} image")
+    return (x0, y0, x1, y1)

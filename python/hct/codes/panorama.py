@@ -1,0 +1,62 @@
+"""The panorama census: a 360-degree equirectangular or cylindrical panorama (its
+full width is one turn) cut into sectors (columns) x bands (rows) of a vertical
+field, with the polar kind's bits and distance. A mirror-ring image unwrapped about
+its centre is such a panorama; a change of heading is a cyclic shift of the columns,
+so a turn by whole sectors leaves the distance at 0.
+"""
+
+from __future__ import annotations
+
+from . import census
+from .polar import _count
+
+__all__ = ["DEFAULTS", "encode"]
+
+#: Default options, chosen by measurement (docs/design.md, "Census codes").
+DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0)), "rows": (0.0, 1.0)}
+
+
+def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"], rows=DEFAULTS["rows"]):
+    """Panorama census code.
+
+    Parameters
+    ----------
+    image : array or path
+        uint8/uint16 gray, BGR or BGRA panorama whose width spans 360 degrees.
+    sectors, bands : int
+        Cells: columns of equal angle, rows of equal height.
+    planes : sequence of (dr, dc)
+        As for the polar kind: ``(0, 1)`` next sector, ``(1, 0)`` next band down.
+    rows : (top, bottom)
+        The vertical field used, as fractions of the height (e.g. ``(0.2, 0.9)``
+        drops sky at the top and the vehicle at the bottom).
+
+    Examples
+    --------
+    >>> import numpy as np, hct
+    >>> pano = np.random.default_rng(0).integers(0, 255, (64, 256, 3), dtype=np.uint8)
+    >>> c = hct.encode_image(pano, kind="panorama")
+    >>> hct.distance(c, hct.encode_image(np.roll(pano, 40, axis=1), kind="panorama"))  # 10 of 64 sectors
+    0
+    """
+    img = census.as_image(image)
+    sectors, bands = _count("sectors", sectors), _count("bands", bands)
+    planes = census.check_planes(planes)
+    h, w = img.shape[:2]
+    y0, y1 = field_rows(rows, h)
+    key = ("panorama", w, h, y0, y1, bands, sectors)
+    lay = census.layout(key, lambda: census._core.grid_layout(w, h, (0, y0, w, y1), bands, sectors))
+    return census.encode_with(lay, img, "panorama", planes)
+
+
+def field_rows(rows, h: int) -> tuple[int, int]:
+    try:
+        top, bottom = (float(v) for v in rows)
+    except (TypeError, ValueError):
+        raise ValueError(f"rows must be (top, bottom) fractions of the height, got {rows!r}") from None
+    if not (0.0 <= top < bottom <= 1.0):
+        raise ValueError(f"rows must satisfy 0 <= top < bottom <= 1, got {rows!r}")
+    y0, y1 = int(round(top * h)), int(round(bottom * h))
+    if y1 <= y0:
+        raise ValueError(f"rows {rows!r} select no pixel row of a {h}-pixel-high image")
+    return y0, y1

@@ -1,0 +1,70 @@
+"""The polar census: a mirror-ring (catadioptric) image unwrapped around the ring's
+centre into sectors (columns) x bands (rows), and ordinal bits between neighbouring
+cells. A turn of the robot on the spot rotates the image about the centre, which
+shifts every band by the same number of sectors: the distance minimises over one
+joint cyclic shift, so a turn by whole sectors leaves it at 0.
+"""
+
+from __future__ import annotations
+
+from . import census
+
+__all__ = ["DEFAULTS", "encode"]
+
+#: Default options, chosen by measurement (docs/design.md, "Census codes").
+DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0))}
+
+
+def encode(image, *, mask=None, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"]):
+    """Polar census code of a mirror-ring image.
+
+    Parameters
+    ----------
+    image : array or path
+        uint8/uint16 gray, BGR or BGRA.
+    mask : hct.RingMask, optional
+        The ring (centre, inner and outer radius) in this image's pixels. When None it
+        is estimated from this image with :func:`hct.estimate_ring` (slow, and it can
+        move a little from frame to frame: estimate once and pass it for a video).
+    sectors, bands : int
+        Cells of the unwrapped ring: angles (clockwise from the +x axis, as seen in the
+        image) and radii (innermost band first).
+    planes : sequence of (dr, dc)
+        Which cells are compared: ``(0, 1)`` each cell with the next sector
+        (azimuth bits), ``(1, 0)`` with the next band outward (radial bits).
+
+    Examples
+    --------
+    >>> import numpy as np, hct
+    >>> img = np.random.default_rng(0).integers(0, 255, (240, 320), dtype=np.uint8)
+    >>> ring = hct.RingMask(center=(160.0, 120.0), inner=30.0, outer=110.0)
+    >>> c = hct.encode_image(img, kind="polar", mask=ring)
+    >>> c.kind, c.total_bits, len(bytes(c))
+    ('polar', 704, 99)
+    >>> turned = np.rot90(img).copy()   # 90 degrees = 16 of 64 sectors; the ring centre moves with it
+    >>> hct.distance(c, hct.encode_image(turned, kind="polar", mask=hct.RingMask(center=(120.0, 159.0), inner=30.0, outer=110.0)))
+    0
+    """
+    from ..mask import RingMask, estimate_ring
+
+    img = census.as_image(image)
+    if mask is None:
+        mask = estimate_ring(img)
+    if not isinstance(mask, RingMask):
+        raise TypeError(f"mask must be a hct.RingMask or None, got {type(mask).__name__}")
+    sectors, bands = _count("sectors", sectors), _count("bands", bands)
+    planes = census.check_planes(planes)
+    h, w = img.shape[:2]
+    (cx, cy), r0, r1 = mask.center, mask.inner, mask.outer
+    key = ("polar", w, h, float(cx), float(cy), float(r0), float(r1), bands, sectors)
+    lay = census.layout(key, lambda: census._core.polar_layout(w, h, (cx, cy), r0, r1, bands, sectors))
+    return census.encode_with(lay, img, "polar", planes)
+
+
+def _count(name: str, v) -> int:
+    if isinstance(v, bool) or not hasattr(v, "__index__"):
+        raise TypeError(f"{name} must be an int, got {v!r}")
+    v = int(v)
+    if not 1 <= v <= 1024:
+        raise ValueError(f"{name} must be in 1..1024, got {v}")
+    return v

@@ -1,0 +1,146 @@
+//! Exact k-nearest search over many census codes of one spec.
+
+use super::code::CensusCode;
+use super::distance::{Rotations, best_shift_dispatch, rank_bound, row_ranks};
+use super::spec::Spec;
+use crate::error::Result;
+use crate::hull::index::Hit;
+use rayon::prelude::*;
+use std::collections::BinaryHeap;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Codes of one spec in flat arrays: `words()` words and `bit_rows()` ranks each.
+#[derive(Clone, Debug, Default)]
+pub struct CensusIndex {
+    spec: Option<Spec>,
+    words: Vec<u64>,
+    ranks: Vec<u32>,
+    len: usize,
+}
+
+const CHUNK: usize = 1 << 13;
+
+impl CensusIndex {
+    pub fn new() -> CensusIndex {
+        CensusIndex::default()
+    }
+
+    /// The spec of the stored codes (set by the first one).
+    pub fn spec(&self) -> Option<&Spec> {
+        self.spec.as_ref()
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn push(&mut self, code: &CensusCode) -> Result<()> {
+        match &self.spec {
+            Some(s) => s.check_same(code.spec())?,
+            None => self.spec = Some(code.spec().clone()),
+        }
+        self.words.extend_from_slice(code.words());
+        self.ranks.extend(row_ranks(code.words(), code.spec().words_per_row()));
+        self.len += 1;
+        Ok(())
+    }
+
+    pub fn get(&self, id: usize) -> Option<CensusCode> {
+        let spec = self.spec.as_ref()?;
+        if id >= self.len {
+            return None;
+        }
+        let w = spec.words();
+        let rows = spec.bit_rows();
+        let strs: Vec<String> = self.words[id * w..(id + 1) * w]
+            .chunks(spec.words_per_row())
+            .map(|r| (0..spec.row_bits()).map(|c| if (r[c / 64] >> (c % 64)) & 1 == 1 { '1' } else { '0' }).collect())
+            .collect();
+        debug_assert_eq!(strs.len(), rows);
+        CensusCode::from_strs(spec.clone(), &strs).ok()
+    }
+
+    fn check_query(&self, query: &CensusCode) -> Result<()> {
+        match &self.spec {
+            Some(s) => s.check_same(query.spec()),
+            None => Ok(()),
+        }
+    }
+
+    /// The `k` nearest codes by (distance, id), on rayon's threads. `k` larger than
+    /// the index returns every code.
+    pub fn search(&self, query: &CensusCode, k: usize) -> Result<Vec<Hit>> {
+        self.check_query(query)?;
+        let k = k.min(self.len);
+        if k == 0 {
+            return Ok(Vec::new());
+        }
+        let q = Rotations::new(query);
+        let shared = AtomicU64::new(u64::MAX);
+        let mut hits: Vec<Hit> = (0..self.len.div_ceil(CHUNK))
+            .into_par_iter()
+            .flat_map_iter(|c| self.scan(&q, c, c * CHUNK..((c + 1) * CHUNK).min(self.len), k, &shared))
+            .collect();
+        hits.sort_unstable();
+        hits.truncate(k);
+        Ok(hits)
+    }
+
+    /// As `search`, on the calling thread only.
+    pub fn search_serial(&self, query: &CensusCode, k: usize) -> Result<Vec<Hit>> {
+        self.check_query(query)?;
+        let k = k.min(self.len);
+        if k == 0 {
+            return Ok(Vec::new());
+        }
+        Ok(self.scan(&Rotations::new(query), 0, 0..self.len, k, &AtomicU64::new(u64::MAX)))
+    }
+
+    /// One search per query, queries spread over rayon's threads.
+    pub fn search_batch(&self, queries: &[CensusCode], k: usize) -> Result<Vec<Vec<Hit>>> {
+        for q in queries {
+            self.check_query(q)?;
+        }
+        queries.par_iter().map(|q| self.search_serial(q, k)).collect()
+    }
+
+    /// See `hull::index::Index::scan_generic` for the shared cutoff: `(k-th distance
+    /// << 32) | chunk` of the best full heap of any thread.
+    fn scan(&self, q: &Rotations, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
+        let spec = self.spec.as_ref().expect("a non-empty index has a spec");
+        let (w, r) = (spec.words(), spec.bit_rows());
+        let mut acc = vec![0u32; q.shifts];
+        let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
+        for id in ids {
+            let local = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
+            let packed = shared.load(Ordering::Relaxed);
+            let global = if packed == u64::MAX {
+                usize::MAX
+            } else if ((packed & 0xffff_ffff) as usize) < chunk {
+                (packed >> 32) as usize
+            } else {
+                (packed >> 32) as usize + 1
+            };
+            let cutoff = local.min(global);
+            if rank_bound(&q.ranks, &self.ranks[id * r..(id + 1) * r]) >= cutoff {
+                continue;
+            }
+            if let Some((distance, _)) = best_shift_dispatch(q, &self.words[id * w..(id + 1) * w], cutoff, &mut acc) {
+                heap.push(Hit { distance, id });
+                if heap.len() > k {
+                    heap.pop();
+                }
+                if heap.len() == k {
+                    let kth = heap.peek().map_or(u32::MAX as usize, |h| h.distance).min(u32::MAX as usize - 1);
+                    shared.fetch_min(((kth as u64) << 32) | chunk as u64, Ordering::Relaxed);
+                }
+            }
+        }
+        heap.into_sorted_vec()
+    }
+}
+

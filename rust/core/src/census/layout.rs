@@ -1,0 +1,260 @@
+//! Which pixels make which cell. A layout is built once per image size and geometry
+//! and stored as horizontal runs of pixels, so that summing a frame's cells is one
+//! pass over the covered pixels with no per-pixel geometry.
+
+use crate::error::{HctError, Result};
+
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    x0: u32,
+    x1: u32,
+    cell: u32,
+}
+
+/// The cells of one image size: runs of pixels per image row, and pixels per cell.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    width: usize,
+    height: usize,
+    rows: usize,
+    cols: usize,
+    /// Runs of image row `y` are `runs[row_start[y]..row_start[y + 1]]`.
+    row_start: Vec<u32>,
+    runs: Vec<Run>,
+    counts: Vec<u64>,
+}
+
+/// OpenCV's fixed-point BGR to gray weights (`cv2.COLOR_BGR2GRAY`: 0.114, 0.587,
+/// 0.299 in units of 2^-14). Integer weights keep every cell sum exact, so that the
+/// census comparisons are exact and a gain change cannot flip a near-tie.
+pub const GRAY_BGR: [u64; 3] = [1868, 9617, 4899];
+pub const GRAY_ONE: u64 = 1 << 14;
+
+impl Layout {
+    /// Cells of a mirror ring: `sectors` equal angles (clockwise as seen in the image,
+    /// from the +x axis) by `bands` equal radii between `inner` and `outer`, innermost
+    /// band first. A pixel belongs to the cell its centre (integer coordinates, as
+    /// OpenCV's keypoints) falls in.
+    pub fn polar(
+        width: usize,
+        height: usize,
+        center: [f64; 2],
+        inner: f64,
+        outer: f64,
+        bands: usize,
+        sectors: usize,
+    ) -> Result<Layout> {
+        let [cx, cy] = center;
+        if !(cx.is_finite() && cy.is_finite() && inner.is_finite() && outer.is_finite()) {
+            return Err(HctError::InvalidArgument("ring centre and radii must be finite".into()));
+        }
+        if !(inner >= 0.0 && outer > inner) {
+            return Err(HctError::InvalidArgument(format!(
+                "ring radii must satisfy 0 <= inner < outer, got inner {inner}, outer {outer}"
+            )));
+        }
+        check_grid(width, height, bands, sectors)?;
+        let (r2_in, r2_out) = (inner * inner, outer * outer);
+        let band_w = (outer - inner) / bands as f64;
+        let turn = std::f64::consts::TAU;
+        let mut b = Builder::new(width, height, bands, sectors);
+        for y in 0..height {
+            let dy = y as f64 - cy;
+            if dy.abs() < outer {
+                let half = (r2_out - dy * dy).sqrt();
+                let xa = (cx - half).floor().max(0.0) as usize;
+                let xb = ((cx + half).ceil() + 1.0).clamp(0.0, width as f64) as usize;
+                for x in xa..xb {
+                    let dx = x as f64 - cx;
+                    let r2 = dx * dx + dy * dy;
+                    if r2 < r2_in || r2 >= r2_out {
+                        continue;
+                    }
+                    let band = (((r2.sqrt() - inner) / band_w) as usize).min(bands - 1);
+                    let theta = dy.atan2(dx).rem_euclid(turn);
+                    let sector = ((theta / turn * sectors as f64) as usize).min(sectors - 1);
+                    b.pixel(x, band * sectors + sector);
+                }
+            }
+            b.end_row();
+        }
+        b.finish()
+    }
+
+    /// Cells of an axis-aligned field `[x0, x1) x [y0, y1)` of the image, split into
+    /// `cols` x `rows` cells of (nearly) equal pixel counts: a plain grid, or a
+    /// panorama whose full width is one turn.
+    pub fn grid(width: usize, height: usize, field: [usize; 4], rows: usize, cols: usize) -> Result<Layout> {
+        let [x0, y0, x1, y1] = field;
+        if !(x0 < x1 && x1 <= width && y0 < y1 && y1 <= height) {
+            return Err(HctError::InvalidArgument(format!(
+                "field x {x0}..{x1}, y {y0}..{y1} is empty or outside the {width}x{height} image"
+            )));
+        }
+        check_grid(width, height, rows, cols)?;
+        let (fw, fh) = (x1 - x0, y1 - y0);
+        let mut b = Builder::new(width, height, rows, cols);
+        for y in 0..height {
+            if (y0..y1).contains(&y) {
+                let r = (y - y0) * rows / fh;
+                for x in x0..x1 {
+                    b.pixel(x, r * cols + (x - x0) * cols / fw);
+                }
+            }
+            b.end_row();
+        }
+        b.finish()
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Pixels per cell, row-major (`rows x cols`).
+    pub fn counts(&self) -> &[u64] {
+        &self.counts
+    }
+
+    /// Gray sum of every cell of an image of this layout's size, in units of the
+    /// pixel value (gray) or of 2^-14 of it (colour, see `GRAY_BGR`). `pixels` is
+    /// row-major with `channels` interleaved values per pixel (1: gray, 3: BGR,
+    /// 4: BGRA, alpha ignored) and `stride` values per image row.
+    pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<u64>> {
+        if !matches!(channels, 1 | 3 | 4) {
+            return Err(HctError::InvalidArgument(format!("images need 1, 3 or 4 channels, got {channels}")));
+        }
+        let need = if self.height == 0 { 0 } else { (self.height - 1) * stride + self.width * channels };
+        if stride < self.width * channels || pixels.len() < need {
+            return Err(HctError::InvalidArgument(format!(
+                "pixel buffer of {} values does not hold a {}x{} image of {channels} channels",
+                pixels.len(),
+                self.width,
+                self.height
+            )));
+        }
+        let n = self.rows * self.cols;
+        let mut sums = vec![[0u64; 3]; n];
+        for y in 0..self.height {
+            let row = &pixels[y * stride..];
+            for run in &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize] {
+                let span = &row[run.x0 as usize * channels..run.x1 as usize * channels];
+                let s = &mut sums[run.cell as usize];
+                match channels {
+                    1 => add_span::<P, 1, 8>(span, s),
+                    3 => add_span::<P, 3, 24>(span, s),
+                    _ => add_span::<P, 4, 32>(span, s),
+                }
+            }
+        }
+        Ok(sums
+            .iter()
+            .map(|s| if channels == 1 { s[0] } else { GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2] })
+            .collect())
+    }
+
+    /// Mean gray level of every cell (row-major), for display and for users.
+    pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<f64>> {
+        let unit = if channels == 1 { 1.0 } else { GRAY_ONE as f64 };
+        Ok(self.sums(pixels, channels, stride)?.iter().zip(&self.counts).map(|(&s, &c)| s as f64 / unit / c as f64).collect())
+    }
+}
+
+/// Adds the channel sums of `span` (interleaved, `C` channels) to `out`. Lanes of
+/// `L = 8 C` values add up whole pixels per lane, so the loop vectorises; u32 lanes
+/// cannot overflow within a block of 2^16 values of 16 bits.
+#[inline(always)]
+fn add_span<P: Copy + Into<u64>, const C: usize, const L: usize>(span: &[P], out: &mut [u64; 3]) {
+    for block in span.chunks(1 << 16) {
+        let mut lanes = [0u32; L];
+        let mut chunks = block.chunks_exact(L);
+        for chunk in &mut chunks {
+            for (a, &v) in lanes.iter_mut().zip(chunk) {
+                *a += v.into() as u32;
+            }
+        }
+        for (j, &v) in chunks.remainder().iter().enumerate() {
+            lanes[j] += v.into() as u32;
+        }
+        for (j, &v) in lanes.iter().enumerate() {
+            if j % C < 3 {
+                out[j % C] += v as u64;
+            }
+        }
+    }
+}
+
+fn check_grid(width: usize, height: usize, rows: usize, cols: usize) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(HctError::InvalidArgument(format!("empty image ({width}x{height})")));
+    }
+    if width > u32::MAX as usize / 2 || height > u32::MAX as usize / 2 {
+        return Err(HctError::InvalidArgument(format!("image of {width}x{height} pixels is too large")));
+    }
+    if rows == 0 || cols == 0 || rows * cols > u32::MAX as usize {
+        return Err(HctError::InvalidArgument(format!("bad cell grid {cols}x{rows}")));
+    }
+    Ok(())
+}
+
+/// Collects pixels row by row into runs of one cell.
+struct Builder {
+    width: usize,
+    height: usize,
+    rows: usize,
+    cols: usize,
+    row_start: Vec<u32>,
+    runs: Vec<Run>,
+    counts: Vec<u64>,
+}
+
+impl Builder {
+    fn new(width: usize, height: usize, rows: usize, cols: usize) -> Builder {
+        Builder { width, height, rows, cols, row_start: vec![0], runs: Vec::new(), counts: vec![0; rows * cols] }
+    }
+
+    #[inline]
+    fn pixel(&mut self, x: usize, cell: usize) {
+        let row_begin = *self.row_start.last().expect("starts with 0") as usize;
+        self.counts[cell] += 1;
+        if let Some(last) = self.runs[row_begin..].last_mut()
+            && last.cell as usize == cell
+            && last.x1 as usize == x
+        {
+            last.x1 += 1;
+            return;
+        }
+        self.runs.push(Run { x0: x as u32, x1: x as u32 + 1, cell: cell as u32 });
+    }
+
+    fn end_row(&mut self) {
+        self.row_start.push(self.runs.len() as u32);
+    }
+
+    fn finish(self) -> Result<Layout> {
+        if let Some(empty) = self.counts.iter().position(|&c| c == 0) {
+            return Err(HctError::InvalidArgument(format!(
+                "cell (row {}, column {}) of the {}x{} cells covers no pixel of the {}x{} image: \
+                 the image or the ring is too small for this grid, or lies outside the image",
+                empty / self.cols,
+                empty % self.cols,
+                self.cols,
+                self.rows,
+                self.width,
+                self.height
+            )));
+        }
+        Ok(Layout {
+            width: self.width,
+            height: self.height,
+            rows: self.rows,
+            cols: self.cols,
+            row_start: self.row_start,
+            runs: self.runs,
+            counts: self.counts,
+        })
+    }
+}

@@ -1,0 +1,179 @@
+//! What makes two census codes comparable: kind, cell grid, bit planes, statistic.
+
+use crate::error::{HctError, Result};
+
+/// Upper bound on the bits of one census code (2 KiB; it bounds every loop and buffer).
+pub const MAX_BITS: usize = 1 << 14;
+
+/// Upper bound on cell columns: a query's rotations take `cols x words` words.
+pub const MAX_COLS: u16 = 1024;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// Mirror-ring image unwrapped into sectors (columns) x bands (rows): cyclic columns.
+    Polar = 1,
+    /// 360-degree panorama: the full width is one turn, so columns are cyclic.
+    Panorama = 2,
+    /// Ordinary camera: a plain grid, no shift.
+    Grid = 3,
+}
+
+impl Kind {
+    pub fn from_u8(v: u8) -> Option<Kind> {
+        match v {
+            1 => Some(Kind::Polar),
+            2 => Some(Kind::Panorama),
+            3 => Some(Kind::Grid),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Polar => "polar",
+            Kind::Panorama => "panorama",
+            Kind::Grid => "grid",
+        }
+    }
+
+    /// Whether the columns wrap around (a change of heading is a column shift).
+    pub fn cyclic(self) -> bool {
+        !matches!(self, Kind::Grid)
+    }
+}
+
+/// What is averaged over a cell before the cells are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stat {
+    /// Mean gray level (OpenCV's BGR to gray weights).
+    Mean = 0,
+}
+
+impl Stat {
+    pub fn from_u8(v: u8) -> Option<Stat> {
+        match v {
+            0 => Some(Stat::Mean),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stat::Mean => "mean",
+        }
+    }
+}
+
+/// One bit plane: cell `(r, c)` against cell `(r + dr, c + dc)`; the bit is 1 when
+/// the first is at least the second (ties give 1, as the paper's Eq. 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Plane {
+    pub dr: u8,
+    pub dc: u8,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Spec {
+    pub kind: Kind,
+    /// Cell rows (bands of a ring, rows of a grid).
+    pub rows: u16,
+    /// Cell columns (sectors of a ring, columns of a grid).
+    pub cols: u16,
+    pub planes: Vec<Plane>,
+    pub stat: Stat,
+}
+
+impl Spec {
+    pub fn new(kind: Kind, rows: u16, cols: u16, planes: Vec<Plane>, stat: Stat) -> Result<Spec> {
+        let spec = Spec { kind, rows, cols, planes, stat };
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let bad = |msg: String| Err(HctError::InvalidArgument(msg));
+        if self.rows == 0 || self.cols == 0 {
+            return bad(format!("a census grid needs at least 1 x 1 cells, got {} x {}", self.cols, self.rows));
+        }
+        if self.cols > MAX_COLS || self.rows > MAX_COLS {
+            return bad(format!("a census grid has at most {MAX_COLS} columns and rows, got {} x {}", self.cols, self.rows));
+        }
+        if self.kind.cyclic() && self.cols < 2 {
+            return bad(format!("a {} code needs at least 2 columns, got {}", self.kind.name(), self.cols));
+        }
+        if self.planes.is_empty() {
+            return bad("a census code needs at least one bit plane".into());
+        }
+        for (i, p) in self.planes.iter().enumerate() {
+            if p.dr == 0 && p.dc == 0 {
+                return bad(format!("plane {i} compares each cell with itself (offset 0, 0)"));
+            }
+            if p.dr as u16 >= self.rows || p.dc as u16 >= self.cols {
+                return bad(format!(
+                    "plane {i}: offset ({}, {}) does not fit a grid of {} rows x {} columns",
+                    p.dr, p.dc, self.rows, self.cols
+                ));
+            }
+            if self.planes[..i].contains(p) {
+                return bad(format!("plane {i} repeats offset ({}, {})", p.dr, p.dc));
+            }
+        }
+        let bits = self.total_bits_unchecked();
+        if bits == 0 || bits > MAX_BITS {
+            return bad(format!("a census code of {bits} bits is outside 1..={MAX_BITS}"));
+        }
+        Ok(())
+    }
+
+    /// Bits of one plane: (rows, bits per row). Cyclic kinds compare across the wrap.
+    pub fn plane_shape(&self, p: Plane) -> (usize, usize) {
+        let (r, c) = (self.rows as usize, self.cols as usize);
+        if self.kind.cyclic() { (r - p.dr as usize, c) } else { (r - p.dr as usize, c - p.dc as usize) }
+    }
+
+    fn total_bits_unchecked(&self) -> usize {
+        self.planes.iter().map(|&p| self.plane_shape(p)).map(|(r, c)| r * c).sum()
+    }
+
+    /// Rows of bits as stored. A cyclic code keeps one row per plane row, all
+    /// `cols` long, so that one shift moves every row; a grid is one flat row.
+    pub fn bit_rows(&self) -> usize {
+        if self.kind.cyclic() { self.planes.iter().map(|&p| self.plane_shape(p).0).sum() } else { 1 }
+    }
+
+    pub fn row_bits(&self) -> usize {
+        if self.kind.cyclic() { self.cols as usize } else { self.total_bits_unchecked() }
+    }
+
+    pub fn total_bits(&self) -> usize {
+        self.bit_rows() * self.row_bits()
+    }
+
+    pub fn words_per_row(&self) -> usize {
+        self.row_bits().div_ceil(64)
+    }
+
+    pub fn words(&self) -> usize {
+        self.bit_rows() * self.words_per_row()
+    }
+
+    /// Number of shifts the distance minimises over.
+    pub fn shifts(&self) -> usize {
+        if self.kind.cyclic() { self.cols as usize } else { 1 }
+    }
+
+    /// A short description for error messages, e.g. `polar 64x6 [(0,1), (1,0)] mean`.
+    pub fn describe(&self) -> String {
+        let planes: Vec<String> = self.planes.iter().map(|p| format!("({},{})", p.dr, p.dc)).collect();
+        format!("{} {}x{} [{}] {}", self.kind.name(), self.cols, self.rows, planes.join(", "), self.stat.name())
+    }
+
+    /// Refuse to compare codes of different kinds or parameters.
+    pub fn check_same(&self, other: &Spec) -> Result<()> {
+        if self == other {
+            Ok(())
+        } else {
+            Err(HctError::Incompatible { a: self.describe(), b: other.describe() })
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! Census code kinds: exact values, the invariances they claim, the index against
+//! brute force, and hostile bytes.
+
+use hct_core::census::{self, CensusCode, CensusIndex, Kind, Layout, Plane, Spec, Stat};
+use hct_core::{DecodeError, HctError};
+use proptest::prelude::*;
+
+const AZ: Plane = Plane { dr: 0, dc: 1 };
+const RAD: Plane = Plane { dr: 1, dc: 0 };
+
+fn spec(kind: Kind, rows: u16, cols: u16) -> Spec {
+    Spec::new(kind, rows, cols, vec![AZ, RAD], Stat::Mean).unwrap()
+}
+
+/// Distance straight from the definition: min over shifts s of the bit mismatches
+/// between a's column c and b's column c + s, all rows at once.
+fn naive(a: &CensusCode, b: &CensusCode) -> usize {
+    let (ra, rb) = (a.bit_rows(), b.bit_rows());
+    let n = ra[0].len();
+    let shifts = if a.spec().kind.cyclic() { n } else { 1 };
+    (0..shifts)
+        .map(|s| {
+            ra.iter()
+                .zip(&rb)
+                .map(|(x, y)| {
+                    let (x, y) = (x.as_bytes(), y.as_bytes());
+                    (0..n).filter(|&c| x[c] != y[(c + s) % n]).count()
+                })
+                .sum::<usize>()
+        })
+        .min()
+        .unwrap()
+}
+
+/// Cells shifted by `s` columns: cell c of the result is cell c + s of the input.
+fn shift_cells(cells: &[f64], rows: usize, cols: usize, s: usize) -> Vec<f64> {
+    (0..rows * cols).map(|i| cells[(i / cols) * cols + (i % cols + s) % cols]).collect()
+}
+
+#[test]
+fn bits_of_a_small_ring() {
+    // One band of four sectors: 3 >= 1, 1 < 2, 2 >= 2 (a tie gives 1), 2 < 3 (wraps).
+    let s = Spec::new(Kind::Polar, 1, 4, vec![AZ], Stat::Mean).unwrap();
+    let c = CensusCode::from_cells(s, &[3.0, 1.0, 2.0, 2.0]).unwrap();
+    assert_eq!(c.bit_rows(), vec!["1010"]);
+    // The grid kind does not wrap: three bits per row.
+    let g = Spec::new(Kind::Grid, 1, 4, vec![AZ], Stat::Mean).unwrap();
+    assert_eq!(CensusCode::from_cells(g, &[3.0, 1.0, 2.0, 2.0]).unwrap().bit_rows(), vec!["101"]);
+}
+
+#[test]
+fn binary_form_is_exact_and_canonical() {
+    let s = Spec::new(Kind::Polar, 1, 4, vec![AZ], Stat::Mean).unwrap();
+    let c = CensusCode::from_cells(s, &[3.0, 1.0, 2.0, 2.0]).unwrap();
+    // C, version 1, polar, 1 row, 4 cols, mean, 1 plane (0, 1), bits 1010 padded.
+    assert_eq!(c.to_bytes(), vec![b'C', 1, 1, 1, 4, 0, 1, 0, 1, 0b1010_0000]);
+    assert_eq!(CensusCode::from_bytes(&c.to_bytes()).unwrap(), c);
+    // A redundant varint continuation (4 written as 0x84 0x00) is refused.
+    let long = [b'C', 1, 1, 1, 0x84, 0x00, 0, 1, 0, 1, 0b1010_0000];
+    assert!(CensusCode::from_bytes(&long).is_err());
+    let mut padded = c.to_bytes();
+    *padded.last_mut().unwrap() |= 1;
+    assert_eq!(CensusCode::from_bytes(&padded), Err(HctError::Decode(DecodeError::NonZeroPadding)));
+}
+
+#[test]
+fn codes_of_other_specs_are_refused() {
+    let a = CensusCode::from_cells(spec(Kind::Polar, 2, 4), &[1.0; 8]).unwrap();
+    let b = CensusCode::from_cells(spec(Kind::Polar, 2, 8), &[1.0; 16]).unwrap();
+    let err = census::distance(&a, &b).unwrap_err();
+    assert!(matches!(err, HctError::Incompatible { .. }), "{err}");
+    let mut index = CensusIndex::new();
+    index.push(&a).unwrap();
+    assert!(index.push(&b).is_err());
+    assert!(index.search(&b, 1).is_err());
+}
+
+#[test]
+fn invalid_specs_are_errors() {
+    for (rows, cols, planes) in [
+        (0, 4, vec![AZ]),
+        (2, 4, vec![]),
+        (2, 4, vec![Plane { dr: 0, dc: 0 }]),
+        (2, 4, vec![Plane { dr: 2, dc: 0 }]),
+        (2, 4, vec![AZ, AZ]),
+        (1, 1, vec![AZ]),
+        (300, 300, vec![AZ]),
+    ] {
+        assert!(Spec::new(Kind::Polar, rows, cols, planes, Stat::Mean).is_err(), "{rows}x{cols}");
+    }
+}
+
+#[test]
+fn polar_layout_covers_the_annulus_exactly() {
+    let (w, h) = (120, 90);
+    let l = Layout::polar(w, h, [60.0, 45.0], 10.0, 40.0, 3, 16).unwrap();
+    let inside = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x as f64 - 60.0, y as f64 - 45.0)))
+        .filter(|(dx, dy)| {
+            let r2 = dx * dx + dy * dy;
+            (100.0..1600.0).contains(&r2)
+        })
+        .count() as u64;
+    assert_eq!(l.counts().iter().sum::<u64>(), inside);
+    // Means of a constant image are the constant; of BGR, the gray weights.
+    let gray = vec![7u8; w * h];
+    assert!(l.means(&gray, 1, w).unwrap().iter().all(|&m| m == 7.0));
+    let bgr: Vec<u16> = (0..w * h).flat_map(|_| [100u16, 200, 50]).collect();
+    let m = l.means(&bgr, 3, 3 * w).unwrap();
+    assert!(m.iter().all(|&v| (v - (0.114 * 100.0 + 0.587 * 200.0 + 0.299 * 50.0)).abs() < 1e-9));
+}
+
+#[test]
+fn bad_geometry_is_an_error() {
+    assert!(Layout::polar(100, 100, [50.0, 50.0], 30.0, 20.0, 2, 8).is_err());
+    assert!(Layout::polar(100, 100, [500.0, 500.0], 10.0, 20.0, 2, 8).is_err());
+    assert!(Layout::polar(100, 100, [f64::NAN, 50.0], 10.0, 20.0, 2, 8).is_err());
+    assert!(Layout::polar(3, 3, [1.0, 1.0], 0.0, 2.0, 6, 64).is_err());
+    assert!(Layout::grid(3, 3, [0, 0, 3, 3], 8, 8).is_err());
+    assert!(Layout::grid(10, 10, [0, 0, 11, 10], 2, 2).is_err());
+    let l = Layout::grid(10, 10, [0, 0, 10, 10], 2, 2).unwrap();
+    assert!(l.means(&[0u8; 10], 1, 10).is_err());
+    assert!(l.means(&[0u8; 200], 2, 20).is_err());
+}
+
+#[test]
+fn grid_cells_are_exact_area_means() {
+    let (w, h) = (6, 4);
+    let img: Vec<u8> = (0..w * h).map(|i| i as u8).collect();
+    let l = Layout::grid(w, h, [0, 0, w, h], 2, 3).unwrap();
+    let m = l.means(&img, 1, w).unwrap();
+    // Cell (0, 0) = pixels (0,0),(1,0),(0,1),(1,1) = 0, 1, 6, 7.
+    assert_eq!(m[0], 3.5);
+    assert_eq!(l.counts(), &[4, 4, 4, 4, 4, 4]);
+}
+
+fn cells_strategy(rows: usize, cols: usize) -> impl Strategy<Value = Vec<f64>> {
+    // Few levels, so that ties are common.
+    proptest::collection::vec(0u8..6, rows * cols).prop_map(|v| v.into_iter().map(f64::from).collect())
+}
+
+fn kind_strategy() -> impl Strategy<Value = Kind> {
+    prop_oneof![Just(Kind::Polar), Just(Kind::Panorama), Just(Kind::Grid)]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn distance_matches_the_definition(
+        kind in kind_strategy(), rows in 1u16..5, cols in 2u16..140, seed in any::<u64>()
+    ) {
+        let planes = if rows > 1 { vec![AZ, RAD] } else { vec![AZ] };
+        let s = Spec::new(kind, rows, cols, planes, Stat::Mean).unwrap();
+        let n = rows as usize * cols as usize;
+        let mut x = seed | 1;
+        let mut cells = || (0..n).map(|_| { x ^= x << 13; x ^= x >> 7; x ^= x << 17; (x % 5) as f64 }).collect::<Vec<_>>();
+        let a = CensusCode::from_cells(s.clone(), &cells()).unwrap();
+        let b = CensusCode::from_cells(s, &cells()).unwrap();
+        let d = census::distance(&a, &b).unwrap();
+        prop_assert_eq!(d, naive(&a, &b));
+        prop_assert_eq!(d, census::distance(&b, &a).unwrap());
+        let (d2, shift) = census::align(&a, &b).unwrap();
+        prop_assert_eq!(d2, d);
+        prop_assert!(shift < s_shifts(&a));
+        prop_assert_eq!(CensusCode::from_bytes(&a.to_bytes()).unwrap(), a);
+    }
+
+    #[test]
+    fn a_turn_by_whole_sectors_and_a_gain_change_the_nothing(
+        cells in cells_strategy(4, 24), turn in 0usize..24, gain in 0.01f64..100.0
+    ) {
+        for kind in [Kind::Polar, Kind::Panorama] {
+            let s = spec(kind, 4, 24);
+            let a = CensusCode::from_cells(s.clone(), &cells).unwrap();
+            let turned: Vec<f64> = shift_cells(&cells, 4, 24, turn).iter().map(|v| v * gain).collect();
+            let b = CensusCode::from_cells(s, &turned).unwrap();
+            prop_assert_eq!(census::distance(&a, &b).unwrap(), 0);
+            prop_assert_eq!(census::align(&a, &b).unwrap().0, 0);
+        }
+    }
+
+    #[test]
+    fn decoding_garbage_never_panics(data in proptest::collection::vec(any::<u8>(), 0..64), keep in 0usize..4) {
+        let mut d = data;
+        if keep > 0 && !d.is_empty() {
+            d[0] = b'C';
+            if d.len() > 1 { d[1] = 1; }
+        }
+        if let Ok(c) = CensusCode::from_bytes(&d) {
+            prop_assert_eq!(c.to_bytes(), d);
+        }
+    }
+
+    #[test]
+    fn index_equals_brute_force(
+        codes in proptest::collection::vec(cells_strategy(2, 9), 1..60), q in cells_strategy(2, 9), k in 0usize..70
+    ) {
+        let s = spec(Kind::Polar, 2, 9);
+        let stored: Vec<CensusCode> = codes.iter().map(|c| CensusCode::from_cells(s.clone(), c).unwrap()).collect();
+        let q = CensusCode::from_cells(s, &q).unwrap();
+        let mut index = CensusIndex::new();
+        for c in &stored { index.push(c).unwrap(); }
+        let mut want: Vec<(usize, usize)> = stored.iter().enumerate().map(|(i, c)| (naive(&q, c), i)).collect();
+        want.sort();
+        want.truncate(k);
+        let got: Vec<(usize, usize)> = index.search(&q, k).unwrap().iter().map(|h| (h.distance, h.id)).collect();
+        prop_assert_eq!(&got, &want);
+        let serial: Vec<(usize, usize)> = index.search_serial(&q, k).unwrap().iter().map(|h| (h.distance, h.id)).collect();
+        prop_assert_eq!(&serial, &want);
+        for (id, c) in stored.iter().enumerate() { prop_assert_eq!(&index.get(id).unwrap(), c); }
+    }
+}
+
+fn s_shifts(c: &CensusCode) -> usize {
+    c.spec().shifts()
+}
+
+#[test]
+fn parallel_search_over_many_chunks_with_ties_equals_brute_force() {
+    let s = spec(Kind::Polar, 3, 16);
+    let mut x = 0x9e3779b97f4a7c15u64;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x % 3) as f64
+    };
+    // Few distinct values, so many codes tie at every distance.
+    let codes: Vec<CensusCode> =
+        (0..40_000).map(|_| CensusCode::from_cells(s.clone(), &(0..48).map(|_| next()).collect::<Vec<_>>()).unwrap()).collect();
+    let mut index = CensusIndex::new();
+    for c in &codes {
+        index.push(c).unwrap();
+    }
+    for qi in [0, 17, 39_999] {
+        let q = &codes[qi];
+        let mut want: Vec<(usize, usize)> =
+            codes.iter().enumerate().map(|(i, c)| (census::distance(q, c).unwrap(), i)).collect();
+        want.sort();
+        want.truncate(25);
+        let got: Vec<(usize, usize)> = index.search(q, 25).unwrap().iter().map(|h| (h.distance, h.id)).collect();
+        assert_eq!(got, want);
+        let batch = index.search_batch(std::slice::from_ref(q), 25).unwrap();
+        assert_eq!(batch[0].iter().map(|h| (h.distance, h.id)).collect::<Vec<_>>(), want);
+    }
+    // k beyond the index is every code, never a huge allocation.
+    assert_eq!(index.search(&codes[0], usize::MAX).unwrap().len(), codes.len());
+}
