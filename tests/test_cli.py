@@ -98,7 +98,7 @@ def test_no_command_and_version(capsys):
 @needs_data
 def test_encode_text_matches_library(capsys):
     files = pepper_images(n=3)
-    rc, out, err = run(capsys, "encode", *files, "--detector", "orb")
+    rc, out, err = run(capsys, "encode", *files, "--code", "hull", "--detector", "orb")
     assert rc == 0, err
     lines = out.splitlines()
     assert len(lines) == 3
@@ -112,7 +112,7 @@ def test_encode_text_matches_library(capsys):
 @needs_data
 def test_encode_json(capsys):
     f = pepper_images(n=1)[0]
-    rc, out, _ = run(capsys, "encode", f, "--detector", "orb", "--layers", "all", "--json")
+    rc, out, _ = run(capsys, "encode", f, "--code", "hull", "--detector", "orb", "--layers", "all", "--json")
     assert rc == 0
     (rec,) = json.loads(out)
     assert set(rec) >= {"path", "bits", "lengths", "ranks", "n_keypoints", "hex"}
@@ -124,26 +124,26 @@ def test_encode_json(capsys):
 
 @needs_data
 def test_encode_catadioptric_with_masks(capsys):
-    rc, out, err = run(capsys, "encode", CATADIOPTRIC, "--detector", "orb", "--mask", "auto", "--json")
+    rc, out, err = run(capsys, "encode", CATADIOPTRIC, "--code", "hull", "--detector", "orb", "--mask", "auto", "--json")
     assert rc == 0, err
     (rec,) = json.loads(out)
     cx, cy = rec["mask"]["center"]
     assert 800 < cx < 1150 and 400 < cy < 700
-    rc, out2, _ = run(capsys, "encode", CATADIOPTRIC, "--detector", "orb", "--mask", "980,554,240,590", "--json")
+    rc, out2, _ = run(capsys, "encode", CATADIOPTRIC, "--code", "hull", "--detector", "orb", "--mask", "980,554,240,590", "--json")
     assert rc == 0 and json.loads(out2)[0]["mask"]["outer"] == 590.0
 
 
 @needs_data
 def test_encode_corridor_sift(capsys):
     files = sorted((CORRIDOR / "ref").glob("*.jpg"))[:2]
-    rc, out, _ = run(capsys, "encode", *files, "--layers", "3")
+    rc, out, _ = run(capsys, "encode", *files, "--code", "hull", "--layers", "3")
     assert rc == 0
     assert all(len(line.split("\t")[1].split(" ")) <= 3 for line in out.splitlines())
 
 
 def test_encode_synthetic(capsys, synth_runs):
     f = sorted((synth_runs["map"] / "omni_cam").iterdir())[0]
-    rc, out, _ = run(capsys, "encode", f, "--detector", "orb", "--mask", "auto")
+    rc, out, _ = run(capsys, "encode", f, "--code", "hull", "--detector", "orb", "--mask", "auto")
     assert rc == 0 and out.count("\t") == 1
 
 
@@ -152,7 +152,7 @@ def test_encode_synthetic(capsys, synth_runs):
 @needs_data
 def test_map_localize_plot_corridor(capsys, tmp_path):
     mp = tmp_path / "ref.hctmap"
-    rc, out, err = run(capsys, "map", CORRIDOR / "ref", "-o", mp, "--detector", "orb", "--criterion", "distance",
+    rc, out, err = run(capsys, "map", CORRIDOR / "ref", "-o", mp, "--code", "hull", "--detector", "orb", "--criterion", "distance",
                        "--min-similarity", "0.6", "--min-gap", "3", "--stride", "2", "--json", tmp_path / "ref.json")
     assert rc == 0, err
     summary = err.strip().splitlines()[-1]
@@ -188,7 +188,7 @@ def test_map_localize_plot_corridor(capsys, tmp_path):
 def test_map_pepper_image_paths(capsys, tmp_path):
     files = pepper_images("Branch_17a") + pepper_images("Branch_17c")
     mp = tmp_path / "p.hctmap"
-    rc, _, err = run(capsys, "map", *files, "-o", mp, "--detector", "orb", "--criterion", "distance",
+    rc, _, err = run(capsys, "map", *files, "-o", mp, "--code", "hull", "--detector", "orb", "--criterion", "distance",
                      "--min-gap", "2")
     assert rc == 0, err
     assert f"{len(files)} frames read" in err
@@ -198,7 +198,7 @@ def test_map_pepper_image_paths(capsys, tmp_path):
 
 def test_map_localize_plot_synthetic_with_labels(capsys, tmp_path, synth_runs):
     mp = tmp_path / "s.hctmap"
-    rc, _, err = run(capsys, "map", synth_runs["map"], "-o", mp, "--detector", "orb", "--mask", "auto",
+    rc, _, err = run(capsys, "map", synth_runs["map"], "-o", mp, "--code", "hull", "--detector", "orb", "--mask", "auto",
                      "--criterion", "distance", "--min-similarity", "0.6", "--min-gap", "4")
     assert rc == 0, err
     assert "ring mask" in err and "60 frames read" in err
@@ -287,7 +287,7 @@ BAD_MASKS = ["1,2,3", "a,b,c,d", "1,2,50,10", "1,2,-3,10", "10,10,0,0", "nan,1,2
 
 @pytest.mark.parametrize("mask", BAD_MASKS)
 def test_bad_mask_strings(capsys, mask):
-    rc, _, err = run(capsys, "encode", "whatever.png", "--mask", mask)
+    rc, _, err = run(capsys, "encode", "whatever.png", "--code", "hull", "--mask", mask)
     assert_input_error(rc, err)
     assert "--mask" in err
 
@@ -338,7 +338,7 @@ def test_input_errors(capsys, tmp_path, corrupt_map):
 def test_bad_results_file(capsys, tmp_path, synth_runs):
     mp = tmp_path / "m.hctmap"
     files = pepper_images(n=4)
-    assert run(capsys, "map", *files, "-o", mp, "--detector", "orb", "-q")[0] == 0
+    assert run(capsys, "map", *files, "-o", mp, "--code", "hull", "--detector", "orb", "-q")[0] == 0
     for name, text in (("a.csv", "a,b\n1,2\n"), ("b.json", "{not json"), ("c.csv", "frame,node\nx,1\n")):
         (tmp_path / name).write_text(text)
         rc, _, err = run(capsys, "plot", mp, tmp_path / name, "-o", tmp_path / "p.png")
@@ -354,7 +354,7 @@ def test_unavailable_surf(capsys):
         pytest.skip("this OpenCV build has SURF")
     except hct.DetectorUnavailableError:
         pass
-    rc, _, err = run(capsys, "encode", pepper_images(n=1)[0], "--detector", "surf")
+    rc, _, err = run(capsys, "encode", pepper_images(n=1)[0], "--code", "hull", "--detector", "surf")
     assert_input_error(rc, err)
     assert "SURF" in err
 

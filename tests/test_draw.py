@@ -182,7 +182,7 @@ def _toy_map(with_poses=True, labels=True):
     nodes = tuple(Node(k, codes[k], 20 * k, float(20 * k), frames[20 * k].pose, rooms[k] if labels else None)
                   for k in range(5))
     return Map(nodes=nodes, edges=tuple((k, k + 1) for k in range(4)), assignment=tuple(assignment),
-               frames=tuple(frames), settings=Settings(detector="orb"))
+               frames=tuple(frames), settings=Settings(code="hull", detector="orb"))
 
 
 def _toy_results(m, with_poses=True):

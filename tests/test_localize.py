@@ -22,7 +22,7 @@ def random_code(rng, layers=None, lo=0, hi=24):
 
 def map_of(codes, settings=None, **kw):
     """One node per code (the distance criterion with an unreachable threshold)."""
-    m = build_map(codes, settings=settings or Settings(), criterion="distance", min_similarity=1.1, min_gap=1, **kw)
+    m = build_map(codes, settings=settings or Settings(code="hull"), criterion="distance", min_similarity=1.1, min_gap=1, **kw)
     assert len(m) == len(codes)
     return m
 
@@ -108,13 +108,13 @@ def separated_codes(n, seed, min_distance_sim=0.7):
 
 def test_hmm_fixes_isolated_wrong_frames():
     codes = separated_codes(6, seed=1)
-    m = map_of(codes, settings=Settings(layers=2))
+    m = map_of(codes, settings=Settings(code="hull", layers=2))
     assert m.edges == ((0, 1), (1, 2), (2, 3), (3, 4), (4, 5))
     truth = [node for node in range(6) for _ in range(8)]
     # Glitches towards nodes that are not neighbours of the true one.
     glitches = {4: 4, 12: 5, 21: 0, 30: 1, 37: 2, 45: 1}
     seq = [FrameCode(i, codes[glitches.get(i, t)], label=str(t)) for i, t in enumerate(truth)]
-    m_labels = map_of(codes, settings=Settings(layers=2))
+    m_labels = map_of(codes, settings=Settings(code="hull", layers=2))
     raw = Localizer(m_labels).localize_codes(seq, settings=m.settings)
     assert [r.node for r in raw] == [glitches.get(i, t) for i, t in enumerate(truth)]
     filt = Localizer(m_labels, filter="hmm").localize_codes(seq, settings=m.settings)
@@ -169,24 +169,24 @@ def test_hmm_with_zero_beta_follows_the_prior_only():
 
 # --------------------------------------------------------------------------- settings and frames
 def test_mismatched_settings_are_refused():
-    m = map_of([hct.Code.from_bits(["0101", "11"])], settings=Settings(detector="sift", layers=2))
+    m = map_of([hct.Code.from_bits(["0101", "11"])], settings=Settings(code="hull", detector="sift", layers=2))
     loc = Localizer(m)
     codes = [hct.Code.from_bits(["0101", "11"])]
     for other, fields in [
-        (Settings(detector="orb", layers=2), "detector"),
-        (Settings(detector="sift", layers=3), "layers"),
-        (Settings(detector="sift", strength="size"), "strength"),
+        (Settings(code="hull", detector="orb", layers=2), "detector"),
+        (Settings(code="hull", detector="sift", layers=3), "layers"),
+        (Settings(code="hull", detector="sift", strength="size"), "strength"),
     ]:
         with pytest.raises(SettingsMismatchError, match=fields):
             loc.localize_codes(codes, settings=other)
     with pytest.raises(SettingsMismatchError) as err:
-        loc.localize_codes(codes, settings=Settings(detector="akaze", strength="norm", layers=1))
+        loc.localize_codes(codes, settings=Settings(code="hull", detector="akaze", strength="norm", layers=1))
     assert err.value.fields == ("detector", "strength", "layers")
     with pytest.raises(TypeError, match="settings"):
         loc.localize_codes(codes, settings=None)
     with pytest.raises(TypeError, match="settings"):
         loc.localize(codes)
-    assert len(loc.localize_codes(codes, settings=Settings(detector="sift", layers=2))) == 1
+    assert len(loc.localize_codes(codes, settings=Settings(code="hull", detector="sift", layers=2))) == 1
 
 
 def textured(seed, shape=(120, 160)):
@@ -197,7 +197,7 @@ def textured(seed, shape=(120, 160)):
 
 def test_localize_images_uses_the_map_settings_and_skips_unreadable(tmp_path):
     imgs = [textured(i) for i in range(4)]
-    m = build_map(imgs, detector="orb", criterion="distance", min_similarity=1.1, min_gap=1)
+    m = build_map(imgs, code="hull", detector="orb", criterion="distance", min_similarity=1.1, min_gap=1)
     assert m.settings.image_size == (160, 120)
     big = [cv2.resize(im, (320, 240), interpolation=cv2.INTER_CUBIC) for im in imgs]
     missing = str(tmp_path / "gone.png")

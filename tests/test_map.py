@@ -114,7 +114,7 @@ def test_build_map_structure_from_codes():
     fcs = [FrameCode(10 + i, c, timestamp=100.0 + i, pose=(i, 0.0, 0.1), label=lab)
            for i, (c, lab) in enumerate(zip([A, A, A, B, B, C, C, C, C],
                                             ["x", "x", "y", "y", "y", None, "z", "z", None]))]
-    s = Settings(layers=1)
+    s = Settings(code="hull", layers=1)
     m = build_map(fcs, settings=s, **DIST)
     assert len(m) == 3
     assert m.nodes[0] == Node(0, A, 10, 100.0, (0, 0.0, 0.1), "x")
@@ -130,7 +130,7 @@ def test_build_map_structure_from_codes():
 
 
 def test_node_label_ties_and_unknowns():
-    s = Settings(layers=1)
+    s = Settings(code="hull", layers=1)
     # tie x:2, y:2 -> the start frame's label (y)
     m = build_map([FrameCode(i, A, label=l) for i, l in enumerate(["y", "x", "x", "y"])], settings=s, **DIST)
     assert m.nodes[0].label == "y"
@@ -147,14 +147,14 @@ def test_build_map_needs_declared_settings_for_codes():
     with pytest.raises(TypeError, match="settings"):
         build_map([A, B])
     with pytest.raises(TypeError, match="not both"):
-        build_map([A], settings=Settings(), layers=3)
+        build_map([A], settings=Settings(code="hull"), layers=3)
 
 
 def test_build_map_from_nothing_fails():
     with pytest.raises(ValueError, match="no frame"):
-        build_map([], settings=Settings())
+        build_map([], settings=Settings(code="hull"))
     with pytest.warns(FrameSkippedWarning), pytest.raises(ValueError, match="2 skipped"):
-        build_map([None, None], detector="orb")
+        build_map([None, None], code="hull", detector="orb")
 
 
 def test_build_map_missing_folder(tmp_path):
@@ -172,7 +172,7 @@ def test_build_map_from_images_records_settings_and_skips():
     frames = [Frame(i, textured(i), None, float(i), None, f"room{i // 3}") for i in range(6)]
     frames.insert(2, None)
     with pytest.warns(FrameSkippedWarning):
-        m = build_map(frames, detector="orb", layers=2, criterion="distance", min_similarity=0.99, min_gap=3)
+        m = build_map(frames, code="hull", detector="orb", layers=2, criterion="distance", min_similarity=0.99, min_gap=3)
     assert m.frames_read == 6 and m.frames_skipped == 1
     assert [f.index for f in m.frames] == [0, 1, 2, 3, 4, 5]
     assert m.assignment == (0, 0, 0, 1, 1, 1)  # every frame differs; the gap decides
@@ -182,9 +182,9 @@ def test_build_map_from_images_records_settings_and_skips():
 
 
 def test_build_map_mixed_sizes_leaves_image_size_unknown():
-    m = build_map([textured(0), textured(1, (120, 160))], detector="orb")
+    m = build_map([textured(0), textured(1, (120, 160))], code="hull", detector="orb")
     assert m.settings.image_size is None
-    m = build_map([textured(0), textured(1, (120, 160))], detector="orb", image_size=(64, 48))
+    m = build_map([textured(0), textured(1, (120, 160))], code="hull", detector="orb", image_size=(64, 48))
     assert m.settings.image_size == (64, 48)
 
 
@@ -210,7 +210,7 @@ def test_build_map_streams_without_keeping_images():
 
     tracemalloc.start()
     try:
-        m = build_map(frames(), detector="orb", criterion="distance", min_gap=1)
+        m = build_map(frames(), code="hull", detector="orb", criterion="distance", min_gap=1)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -222,7 +222,7 @@ def test_build_map_streams_without_keeping_images():
 
 
 def test_map_validates_its_content():
-    s = Settings()
+    s = Settings(code="hull")
     n0 = Node(0, A, 0)
     with pytest.raises(ValueError, match="edge"):
         Map((n0,), ((0, 1),), (0,), (FrameInfo(0),), s)
@@ -235,10 +235,10 @@ def test_map_validates_its_content():
 
 
 def test_map_equality_and_without_frames():
-    m1 = build_map([A, B, A], settings=Settings(layers=1), **DIST)
-    m2 = build_map([A, B, A], settings=Settings(layers=1), **DIST)
+    m1 = build_map([A, B, A], settings=Settings(code="hull", layers=1), **DIST)
+    m2 = build_map([A, B, A], settings=Settings(code="hull", layers=1), **DIST)
     assert m1 == m2
-    assert m1 != build_map([A, B, B], settings=Settings(layers=1), **DIST)
+    assert m1 != build_map([A, B, B], settings=Settings(code="hull", layers=1), **DIST)
     bare = m1.without_frames()
     assert bare.frames == () and bare.assignment == () and bare.nodes == m1.nodes
     assert "3 nodes" in repr(m1)
@@ -250,7 +250,7 @@ def test_map_pickles_after_searching():
     import copy
     import pickle
 
-    m = build_map([A, B, A], settings=Settings(layers=1), **DIST)
+    m = build_map([A, B, A], settings=Settings(code="hull", layers=1), **DIST)
     m.index.search(A, 1)
     m.neighbours(0)
     again = pickle.loads(pickle.dumps(m))
@@ -261,5 +261,5 @@ def test_map_pickles_after_searching():
 def test_build_map_progress(capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        build_map([textured(0), textured(1)], detector="orb", progress=True)
+        build_map([textured(0), textured(1)], code="hull", detector="orb", progress=True)
     assert "frame" in capsys.readouterr().err

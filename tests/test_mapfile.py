@@ -36,7 +36,7 @@ def twelve_node_map(frames_per_node=10, seed=0) -> Map:
         node = i // frames_per_node
         fcs.append(FrameCode(i, codes[node], timestamp=1152886489.631946 + 0.2 * i,
                              pose=(0.01 * i, -0.002 * i, 0.001 * i), label=f"room-{node % 5}"))
-    m = build_map(fcs, settings=Settings(mask=RingMask((256.0, 192.0), 30.0, 180.0), image_size=(512, 384)),
+    m = build_map(fcs, settings=Settings(code="hull", mask=RingMask((256.0, 192.0), 30.0, 180.0), image_size=(512, 384)),
                   criterion="distance", min_similarity=0.8, min_gap=1)
     assert len(m) == 12
     return m
@@ -71,7 +71,7 @@ def test_round_trip_without_frames(tmp_path, m12):
 def test_twelve_node_map_is_a_few_hundred_bytes(m12):
     # The paper needed 1 kB for its 12 nodes (Table I).
     rng = np.random.default_rng(5)
-    bare = build_map([random_code(rng) for _ in range(12)], settings=Settings(),
+    bare = build_map([random_code(rng) for _ in range(12)], settings=Settings(code="hull"),
                      criterion="distance", min_similarity=1.1, min_gap=1)
     assert len(bare) == 12
     # About 220 bytes of settings JSON, ~14 bytes per node, 2 per edge.
@@ -87,7 +87,7 @@ def test_twelve_node_map_is_a_few_hundred_bytes(m12):
 def test_unicode_labels_none_fields_and_empty_codes(tmp_path):
     fcs = [FrameCode(0, hct.Code.from_bits([])), FrameCode(3, hct.Code.from_bits(["", "1"]), label="Küche ☕"),
            FrameCode(4, hct.Code.from_bits(["0101"]), pose=(1.0, 2.0), timestamp=-3.25)]
-    m = build_map(fcs, settings=Settings(), criterion="distance", min_similarity=0.9, min_gap=1)
+    m = build_map(fcs, settings=Settings(code="hull"), criterion="distance", min_similarity=0.9, min_gap=1)
     assert len(m) == 3
     path = tmp_path / "u.hctmap"
     m.save(path)
@@ -135,7 +135,7 @@ def expect_error(path, *words):
 
 def small_map():
     return build_map([hct.Code.from_bits(["0110", "10"]), hct.Code.from_bits(["0001", "11"])],
-                     settings=Settings(version="0.1.0"), criterion="distance", min_similarity=0.9, min_gap=1)
+                     settings=Settings(code="hull", version="0.1.0"), criterion="distance", min_similarity=0.9, min_gap=1)
 
 
 def test_error_type():

@@ -74,7 +74,7 @@ def route_frames(parity):
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    m = build_map(route_frames(0), criterion="distance")
+    m = build_map(route_frames(0), code="hull", criterion="distance")
     path = tmp_path_factory.mktemp("pepper") / "pepper.hctmap"
     size = m.save(path)
     return m, path, size
@@ -90,7 +90,7 @@ def test_map_is_consistent(built):
     m, _, _ = built
     n_route = sum(len(read_sequence(TMAP / f)) for f, _ in forward_loop())
     assert m.frames_read == (n_route + 1) // 2 and m.frames_skipped == 0
-    assert m.settings == Settings(image_size=(320, 240), version=hct.__version__)
+    assert m.settings == Settings(code="hull", image_size=(320, 240), version=hct.__version__)
     assert m.detection["criterion"] == "distance"
     assert len(m) >= 2
     # Assignment: non-decreasing, each node starts at its own frame.

@@ -27,12 +27,12 @@ def direct_code(img, settings: Settings):
     return hct.encode(kps, desc, layers=settings.layers, strength=settings.strength)
 
 
-ORB = Settings(detector="orb")
+ORB = Settings(code="hull", detector="orb")
 
 
 # --------------------------------------------------------------------------- Settings
 def test_settings_defaults_are_the_library_defaults():
-    s = Settings()
+    s = Settings(code="hull")
     assert (s.detector, s.strength, s.layers) == (hct.DEFAULT_DETECTOR, hct.DEFAULT_STRENGTH, hct.DEFAULT_LAYERS)
     assert s.version == hct.__version__
     assert s.mask is None and s.image_size is None and s.max_features is None
@@ -62,7 +62,7 @@ def test_settings_reject_bad_values(kw, exc):
 
 def test_settings_normalise_and_round_trip():
     mask = RingMask((80.0, 60.0), 10.0, 55.0)
-    s = Settings(detector="ORB", layers=np.int64(3), max_features=500, mask=mask.to_dict(), image_size=[160, 120])
+    s = Settings(code="hull", detector="ORB", layers=np.int64(3), max_features=500, mask=mask.to_dict(), image_size=[160, 120])
     assert s.detector == "orb" and s.layers == 3 and type(s.layers) is int
     assert s.mask == mask and s.image_size == (160, 120)
     assert Settings.from_dict(s.to_dict()) == s
@@ -72,8 +72,8 @@ def test_settings_normalise_and_round_trip():
 
 
 def test_check_compatible_names_every_hard_field():
-    ref = Settings(detector="sift", strength="response", layers=2)
-    other = Settings(detector="orb", strength="size", layers=3)
+    ref = Settings(code="hull", detector="sift", strength="response", layers=2)
+    other = Settings(code="hull", detector="orb", strength="size", layers=3)
     with pytest.raises(SettingsMismatchError) as err:
         ref.check_compatible(other)
     msg = str(err.value)
@@ -82,20 +82,20 @@ def test_check_compatible_names_every_hard_field():
     assert err.value.fields == ("detector", "strength", "layers")
     assert isinstance(err.value, ValueError)
     with pytest.raises(SettingsMismatchError, match="layers") as err:
-        ref.check_compatible(Settings(layers="all"))
+        ref.check_compatible(Settings(code="hull", layers="all"))
     assert err.value.fields == ("layers",)
 
 
 def test_check_compatible_soft_fields_warn_or_raise_when_strict():
-    ref = Settings(max_features=500, image_size=(320, 240))
+    ref = Settings(code="hull", max_features=500, image_size=(320, 240))
     with pytest.warns(SettingsWarning, match="max_features"):
-        ref.check_compatible(Settings(max_features=800))
+        ref.check_compatible(Settings(code="hull", max_features=800))
     with pytest.raises(SettingsMismatchError, match="image_size"):
-        ref.check_compatible(Settings(max_features=500, image_size=(640, 480)), strict=True)
+        ref.check_compatible(Settings(code="hull", max_features=500, image_size=(640, 480)), strict=True)
     # An unknown image size matches any; the library version is never compared.
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        ref.check_compatible(Settings(max_features=500, version="9.9.9"))
+        ref.check_compatible(Settings(code="hull", max_features=500, version="9.9.9"))
 
 
 # --------------------------------------------------------------------------- frame forms
@@ -206,7 +206,7 @@ def test_codes_need_declared_settings():
 
 def test_image_size_resizes_before_detection():
     img = textured(6, (240, 320))
-    s = Settings(detector="orb", image_size=(160, 120))
+    s = Settings(code="hull", detector="orb", image_size=(160, 120))
     stream = encode_frames([img], s)
     (fc,) = list(stream)
     small = cv2.resize(img, (160, 120), interpolation=cv2.INTER_AREA)
@@ -218,7 +218,7 @@ def test_image_size_resizes_before_detection():
 def test_mask_restricts_keypoints():
     img = textured(7, (240, 320))
     mask = RingMask((160.0, 120.0), 30.0, 100.0)
-    s = Settings(detector="orb", mask=mask)
+    s = Settings(code="hull", detector="orb", mask=mask)
     (fc,) = list(encode_frames([img], s))
     kps, desc = hct.extract(img, detector="orb", mask=mask)
     assert fc.code == hct.encode(kps, desc)
@@ -227,7 +227,7 @@ def test_mask_restricts_keypoints():
 
 def test_default_detector_and_layers_are_used():
     img = textured(8, (240, 320))
-    s = Settings(layers=3)
+    s = Settings(code="hull", layers=3)
     (fc,) = list(encode_frames([img], s))
     assert fc.code == direct_code(img, s)
     assert fc.code.num_layers == 3

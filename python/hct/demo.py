@@ -114,7 +114,7 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
 
     # 2. Keypoints inside the mirror ring (SIFT by default), kept for the baselines too.
     mask = RingMask(center=tuple(ring.center), inner=float(ring.inner), outer=float(ring.outer))
-    settings = Settings(mask=mask, image_size=size)
+    settings = Settings(code="hull", mask=mask, image_size=size)
     times = {"extract": [], "encode": []}
 
     def encode_run(run_frames):

@@ -43,7 +43,7 @@ Example
 >>> from hct.pipeline import Settings
 >>> from hct.topomap import build_map
 >>> codes = [hct.Code.from_bits([b]) for b in ["00000000", "01010101", "00110011"]]
->>> m = build_map(codes, settings=Settings(), criterion="distance", min_gap=1)
+>>> m = build_map(codes, settings=Settings(code="hull"), criterion="distance", min_gap=1)
 >>> loc = Localizer(m, k=2)
 >>> r = loc.localize_codes([codes[1]], settings=m.settings)[0]
 >>> r.node, r.score, r.top_k
@@ -246,7 +246,7 @@ class Localizer:
     >>> import hct
     >>> from hct.pipeline import Settings
     >>> from hct.topomap import build_map
-    >>> m = build_map([hct.Code.from_bits(["0110", "11"])], settings=Settings())
+    >>> m = build_map([hct.Code.from_bits(["0110", "11"])], settings=Settings(code="hull"))
     >>> Localizer(m, rule="paper", filter="hmm").localize_codes(
     ...     [hct.Code.from_bits(["0110", "11"])], settings=m.settings)[0].node
     0
@@ -316,7 +316,7 @@ class Localizer:
         >>> from hct.pipeline import Settings
         >>> from hct.topomap import build_map
         >>> codes = [hct.Code.from_bits([b]) for b in ["0000", "0101"]]
-        >>> m = build_map(codes, settings=Settings(), criterion="distance", min_gap=1)
+        >>> m = build_map(codes, settings=Settings(code="hull"), criterion="distance", min_gap=1)
         >>> order, s = Localizer(m).scores(hct.Code.from_bits(["0100"]))
         >>> order.tolist(), s.tolist()
         ([0, 1], [0.75, 0.75])

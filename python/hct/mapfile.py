@@ -56,7 +56,7 @@ Example
 >>> import hct, os, tempfile
 >>> from hct.pipeline import Settings
 >>> from hct.topomap import build_map
->>> m = build_map([hct.Code.from_bits(["0110", "101"])] * 3, settings=Settings(version="0.1.0"))
+>>> m = build_map([hct.Code.from_bits(["0110", "101"])] * 3, settings=Settings(code="hull", version="0.1.0"))
 >>> path = os.path.join(tempfile.mkdtemp(), "map.hctmap")
 >>> size = save(m, path)
 >>> load(path) == m
@@ -276,7 +276,7 @@ def dumps(m: Map, *, frames: bool = True) -> bytes:
 
     >>> import hct
     >>> from hct.topomap import build_map
-    >>> data = dumps(build_map([hct.Code.from_bits(["01"])], settings=Settings()))
+    >>> data = dumps(build_map([hct.Code.from_bits(["01"])], settings=Settings(code="hull")))
     >>> data[:7], data[7]
     (b'HCTMAP\\x00', 1)
     """

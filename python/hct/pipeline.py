@@ -29,7 +29,7 @@ Example
 >>> from hct.pipeline import Settings, encode_frames
 >>> rng = np.random.default_rng(0)
 >>> frames = [rng.integers(0, 255, (120, 160), dtype=np.uint8) for _ in range(3)]
->>> out = encode_frames(frames, Settings(detector="orb"))
+>>> out = encode_frames(frames, Settings(code="hull", detector="orb"))
 >>> [fc.index for fc in out], out.read, out.skipped
 ([0, 1, 2], 3, [])
 """
@@ -46,6 +46,8 @@ from typing import Any, Union
 import numpy as np
 
 from . import _core
+from .codes import IMAGE_KINDS, KINDS, options_of
+from .codes.census import as_image
 from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
 from .features import DEFAULT_DETECTOR, DETECTORS, _gray, make_detector
 
@@ -66,6 +68,7 @@ except ImportError:  # pragma: no cover
     RingMask = None  # type: ignore[assignment,misc]
 
 __all__ = [
+    "DEFAULT_CODE",
     "STRENGTHS",
     "EncodedFrames",
     "FrameCode",
@@ -78,8 +81,15 @@ __all__ = [
 #: Strength sources a pipeline can use (per-frame user arrays make no sense for a map).
 STRENGTHS = ("response", "norm", "size")
 
+#: Code kind of ``Settings(code="hull")``: the polar census, for mirror-ring cameras (chosen by
+#: measurement, docs/results.md); "grid" for ordinary cameras, "panorama" for 360-degree
+#: panoramas, "hull" for the paper's method.
+DEFAULT_CODE = "polar"
+
 # Fields that make codes incomparable when they differ: refused.
-_HARD_FIELDS = ("detector", "strength", "layers")
+_HARD_FIELDS = ("code", "code_options", "detector", "strength", "layers")
+# ... of which these only matter to the hull kind (they choose its keypoints).
+_HULL_FIELDS = ("detector", "strength", "layers", "max_features")
 # Fields that change codes only gradually (more / fewer keypoints): warned about.
 _SOFT_FIELDS = ("max_features", "mask", "image_size")
 
@@ -118,6 +128,11 @@ class Settings:
 
     Parameters
     ----------
+    code : {"polar", "panorama", "grid", "hull"}
+        Code kind (default ``"polar"``, see :func:`hct.encode_image`).
+    code_options : dict, optional
+        Options of a census kind (``sectors``, ``bands``, ``planes``, ...); missing ones
+        take the kind's defaults, and the full set is stored.
     detector : str
         OpenCV detector: ``"sift"`` (default), ``"orb"``, ``"akaze"``, ``"kaze"``,
         ``"brisk"`` or ``"surf"`` (only in non-free OpenCV builds).
@@ -129,8 +144,10 @@ class Settings:
         Cap on keypoints per frame (SIFT ``nfeatures``, ORB ``nfeatures``; ORB's own
         default of 1000 applies when None). Ignored by the other detectors.
     mask : hct.mask.RingMask or None
-        Annulus of the omnidirectional image to keep, in the pixel coordinates of the
-        (resized) image. A dict from ``RingMask.to_dict()`` is accepted.
+        The mirror ring, in the pixel coordinates of the (resized) image: the polar
+        kind's geometry (estimated from the first frames when None), and for the hull
+        kind the annulus where keypoints are kept. A dict from ``RingMask.to_dict()``
+        is accepted.
     image_size : (width, height) or None
         When given, every image is resized to this size (``cv2.INTER_AREA``) before
         detection, so that mapping and query runs are encoded at the same scale and
@@ -141,13 +158,17 @@ class Settings:
 
     Examples
     --------
-    >>> s = Settings(detector="orb", layers=3)
+    >>> s = Settings(code="hull", detector="orb", layers=3)
     >>> s.detector, s.strength, s.layers
     ('orb', 'response', 3)
     >>> Settings.from_dict(s.to_dict()) == s
     True
+    >>> Settings(code="grid", code_options={"cols": 16}).options
+    {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'stat': 'opponent'}
     """
 
+    code: str = DEFAULT_CODE
+    code_options: Any = None
     detector: str = DEFAULT_DETECTOR
     strength: str = DEFAULT_STRENGTH
     layers: Union[int, str] = DEFAULT_LAYERS
@@ -157,6 +178,15 @@ class Settings:
     version: str = field(default_factory=_library_version_default)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.code, str) or self.code not in KINDS:
+            raise ValueError(f"Settings.code must be one of {', '.join(KINDS)}, got {self.code!r}")
+        opts = self.code_options
+        if isinstance(opts, tuple):
+            opts = dict(opts)
+        if opts is not None and not isinstance(opts, dict):
+            raise TypeError(f"Settings.code_options must be a dict or None, got {type(opts).__name__}")
+        full = _normalise_options(self.code, options_of(self.code, opts))
+        object.__setattr__(self, "code_options", tuple(sorted(full.items())))
         if not isinstance(self.detector, str):
             raise TypeError(f"Settings.detector must be a string, got {self.detector!r}")
         det = self.detector.lower()
@@ -202,13 +232,20 @@ class Settings:
         if not isinstance(self.version, str):
             raise TypeError(f"Settings.version must be a string, got {self.version!r}")
 
+    @property
+    def options(self) -> dict:
+        """The census kind's options (all of them), empty for the hull kind."""
+        return dict(self.code_options)
+
     def to_dict(self) -> dict:
         """Plain JSON-serialisable form (the mask as ``RingMask.to_dict()``).
 
-        >>> Settings(detector="orb", version="0.1.0").to_dict()["detector"]
+        >>> Settings(code="hull", detector="orb", version="0.1.0").to_dict()["detector"]
         'orb'
         """
         return {
+            "code": self.code,
+            "code_options": {k: _jsonable(v) for k, v in self.code_options},
             "detector": self.detector,
             "strength": self.strength,
             "layers": self.layers,
@@ -220,10 +257,11 @@ class Settings:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Settings":
-        """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError``.
+        """Inverse of :meth:`to_dict`; unknown keys raise ``ValueError``. A dict without
+        ``code`` (written before census codes existed) is a hull kind's.
 
-        >>> Settings.from_dict({"detector": "orb", "layers": 2}).detector
-        'orb'
+        >>> Settings.from_dict({"detector": "orb", "layers": 2}).code
+        'hull'
         """
         if not isinstance(d, dict):
             raise ValueError(f"settings must be a dict, got {type(d).__name__}")
@@ -232,6 +270,7 @@ class Settings:
         if extra:
             raise ValueError(f"unknown settings field(s): {', '.join(extra)}")
         kw = dict(d)
+        kw.setdefault("code", "hull")
         if kw.get("image_size") is not None:
             kw["image_size"] = tuple(kw["image_size"])
         return cls(**kw)
@@ -239,11 +278,13 @@ class Settings:
     def differences(self, other: "Settings") -> tuple[str, ...]:
         """Names of the code-relevant fields that differ (``image_size`` None matches any).
 
-        >>> Settings(layers=2).differences(Settings(layers=3, detector="orb"))
+        >>> Settings(code="hull", layers=2).differences(Settings(code="hull", layers=3, detector="orb"))
         ('detector', 'layers')
         """
         out = []
         for name in _HARD_FIELDS + _SOFT_FIELDS:
+            if name in _HULL_FIELDS and "hull" not in (self.code, other.code):
+                continue
             a, b = getattr(self, name), getattr(other, name)
             if name == "image_size" and (a is None or b is None):
                 continue
@@ -254,7 +295,8 @@ class Settings:
     def check_compatible(self, other: "Settings", *, strict: bool = False) -> None:
         """Refuse codes made with ``other`` settings when they cannot be compared with ours.
 
-        A different ``detector``, ``strength`` or ``layers`` makes the codes
+        A different ``code`` kind or ``code_options`` (and for the hull kind a
+        different ``detector``, ``strength`` or ``layers``) makes the codes
         incomparable: :class:`SettingsMismatchError` naming the fields. A different
         ``max_features``, ``mask`` or ``image_size`` only shifts the statistics: a
         :class:`SettingsWarning`, or the error too with ``strict=True``. The library
@@ -262,10 +304,10 @@ class Settings:
 
         Examples
         --------
-        >>> Settings(detector="sift").check_compatible(Settings(detector="orb"))
+        >>> Settings(code="grid").check_compatible(Settings(code="polar"))
         Traceback (most recent call last):
         ...
-        hct.pipeline.SettingsMismatchError: settings differ in detector: these codes were made with detector='orb', but the reference uses detector='sift'
+        hct.pipeline.SettingsMismatchError: settings differ in code, code_options: these codes were made with code='polar', code_options=(('bands', 4), ('planes', ((0, 1), (1, 0))), ('sectors', 64), ('stat', 'mean+rg')), but the reference uses code='grid', code_options=(('cols', 24), ('planes', ((1, 0),)), ('rows', 12), ('stat', 'opponent'))
         """
         if not isinstance(other, Settings):
             raise TypeError(f"expected hct.pipeline.Settings, got {type(other).__name__}")
@@ -289,6 +331,37 @@ class Settings:
                 SettingsWarning,
                 stacklevel=3,
             )
+
+
+def _normalise_options(kind: str, opts: dict) -> dict:
+    """Options in one canonical form (ints, tuples), so equal settings compare equal."""
+    from .codes.census import check_planes
+
+    out = {}
+    for k, v in opts.items():
+        if k == "planes":
+            out[k] = check_planes(v)
+        elif k == "stat":
+            from .codes.census import check_stat
+
+            out[k] = check_stat(v)
+        elif k == "rows" and kind == "panorama":
+            try:
+                top, bottom = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ValueError(f"Settings.code_options: rows must be (top, bottom) fractions, got {v!r}") from None
+            if not 0.0 <= top < bottom <= 1.0:
+                raise ValueError(f"Settings.code_options: rows must satisfy 0 <= top < bottom <= 1, got {v!r}")
+            out[k] = (top, bottom)
+        else:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 1024:
+                raise ValueError(f"Settings.code_options: {k} must be an int in 1..1024, got {v!r}")
+            out[k] = int(v)
+    return out
+
+
+def _jsonable(v):
+    return [_jsonable(x) for x in v] if isinstance(v, tuple) else v
 
 
 @dataclass(frozen=True)
@@ -362,6 +435,8 @@ class EncodedFrames(Iterator[FrameCode]):
         self._sizes: set[tuple[int, int]] = set()
         self._detector = None
         self._mask_cache: dict[tuple[int, int], np.ndarray] = {}
+        #: The polar kind's ring: the settings' mask, or the one estimated from the first frame.
+        self.mask = settings.mask
         # Resolve the source now, so that a missing folder fails at the call, not later.
         if _is_pathlike(frames):
             if read_sequence is None:  # pragma: no cover
@@ -422,10 +497,10 @@ class EncodedFrames(Iterator[FrameCode]):
 
     def _one(self, pos: int, item) -> FrameCode | None:
         if isinstance(item, FrameCode):
-            self._need_codes(pos)
+            self._need_codes(pos, item.code)
             return item
         if isinstance(item, _core.Code):
-            self._need_codes(pos)
+            self._need_codes(pos, item)
             return FrameCode(pos, item)
         if (_IoFrame is not None and isinstance(item, _IoFrame)) or (
             hasattr(item, "image") and hasattr(item, "index") and not isinstance(item, np.ndarray)
@@ -443,6 +518,11 @@ class EncodedFrames(Iterator[FrameCode]):
         if isinstance(item, np.ndarray):
             return self._from_image(pos, item, None, None, None, None)
         if _is_keypoint_pair(item):
+            if self.settings.code != "hull":
+                raise TypeError(
+                    f"frame {pos} is a (keypoints, descriptors) pair, which makes a hull code, but the settings "
+                    f"ask for code={self.settings.code!r}: pass images, or Settings(code='hull')"
+                )
             kps, desc = item
             code = encode(kps, desc, layers=self.settings.layers, strength=self.settings.strength)
             return FrameCode(pos, code, len(kps))
@@ -451,11 +531,16 @@ class EncodedFrames(Iterator[FrameCode]):
             "image, a (keypoints, descriptors) pair, a hct.io.Frame, or a hct.Code with settings declared)"
         )
 
-    def _need_codes(self, pos: int) -> None:
+    def _need_codes(self, pos: int, code) -> None:
         if not self.allow_codes:
             raise TypeError(
                 f"frame {pos} is a precomputed hct.Code: declare the settings it was made with "
                 "(build_map(..., settings=...), Localizer.localize_codes(codes, settings=...))"
+            )
+        if code.kind != self.settings.code:
+            raise SettingsMismatchError(
+                f"frame {pos} is a {code.kind} code, but the settings are for code={self.settings.code!r}",
+                ("code",),
             )
 
     def _from_path(self, pos: int, path: str) -> FrameCode | None:
@@ -490,25 +575,43 @@ class EncodedFrames(Iterator[FrameCode]):
         if img.size == 0:
             self._skip(index, path, f"empty image of shape {img.shape}")
             return None
-        gray = _gray(img)
+        if self.settings.code == "hull":
+            img = _gray(img)
+        elif img.dtype not in (np.uint8, np.uint16) or img.ndim not in (2, 3):
+            img = _gray(img)  # lenient, as for the hull kind: floats in [0, 1] or [0, 255]
         size = self.settings.image_size
-        if size is not None and (gray.shape[1], gray.shape[0]) != size:
+        if size is not None and (img.shape[1], img.shape[0]) != size:
             import cv2
 
-            gray = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
-        self._sizes.add((gray.shape[1], gray.shape[0]))
+            img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+        self._sizes.add((img.shape[1], img.shape[0]))
+        pose = None if pose is None else tuple(float(v) for v in pose)
+        if self.settings.code != "hull":
+            code = self._census(as_image(img))
+            return FrameCode(int(index), code, None, timestamp, pose, label, path)
         mask = None
         if self.settings.mask is not None:
-            mask = self._mask_cache.get(gray.shape)
+            mask = self._mask_cache.get(img.shape)
             if mask is None:
-                mask = self._mask_cache[gray.shape] = self.settings.mask.to_image(gray.shape)
+                mask = self._mask_cache[img.shape] = self.settings.mask.to_image(img.shape)
         if self._detector is None:
             # One detector for the whole run: creating it per frame costs as much as a small image.
             self._detector = make_detector(self.settings.detector, max_features=self.settings.max_features)
-        kps, desc = self._detector.detectAndCompute(gray, mask)
+        kps, desc = self._detector.detectAndCompute(img, mask)
         code = encode(kps, desc, layers=self.settings.layers, strength=self.settings.strength)
-        pose = None if pose is None else tuple(float(v) for v in pose)
         return FrameCode(int(index), code, len(kps), timestamp, pose, label, path)
+
+    def _census(self, img: np.ndarray) -> _core.Code:
+        kind, opts = self.settings.code, self.settings.options
+        if kind != "polar":
+            return IMAGE_KINDS[kind].encode(img, **opts)
+        if self.mask is None:
+            from .mask import estimate_ring
+
+            # One ring for the whole run, from its first frame: a ring estimated per
+            # frame would wobble, and the map must record the one its codes used.
+            self.mask = estimate_ring(img)
+        return IMAGE_KINDS["polar"].encode(img, mask=self.mask, **opts)
 
 
 def encode_frames(frames, settings: Settings | None = None, *, progress: bool = False, allow_codes: bool = False) -> EncodedFrames:
@@ -519,7 +622,7 @@ def encode_frames(frames, settings: Settings | None = None, *, progress: bool = 
     frames : iterable of frames, hct.io.Sequence, folder / video path, or array stack
         See the module docstring for the accepted frame forms.
     settings : Settings, optional
-        Default ``Settings()``.
+        Default ``Settings(code="hull")``.
     progress : bool
         Show a tqdm progress bar on stderr.
     allow_codes : bool
@@ -541,7 +644,7 @@ def encode_frames(frames, settings: Settings | None = None, *, progress: bool = 
     Example
     -------
     >>> import numpy as np
-    >>> out = encode_frames([np.zeros((64, 64), np.uint8), None], Settings(detector="orb"))
+    >>> out = encode_frames([np.zeros((64, 64), np.uint8), None], Settings(code="hull", detector="orb"))
     >>> import warnings
     >>> with warnings.catch_warnings():
     ...     warnings.simplefilter("ignore")
@@ -549,4 +652,4 @@ def encode_frames(frames, settings: Settings | None = None, *, progress: bool = 
     >>> len(codes), out.skipped
     (1, [(1, None, 'frame is None')])
     """
-    return EncodedFrames(frames, settings if settings is not None else Settings(), progress=progress, allow_codes=allow_codes)
+    return EncodedFrames(frames, settings if settings is not None else Settings(code="hull"), progress=progress, allow_codes=allow_codes)

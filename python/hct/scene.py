@@ -57,10 +57,12 @@ DEFAULT_MAP_CRITERION = "distance"
 #: Default minimum gap in frames between two node starts. At the paper's ~0.3 m/s and
 #: a few frames per second this is one to two metres of travel.
 DEFAULT_MIN_GAP = 5
-#: Default similarity threshold of ``criterion="distance"``. Unrelated 2-layer SIFT
-#: codes of real indoor images have a similarity of about 0.68 (median, Pepper data),
-#: so 0.6 asks for a frame clearly less similar to the node than a random one.
-DEFAULT_MIN_SIMILARITY = 0.6
+#: Default similarity threshold of ``criterion="distance"``, per code kind. Hull:
+#: unrelated 2-layer SIFT codes of real indoor images have a similarity of about 0.68
+#: (median, Pepper data), so 0.6 asks for a frame clearly less similar to the node than
+#: a random one. Census kinds: chosen by the scene-change F1 on the demo tours
+#: (docs/results.md).
+DEFAULT_MIN_SIMILARITY = {"hull": 0.6, "polar": 0.58, "panorama": 0.58, "grid": 0.58}
 
 
 def _check_unit(name: str, v) -> float:
@@ -82,9 +84,10 @@ class SceneChangeDetector:
         See the module docstring.
     eta1, eta2 : float
         Thresholds of Eq. 10 on Omega and Phi (``criterion="paper"``).
-    min_similarity : float in [0, 1]
+    min_similarity : float in [0, 1], optional
         Threshold of ``criterion="distance"``: a change when
-        ``hct.similarity(node_code, code) < min_similarity``.
+        ``hct.similarity(node_code, code) < min_similarity``. Default: the first
+        code's kind's :data:`DEFAULT_MIN_SIMILARITY`.
     min_gap : int >= 1
         Minimum number of frames from one node start to the next.
 
@@ -110,7 +113,7 @@ class SceneChangeDetector:
         criterion: str = "paper",
         eta1: float = 0.75,
         eta2: float = 0.25,
-        min_similarity: float = DEFAULT_MIN_SIMILARITY,
+        min_similarity: float | None = None,
         min_gap: int = DEFAULT_MIN_GAP,
     ):
         if criterion not in CRITERIA:
@@ -118,7 +121,8 @@ class SceneChangeDetector:
         self.criterion = criterion
         self.eta1 = _check_unit("eta1", eta1)
         self.eta2 = _check_unit("eta2", eta2)
-        self.min_similarity = _check_unit("min_similarity", min_similarity)
+        # None: the default of the first code's kind, fixed at the first update.
+        self.min_similarity = None if min_similarity is None else _check_unit("min_similarity", min_similarity)
         if isinstance(min_gap, bool) or not isinstance(min_gap, (int, np.integer)) or min_gap < 1:
             raise ValueError(f"min_gap must be an int >= 1, got {min_gap!r}")
         self.min_gap = int(min_gap)
@@ -168,6 +172,8 @@ class SceneChangeDetector:
         if not isinstance(code, _core.Code):
             raise TypeError(f"update() expects a hct.Code, got {type(code).__name__}")
         pos = self.frames_seen
+        if self.min_similarity is None:
+            self.min_similarity = DEFAULT_MIN_SIMILARITY[code.kind]
         if self._prev is None:
             start = True
         else:

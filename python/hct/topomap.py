@@ -13,7 +13,7 @@ Example
 >>> from hct.pipeline import Settings
 >>> from hct.topomap import build_map
 >>> a, b = hct.Code.from_bits(["00000000"]), hct.Code.from_bits(["01010101"])
->>> m = build_map([a, a, a, b, b, b], settings=Settings(), criterion="distance", min_gap=2)
+>>> m = build_map([a, a, a, b, b, b], settings=Settings(code="hull"), criterion="distance", min_gap=2)
 >>> len(m), m.edges, m.assignment
 (2, ((0, 1),), (0, 0, 0, 1, 1, 1))
 """
@@ -243,13 +243,15 @@ def _node_label(counts: Counter, start_label: str | None) -> str | None:
     return tied[0]
 
 
-_SETTINGS_FIELDS = ("detector", "strength", "layers", "max_features", "mask", "image_size")
+_SETTINGS_FIELDS = ("code", "code_options", "detector", "strength", "layers", "max_features", "mask", "image_size")
 
 
 def build_map(
     frames,
     *,
     settings: Settings | None = None,
+    code: str | None = None,
+    code_options: dict | None = None,
     detector: str | None = None,
     strength: str | None = None,
     layers=None,
@@ -259,7 +261,7 @@ def build_map(
     criterion: str = DEFAULT_MAP_CRITERION,
     eta1: float = 0.75,
     eta2: float = 0.25,
-    min_similarity: float = DEFAULT_MIN_SIMILARITY,
+    min_similarity: float | None = None,
     min_gap: int = DEFAULT_MIN_GAP,
     progress: bool = False,
 ) -> Map:
@@ -273,16 +275,20 @@ def build_map(
         made with). Unreadable frames are skipped with a warning and counted.
     settings : Settings, optional
         How to encode. Either this or the individual fields below, not both.
-    detector, strength, layers, max_features, mask, image_size :
-        Fields of a new :class:`~hct.pipeline.Settings` (library defaults otherwise).
-        When ``image_size`` is not set and all mapping images share one size, the
-        map's settings record that size, and later runs are resized to it.
+    code, code_options, detector, strength, layers, max_features, mask, image_size :
+        Fields of a new :class:`~hct.pipeline.Settings` (library defaults otherwise:
+        the polar census). When ``image_size`` is not set and all mapping images
+        share one size, the map's settings record that size, and later runs are
+        resized to it; likewise the ring that the polar kind estimated from the
+        first frame when ``mask`` is not set.
     criterion, eta1, eta2, min_similarity, min_gap :
         The scene-change detector, see :class:`hct.scene.SceneChangeDetector`:
         ``"distance"`` (default: similarity to the current node below
-        ``min_similarity``) or ``"paper"`` (Eq. 10 between consecutive frames,
-        eta1=0.75, eta2=0.25). The default is "distance" because Eq. 10 never fired on
-        the measured runs (docs/results.md), which gives one-node maps.
+        ``min_similarity``, by default the code kind's
+        :data:`hct.scene.DEFAULT_MIN_SIMILARITY`) or ``"paper"`` (Eq. 10 between
+        consecutive frames, eta1=0.75, eta2=0.25; hull codes only). The default is
+        "distance" because Eq. 10 never fired on the measured runs
+        (docs/results.md), which gives one-node maps.
     progress : bool
         tqdm progress bar on stderr.
 
@@ -302,12 +308,12 @@ def build_map(
     >>> import numpy as np
     >>> rng = np.random.default_rng(1)
     >>> imgs = (rng.integers(0, 255, (96, 128), dtype=np.uint8) for _ in range(4))
-    >>> m = build_map(imgs, detector="orb", criterion="distance", min_similarity=0.99, min_gap=2)
+    >>> m = build_map(imgs, code="hull", detector="orb", criterion="distance", min_similarity=0.99, min_gap=2)
     >>> m.assignment, m.settings.image_size
     ((0, 0, 1, 1), (128, 96))
     """
     given = {
-        "detector": detector, "strength": strength, "layers": layers,
+        "code": code, "code_options": code_options, "detector": detector, "strength": strength, "layers": layers,
         "max_features": max_features, "mask": mask, "image_size": image_size,
     }
     if settings is not None:
@@ -318,6 +324,8 @@ def build_map(
     else:
         settings = Settings(**{k: v for k, v in given.items() if v is not None})
         declared = False
+    if min_similarity is None:
+        min_similarity = DEFAULT_MIN_SIMILARITY[settings.code]
     scene = SceneChangeDetector(criterion=criterion, eta1=eta1, eta2=eta2, min_similarity=min_similarity, min_gap=min_gap)
     stream = encode_frames(frames, settings, progress=progress, allow_codes=declared)
 
@@ -341,6 +349,8 @@ def build_map(
         )
     if settings.image_size is None and stream.image_size is not None:
         settings = dataclasses.replace(settings, image_size=stream.image_size)
+    if settings.code == "polar" and settings.mask is None and stream.mask is not None:
+        settings = dataclasses.replace(settings, mask=stream.mask)
     node_objs = tuple(
         Node(i, d["code"], d["frame"], d["timestamp"], d["pose"], _node_label(counts[i], d["label"]))
         for i, d in enumerate(nodes)

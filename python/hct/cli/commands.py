@@ -128,11 +128,77 @@ def unit_float(text: str) -> float:
     return v
 
 
+def cells_arg(text: str) -> tuple[int, int]:
+    """``--cells``: ``CxR`` cells (sectors x bands, or columns x rows).
+
+    Examples
+    --------
+    >>> cells_arg("64x6")
+    (64, 6)
+    """
+    try:
+        c, r = (int(v) for v in text.lower().split("x"))
+        if not (1 <= c <= 1024 and 1 <= r <= 1024):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected CxR with integers in 1..1024, e.g. 64x6, got {text!r}") from None
+    return (c, r)
+
+
+def field_arg(text: str) -> tuple[float, float]:
+    """``--field``: ``top,bottom`` fractions of a panorama's height.
+
+    Examples
+    --------
+    >>> field_arg("0.2,0.9")
+    (0.2, 0.9)
+    """
+    try:
+        top, bottom = (float(v) for v in text.split(","))
+        if not 0.0 <= top < bottom <= 1.0:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected top,bottom with 0 <= top < bottom <= 1, got {text!r}") from None
+    return (top, bottom)
+
+
 # --------------------------------------------------------------------------- #
 # shared option groups
 
+def _code_options(p):
+    g = p.add_argument_group("code")
+    g.add_argument("--code", choices=("polar", "panorama", "grid", "hull"), default="polar",
+                   help="code kind: 'polar' census of a mirror-ring image (default), 'panorama' census of a "
+                        "360-degree panorama, 'grid' census for ordinary cameras, 'hull' the paper's hull "
+                        "census of keypoints (the feature options below apply to it)")
+    g.add_argument("--cells", type=cells_arg, default=None, metavar="CxR",
+                   help="census cells: sectors x bands (polar, panorama) or columns x rows (grid); "
+                        "default: the kind's (64x4 polar, 64x6 panorama, 24x12 grid)")
+    g.add_argument("--field", type=field_arg, default=None, metavar="TOP,BOTTOM",
+                   help="panorama: the rows used, as fractions of the height (default 0,1)")
+    return g
+
+
+def _settings_kw(args) -> dict:
+    """Settings fields from --code, --cells, --field and the feature options."""
+    opts = {}
+    if args.cells is not None:
+        if args.code == "hull":
+            raise CLIError("--cells is for the census kinds (polar, panorama, grid), not --code hull")
+        a, b = args.cells
+        opts.update({"sectors": a, "bands": b} if args.code in ("polar", "panorama") else {"cols": a, "rows": b})
+    if args.field is not None:
+        if args.code != "panorama":
+            raise CLIError("--field is for --code panorama")
+        opts["rows"] = args.field
+    kw = {"code": args.code, "code_options": opts or None}
+    if args.code == "hull":
+        kw.update({"detector": _detector(args), "strength": args.strength, "layers": args.layers,
+                   "max_features": args.max_features})
+    return kw
+
 def _feature_options(p, *, mask_default="none", mask_help_extra=""):
-    g = p.add_argument_group("features")
+    g = p.add_argument_group("features (hull code) and ring")
     g.add_argument("--detector", choices=_detectors(), default=None, metavar="D",
                    help="keypoint detector: " + ", ".join(_detectors()) +
                         " (default: the library's, sift; surf needs a non-free OpenCV build)")
@@ -143,10 +209,10 @@ def _feature_options(p, *, mask_default="none", mask_help_extra=""):
                    help="number of hull layers (default 2)")
     g.add_argument("--max-features", type=positive_int, default=None, metavar="N",
                    help="keep at most N keypoints per image (detector's own limit)")
-    g.add_argument("--mask", type=mask_arg, default=mask_arg(mask_default), metavar="auto|none|cx,cy,rin,rout",
-                   help="ring mask of an omnidirectional camera: 'auto' estimates the mirror ring "
-                        f"from the image(s), or give centre and radii in pixels (default {mask_default})"
-                        + mask_help_extra)
+    g.add_argument("--mask", type=mask_arg, default=None, metavar="auto|none|cx,cy,rin,rout",
+                   help="mirror ring of an omnidirectional camera: 'auto' estimates it from the image(s), or "
+                        "give centre and radii in pixels; the polar code needs it (default auto), the hull "
+                        f"code keeps keypoints inside it (default {mask_default})" + mask_help_extra)
     return g
 
 
@@ -203,6 +269,13 @@ def _read_image(path: str) -> np.ndarray:
     return img
 
 
+def _mask_choice(args):
+    """--mask as given, or its default for the code kind: auto for polar, else none."""
+    if args.mask is not None or getattr(args, "code", "hull") != "polar":
+        return args.mask
+    return "auto"
+
+
 def _resolve_mask(mask, images, what: str):
     """'auto' -> a RingMask estimated from ``images``; anything else unchanged."""
     if not (isinstance(mask, str) and mask == "auto"):
@@ -244,37 +317,51 @@ def _check_output_folder(path: str) -> None:
 
 def add_encode(sub, common, fmt):
     p = _add(sub, "encode", common, fmt,
-             help="print the HCT code of images",
-             description="Detect keypoints in each IMAGE, peel them into convex hull layers and print the\n"
-                         "Hull Census Transform code: one bit per hull vertex (0 when its strength is\n"
-                         "below the previous vertex clockwise, else 1), layer by layer, outermost first.\n\n"
-                         "Output (stdout): one line per image, 'path<TAB>bits of layer 1<SPACE>bits of\n"
-                         "layer 2 ...'; with --json a list of objects with path, bits, lengths, ranks,\n"
-                         "n_keypoints and hex (the binary form bytes(code)).",
-             example="hct encode frame1.png frame2.png --detector orb --layers 3 --json")
+             help="print the code of images",
+             description="Print the code of each IMAGE. The census kinds (--code polar, the default, for\n"
+                         "mirror-ring images; panorama; grid for ordinary cameras) average the image over\n"
+                         "cells and give one bit per pair of neighbouring cells (1 when the first is at\n"
+                         "least as bright). --code hull is the paper's Hull Census Transform: keypoints\n"
+                         "peeled into convex hull layers, one bit per hull vertex (0 when its strength is\n"
+                         "below the previous vertex clockwise, else 1), outermost layer first.\n\n"
+                         "Output (stdout): one line per image, 'path<TAB>bits of row/layer 1<SPACE>...';\n"
+                         "with --json a list of objects with path, kind, bits, lengths, ranks, n_keypoints\n"
+                         "(hull) and hex (the binary form bytes(code)).",
+             example="hct encode frame1.png frame2.png --code grid --json\n"
+                     "hct encode frame1.png --code hull --detector orb --layers 3")
     p.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
+    _code_options(p)
     _feature_options(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run_encode)
 
 
 def run_encode(args) -> int:
+    from ..codes import IMAGE_KINDS, options_of
     from ..codes.hull import encode
     from ..features import extract
 
-    detector = _detector(args)
+    kw = _settings_kw(args)
     records = []
     for path in args.images:
         img = _read_image(path)
-        mask = _resolve_mask(args.mask, img, path)
-        kps, desc = extract(img, detector=detector, mask=mask, max_features=args.max_features)
-        code = encode(kps, desc, layers=args.layers, strength=args.strength)
+        mask = _resolve_mask(_mask_choice(args), img, path)
+        n_kps = None
+        if args.code == "hull":
+            kps, desc = extract(img, detector=kw["detector"], mask=mask, max_features=args.max_features)
+            code = encode(kps, desc, layers=args.layers, strength=args.strength)
+            n_kps = len(kps)
+        else:
+            opts = options_of(args.code, kw["code_options"])
+            extra = {"mask": mask} if args.code == "polar" else {}
+            code = IMAGE_KINDS[args.code].encode(img, **extra, **opts)
         rec = {
             "path": path,
+            "kind": code.kind,
             "bits": list(code.bits),
             "lengths": list(code.lengths),
             "ranks": list(code.ranks),
-            "n_keypoints": len(kps),
+            "n_keypoints": n_kps,
             "hex": bytes(code).hex(),
         }
         if mask is not None and hasattr(mask, "to_dict"):
@@ -306,6 +393,7 @@ def add_map(sub, common, fmt):
              example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence or image paths")
     p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
+    _code_options(p)
     _feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     g = p.add_argument_group("scene change detection")
     g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
@@ -348,15 +436,14 @@ def run_map(args) -> int:
     if args.json:
         _check_output_folder(args.json)
     source = _source(args.input)
-    mask = args.mask
+    mask = _mask_choice(args)
     if isinstance(mask, str):
         mask = _resolve_mask(mask, _ring_sample(source, args), "the input frames")
         _say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                    f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = _open_input(source, args)
     kw = {
-        "detector": _detector(args), "strength": args.strength, "layers": args.layers,
-        "max_features": args.max_features, "mask": mask, "image_size": args.image_size,
+        **_settings_kw(args), "mask": mask, "image_size": args.image_size,
         "criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
         "min_similarity": args.min_similarity, "min_gap": args.min_gap,
     }

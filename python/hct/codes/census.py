@@ -16,7 +16,11 @@ import numpy as np
 
 from .. import _core
 
-__all__ = ["as_image", "check_planes", "encode_with", "layout"]
+__all__ = ["STATS", "as_image", "check_planes", "check_stat", "encode_with", "layout"]
+
+#: Cell statistics: gray mean; gray and red minus green; gray, red minus green and
+#: blue minus yellow (``2 B - R - G``). Colour channels are 0 for gray images.
+STATS = ("mean", "mean+rg", "opponent")
 
 #: Layouts kept per process (one per image size and geometry).
 _CACHE_SIZE = 16
@@ -69,6 +73,12 @@ def check_planes(planes) -> tuple[tuple[int, int], ...]:
     return out
 
 
+def check_stat(stat) -> str:
+    if stat not in STATS:
+        raise ValueError(f"stat must be one of {', '.join(STATS)}, got {stat!r}")
+    return stat
+
+
 def layout(key: tuple, make):
     """The layout for ``key`` (kind, image size, geometry, cells), built once."""
     found = _layouts.get(key)
@@ -82,5 +92,5 @@ def layout(key: tuple, make):
     return made
 
 
-def encode_with(lay, image: np.ndarray, kind: str, planes) -> _core.Code:
-    return _core.census_encode(lay, image, kind, list(planes))
+def encode_with(lay, image: np.ndarray, kind: str, planes, stat: str) -> _core.Code:
+    return _core.census_encode(lay, image, kind, list(planes), check_stat(stat))

@@ -12,10 +12,11 @@ from .polar import _count
 __all__ = ["DEFAULTS", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"cols": 32, "rows": 16, "planes": ((0, 1), (1, 0))}
+DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "opponent"}
 
 
-def encode(image, *, cols: int = 32, rows: int = 16, planes=DEFAULTS["planes"], field=None):
+def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], stat: str = DEFAULTS["stat"],
+           field=None):
     """Grid census code of an image.
 
     Parameters
@@ -25,8 +26,11 @@ def encode(image, *, cols: int = 32, rows: int = 16, planes=DEFAULTS["planes"], 
     cols, rows : int
         Thumbnail size in cells.
     planes : sequence of (dr, dc)
-        ``(0, 1)``: each cell against its right neighbour; ``(1, 0)``: against the one
-        below; larger offsets compare cells further apart.
+        ``(1, 0)``: each cell against the one below (default); ``(0, 1)``: against its
+        right neighbour; larger offsets compare cells further apart.
+    stat : {"opponent", "mean", "mean+rg"}
+        Cell statistic: gray, red minus green and blue minus yellow (default); gray
+        only; gray and red minus green.
     field : (x0, y0, x1, y1), optional
         The part of the image to use, in pixels (default: all of it).
 
@@ -37,7 +41,7 @@ def encode(image, *, cols: int = 32, rows: int = 16, planes=DEFAULTS["planes"], 
     >>> c = hct.encode_image(img, kind="grid")
     >>> brighter = img.astype(np.uint16) * 3            # a gain change keeps every bit
     >>> c.kind, c.total_bits, hct.distance(c, hct.encode_image(brighter, kind="grid"))
-    ('grid', 976, 0)
+    ('grid', 792, 0)
     """
     img = census.as_image(image)
     cols, rows = _count("cols", cols), _count("rows", rows)
@@ -46,7 +50,7 @@ def encode(image, *, cols: int = 32, rows: int = 16, planes=DEFAULTS["planes"], 
     fx = field_of(field, w, h)
     key = ("grid", w, h, fx, rows, cols)
     lay = census.layout(key, lambda: census._core.grid_layout(w, h, fx, rows, cols))
-    return census.encode_with(lay, img, "grid", planes)
+    return census.encode_with(lay, img, "grid", planes, stat)
 
 
 def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:

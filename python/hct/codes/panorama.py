@@ -13,10 +13,11 @@ from .polar import _count
 __all__ = ["DEFAULTS", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0)), "rows": (0.0, 1.0)}
+DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0)), "stat": "mean", "rows": (0.0, 1.0)}
 
 
-def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"], rows=DEFAULTS["rows"]):
+def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"], stat: str = DEFAULTS["stat"],
+           rows=DEFAULTS["rows"]):
     """Panorama census code.
 
     Parameters
@@ -27,6 +28,8 @@ def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"
         Cells: columns of equal angle, rows of equal height.
     planes : sequence of (dr, dc)
         As for the polar kind: ``(0, 1)`` next sector, ``(1, 0)`` next band down.
+    stat : {"mean", "mean+rg", "opponent"}
+        Cell statistic, as for the polar kind.
     rows : (top, bottom)
         The vertical field used, as fractions of the height (e.g. ``(0.2, 0.9)``
         drops sky at the top and the vehicle at the bottom).
@@ -46,7 +49,7 @@ def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"
     y0, y1 = field_rows(rows, h)
     key = ("panorama", w, h, y0, y1, bands, sectors)
     lay = census.layout(key, lambda: census._core.grid_layout(w, h, (0, y0, w, y1), bands, sectors))
-    return census.encode_with(lay, img, "panorama", planes)
+    return census.encode_with(lay, img, "panorama", planes, stat)
 
 
 def field_rows(rows, h: int) -> tuple[int, int]:

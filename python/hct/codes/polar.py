@@ -12,10 +12,11 @@ from . import census
 __all__ = ["DEFAULTS", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0))}
+DEFAULTS = {"sectors": 64, "bands": 4, "planes": ((0, 1), (1, 0)), "stat": "mean+rg"}
 
 
-def encode(image, *, mask=None, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"]):
+def encode(image, *, mask=None, sectors: int = 64, bands: int = 4, planes=DEFAULTS["planes"],
+           stat: str = DEFAULTS["stat"]):
     """Polar census code of a mirror-ring image.
 
     Parameters
@@ -32,6 +33,9 @@ def encode(image, *, mask=None, sectors: int = 64, bands: int = 6, planes=DEFAUL
     planes : sequence of (dr, dc)
         Which cells are compared: ``(0, 1)`` each cell with the next sector
         (azimuth bits), ``(1, 0)`` with the next band outward (radial bits).
+    stat : {"mean+rg", "mean", "opponent"}
+        Cell statistic: gray and red minus green (default), gray only, or gray and
+        both opponent colour channels. Every channel gets every plane's bits.
 
     Examples
     --------
@@ -40,7 +44,7 @@ def encode(image, *, mask=None, sectors: int = 64, bands: int = 6, planes=DEFAUL
     >>> ring = hct.RingMask(center=(160.0, 120.0), inner=30.0, outer=110.0)
     >>> c = hct.encode_image(img, kind="polar", mask=ring)
     >>> c.kind, c.total_bits, len(bytes(c))
-    ('polar', 704, 99)
+    ('polar', 896, 123)
     >>> turned = np.rot90(img).copy()   # 90 degrees = 16 of 64 sectors; the ring centre moves with it
     >>> hct.distance(c, hct.encode_image(turned, kind="polar", mask=hct.RingMask(center=(120.0, 159.0), inner=30.0, outer=110.0)))
     0
@@ -58,7 +62,7 @@ def encode(image, *, mask=None, sectors: int = 64, bands: int = 6, planes=DEFAUL
     (cx, cy), r0, r1 = mask.center, mask.inner, mask.outer
     key = ("polar", w, h, float(cx), float(cy), float(r0), float(r1), bands, sectors)
     lay = census.layout(key, lambda: census._core.polar_layout(w, h, (cx, cy), r0, r1, bands, sectors))
-    return census.encode_with(lay, img, "polar", planes)
+    return census.encode_with(lay, img, "polar", planes, stat)
 
 
 def _count(name: str, v) -> int:

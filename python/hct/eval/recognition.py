@@ -82,7 +82,7 @@ def rate(recs) -> float:
 
 
 def _settings(det, L, st, mask):
-    return Settings(detector=det, strength=st, layers=L, mask=mask)
+    return Settings(code="hull", detector=det, strength=st, layers=L, mask=mask)
 
 
 def _node_baselines(ctx, proto: Protocol, m, with_kaze: bool):

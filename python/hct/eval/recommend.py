@@ -16,7 +16,9 @@ from collections import defaultdict
 import numpy as np
 
 import hct
-from hct.scene import DEFAULT_MIN_SIMILARITY
+from hct.scene import DEFAULT_MIN_SIMILARITY as _MIN_SIM
+
+DEFAULT_MIN_SIMILARITY = _MIN_SIM["hull"]
 
 from .report import Section, pct
 

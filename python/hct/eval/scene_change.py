@@ -12,7 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 import hct
-from hct.scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
+from hct.scene import DEFAULT_MIN_GAP, SceneChangeDetector
+from hct.scene import DEFAULT_MIN_SIMILARITY as _MIN_SIM
+
+DEFAULT_MIN_SIMILARITY = _MIN_SIM["hull"]
 
 from . import metrics as M
 from .common import Context, codes_of, savefig

@@ -102,12 +102,18 @@ fn polar_layout_covers_the_annulus_exactly() {
         })
         .count() as u64;
     assert_eq!(l.counts().iter().sum::<u64>(), inside);
-    // Means of a constant image are the constant; of BGR, the gray weights.
+    // Means of a constant image are the constant; of BGR, OpenCV's fixed-point gray
+    // weights (1868, 9617, 4899) / 2^14.
     let gray = vec![7u8; w * h];
-    assert!(l.means(&gray, 1, w).unwrap().iter().all(|&m| m == 7.0));
+    assert!(l.means(&gray, 1, w, Stat::Mean).unwrap().iter().all(|&m| m == 7.0));
     let bgr: Vec<u16> = (0..w * h).flat_map(|_| [100u16, 200, 50]).collect();
-    let m = l.means(&bgr, 3, 3 * w).unwrap();
-    assert!(m.iter().all(|&v| (v - (0.114 * 100.0 + 0.587 * 200.0 + 0.299 * 50.0)).abs() < 1e-9));
+    let m = l.means(&bgr, 3, 3 * w, Stat::Mean).unwrap();
+    let want = (1868.0 * 100.0 + 9617.0 * 200.0 + 4899.0 * 50.0) / 16384.0;
+    assert!(m.iter().all(|&v| (v - want).abs() < 1e-9), "{} vs {want}", m[0]);
+    // The opponent channel: red minus green.
+    let rg = l.means(&bgr, 3, 3 * w, Stat::MeanRg).unwrap();
+    assert_eq!(rg.len(), 2 * 48);
+    assert!(rg[48..].iter().all(|&v| v == -150.0));
 }
 
 #[test]
@@ -119,8 +125,8 @@ fn bad_geometry_is_an_error() {
     assert!(Layout::grid(3, 3, [0, 0, 3, 3], 8, 8).is_err());
     assert!(Layout::grid(10, 10, [0, 0, 11, 10], 2, 2).is_err());
     let l = Layout::grid(10, 10, [0, 0, 10, 10], 2, 2).unwrap();
-    assert!(l.means(&[0u8; 10], 1, 10).is_err());
-    assert!(l.means(&[0u8; 200], 2, 20).is_err());
+    assert!(l.means(&[0u8; 10], 1, 10, Stat::Mean).is_err());
+    assert!(l.means(&[0u8; 200], 2, 20, Stat::Mean).is_err());
 }
 
 #[test]
@@ -128,7 +134,7 @@ fn grid_cells_are_exact_area_means() {
     let (w, h) = (6, 4);
     let img: Vec<u8> = (0..w * h).map(|i| i as u8).collect();
     let l = Layout::grid(w, h, [0, 0, w, h], 2, 3).unwrap();
-    let m = l.means(&img, 1, w).unwrap();
+    let m = l.means(&img, 1, w, Stat::Mean).unwrap();
     // Cell (0, 0) = pixels (0,0),(1,0),(0,1),(1,1) = 0, 1, 6, 7.
     assert_eq!(m[0], 3.5);
     assert_eq!(l.counts(), &[4, 4, 4, 4, 4, 4]);

@@ -305,6 +305,7 @@ fn align(a: &PyCode, b: &PyCode) -> PyResult<Vec<(usize, usize, usize)>> {
 ///
 /// >>> hct.similarity(hct.Code.from_bits(["0000"]), hct.Code.from_bits(["0001"]))
 /// 0.75
+///
 /// For census codes, `1 - distance / bits`.
 #[pyfunction]
 fn similarity(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<f64> {
@@ -656,6 +657,12 @@ fn grid_layout(
     Ok(PyLayout { layout, rows: r, cols: c })
 }
 
+fn stat_of(stat: &str) -> PyResult<census::Stat> {
+    census::Stat::from_name(stat).ok_or_else(|| {
+        PyValueError::new_err(format!("unknown cell statistic {stat:?}; choose 'mean', 'mean+rg' or 'opponent'"))
+    })
+}
+
 fn spec_of(kind: &str, rows: u16, cols: u16, planes: &[(u8, u8)], stat: &str) -> PyResult<census::Spec> {
     let kind = match kind {
         "polar" => census::Kind::Polar,
@@ -663,24 +670,25 @@ fn spec_of(kind: &str, rows: u16, cols: u16, planes: &[(u8, u8)], stat: &str) ->
         "grid" => census::Kind::Grid,
         other => return Err(PyValueError::new_err(format!("unknown census kind {other:?}"))),
     };
-    let stat = match stat {
-        "mean" => census::Stat::Mean,
-        other => return Err(PyValueError::new_err(format!("unknown cell statistic {other:?}"))),
-    };
+    let stat = stat_of(stat)?;
     let planes = planes.iter().map(|&(dr, dc)| census::Plane { dr, dc }).collect();
     census::Spec::new(kind, rows, cols, planes, stat).map_err(to_py)
 }
 
-/// Mean gray level of every cell, shape (rows, cols), of a C-contiguous uint8 or
-/// uint16 image (H, W), (H, W, 3) BGR or (H, W, 4) BGRA of the layout's size.
+/// Mean of every cell, shape (channels * rows, cols) (gray, then red minus green for
+/// `stat="mean+rg"` and `"opponent"`, then `2 B - R - G` for `"opponent"`), of a C-contiguous uint8 or uint16 image (H, W), (H, W, 3) BGR
+/// or (H, W, 4) BGRA of the layout's size.
 #[pyfunction]
+#[pyo3(signature = (layout, image, stat = "mean"))]
 fn census_cells<'py>(
     py: Python<'py>,
     layout: &PyLayout,
     image: &Bound<'py, PyUntypedArray>,
+    stat: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let means = with_pixels(py, layout, image, |l, px, ch| px.means(l, ch, l.width()))?;
-    PyArray1::from_vec(py, means).reshape([layout.rows as usize, layout.cols as usize])
+    let stat = stat_of(stat)?;
+    let means = with_pixels(py, layout, image, |l, px, ch| px.means(l, ch, l.width(), stat))?;
+    PyArray1::from_vec(py, means).reshape([layout.rows as usize * stat.channels(), layout.cols as usize])
 }
 
 /// Runs `f` on the image's pixels (uint8 or uint16, C-contiguous, of the layout's
@@ -724,17 +732,17 @@ enum Pixels<'a> {
 }
 
 impl Pixels<'_> {
-    fn sums(&self, l: &census::Layout, ch: usize, w: usize) -> core::Result<Vec<u64>> {
+    fn sums(&self, l: &census::Layout, ch: usize, w: usize, stat: census::Stat) -> core::Result<Vec<i64>> {
         match self {
-            Pixels::U8(p) => l.sums(p, ch, w * ch),
-            Pixels::U16(p) => l.sums(p, ch, w * ch),
+            Pixels::U8(p) => l.sums(p, ch, w * ch, stat),
+            Pixels::U16(p) => l.sums(p, ch, w * ch, stat),
         }
     }
 
-    fn means(&self, l: &census::Layout, ch: usize, w: usize) -> core::Result<Vec<f64>> {
+    fn means(&self, l: &census::Layout, ch: usize, w: usize, stat: census::Stat) -> core::Result<Vec<f64>> {
         match self {
-            Pixels::U8(p) => l.means(p, ch, w * ch),
-            Pixels::U16(p) => l.means(p, ch, w * ch),
+            Pixels::U8(p) => l.means(p, ch, w * ch, stat),
+            Pixels::U16(p) => l.means(p, ch, w * ch, stat),
         }
     }
 }
@@ -752,12 +760,13 @@ fn census_encode(
 ) -> PyResult<PyCode> {
     let spec = spec_of(kind, layout.rows, layout.cols, &planes, stat)?;
     let code = with_pixels(py, layout, image, |l, px, ch| {
-        CensusCode::from_sums(spec.clone(), &px.sums(l, ch, l.width())?, l.counts())
+        CensusCode::from_sums(spec.clone(), &px.sums(l, ch, l.width(), spec.stat)?, l.counts())
     })?;
     Ok(PyCode::plain(AnyCode::Census(code)))
 }
 
-/// The census code of a grid of cell values (rows, cols) that you computed yourself.
+/// The census code of a grid of cell values (channels * rows, cols) that you computed
+/// yourself (as `census_cells` gives them).
 #[pyfunction]
 #[pyo3(signature = (cells, kind, planes, stat = "mean"))]
 fn census_from_cells(
@@ -767,7 +776,11 @@ fn census_from_cells(
     stat: &str,
 ) -> PyResult<PyCode> {
     let a = cells.as_array();
-    let (rows, cols) = (cell_count("rows", a.nrows())?, cell_count("cols", a.ncols())?);
+    let ch = stat_of(stat)?.channels();
+    if a.nrows() % ch != 0 {
+        return Err(PyValueError::new_err(format!("{stat} cells need a multiple of {ch} rows, got {}", a.nrows())));
+    }
+    let (rows, cols) = (cell_count("rows", a.nrows() / ch)?, cell_count("cols", a.ncols())?);
     let spec = spec_of(kind, rows, cols, &planes, stat)?;
     let values: Vec<f64> = a.iter().copied().collect();
     CensusCode::from_cells(spec, &values).map(|c| PyCode::plain(AnyCode::Census(c))).map_err(to_py)

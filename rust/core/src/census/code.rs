@@ -15,12 +15,13 @@ pub const MAGIC: u8 = b'C';
 const VERSION: u8 = 1;
 
 impl CensusCode {
-    /// The census of a `spec.rows x spec.cols` grid of cell values (row-major): per
-    /// plane, cell `(r, c)` >= cell `(r + dr, c + dc)` (columns wrap for cyclic kinds).
+    /// The census of a `spec.rows x spec.cols` grid of cell values per channel of the
+    /// statistic (channel-major, then row-major): per channel and plane, cell `(r, c)`
+    /// >= cell `(r + dr, c + dc)` (columns wrap for cyclic kinds).
     pub fn from_cells(spec: Spec, cells: &[f64]) -> Result<CensusCode> {
-        let (rows, cols) = (spec.rows as usize, spec.cols as usize);
-        if cells.len() != rows * cols {
-            return Err(HctError::LengthMismatch { what: "cells", expected: rows * cols, got: cells.len() });
+        let n = spec.rows as usize * spec.cols as usize * spec.stat.channels();
+        if cells.len() != n {
+            return Err(HctError::LengthMismatch { what: "cells", expected: n, got: cells.len() });
         }
         if let Some(i) = cells.iter().position(|v| v.is_nan()) {
             return Err(HctError::InvalidArgument(format!("cell {i} is NaN")));
@@ -29,17 +30,20 @@ impl CensusCode {
         Ok(CensusCode::from_bools(spec, &bits))
     }
 
-    /// The census of cells given as exact ratios `sums[i] / counts[i]` (as a layout
-    /// gives them): comparisons by cross-multiplication, with no rounding at all.
-    pub fn from_sums(spec: Spec, sums: &[u64], counts: &[u64]) -> Result<CensusCode> {
-        let n = spec.rows as usize * spec.cols as usize;
-        if sums.len() != n || counts.len() != n {
-            return Err(HctError::LengthMismatch { what: "cells", expected: n, got: sums.len().min(counts.len()) });
+    /// The census of cells given as exact ratios `sums[i] / counts[i % cells]` (as a
+    /// layout gives them, channel-major): comparisons by cross-multiplication, so no
+    /// rounding can flip a near-tie.
+    pub fn from_sums(spec: Spec, sums: &[i64], counts: &[u64]) -> Result<CensusCode> {
+        let cells = spec.rows as usize * spec.cols as usize;
+        if sums.len() != cells * spec.stat.channels() || counts.len() != cells {
+            return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
         }
         if counts.contains(&0) {
             return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
         }
-        let ge = |i: usize, j: usize| sums[i] as u128 * counts[j] as u128 >= sums[j] as u128 * counts[i] as u128;
+        let ge = |i: usize, j: usize| {
+            sums[i] as i128 * counts[j % cells] as i128 >= sums[j] as i128 * counts[i % cells] as i128
+        };
         Ok(CensusCode::from_bools(spec.clone(), &census_bits(&spec, ge)))
     }
 
@@ -195,12 +199,16 @@ impl CensusCode {
 /// order (columns wrap for cyclic kinds).
 fn census_bits(spec: &Spec, ge: impl Fn(usize, usize) -> bool) -> Vec<bool> {
     let cols = spec.cols as usize;
+    let cells = spec.rows as usize * cols;
     let mut bits = Vec::with_capacity(spec.total_bits());
-    for &p in &spec.planes {
-        let (pr, pc) = spec.plane_shape(p);
-        for r in 0..pr {
-            for c in 0..pc {
-                bits.push(ge(r * cols + c, (r + p.dr as usize) * cols + (c + p.dc as usize) % cols));
+    for ch in 0..spec.stat.channels() {
+        let base = ch * cells;
+        for &p in &spec.planes {
+            let (pr, pc) = spec.plane_shape(p);
+            for r in 0..pr {
+                for c in 0..pc {
+                    bits.push(ge(base + r * cols + c, base + (r + p.dr as usize) * cols + (c + p.dc as usize) % cols));
+                }
             }
         }
     }

@@ -2,6 +2,7 @@
 //! and stored as horizontal runs of pixels, so that summing a frame's cells is one
 //! pass over the covered pixels with no per-pixel geometry.
 
+use super::spec::Stat;
 use crate::error::{HctError, Result};
 
 #[derive(Debug, Clone, Copy)]
@@ -119,11 +120,29 @@ impl Layout {
         &self.counts
     }
 
-    /// Gray sum of every cell of an image of this layout's size, in units of the
-    /// pixel value (gray) or of 2^-14 of it (colour, see `GRAY_BGR`). `pixels` is
-    /// row-major with `channels` interleaved values per pixel (1: gray, 3: BGR,
-    /// 4: BGRA, alpha ignored) and `stride` values per image row.
-    pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<u64>> {
+    /// The statistic's sums of every cell of an image of this layout's size,
+    /// channel-major: gray in units of 2^-14 of a pixel value (see `GRAY_BGR`), then
+    /// red minus green, then `2 B - R - G`, as the statistic asks (0 for a gray image).
+    /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
+    /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
+    pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<i64>> {
+        let raw = self.channel_sums(pixels, channels, stride)?;
+        let gray = raw.iter().map(|s| {
+            if channels == 1 { (s[0] * GRAY_ONE) as i64 } else { (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64 }
+        });
+        let mut out: Vec<i64> = gray.collect();
+        let colour = |f: fn(&[u64; 3]) -> i64| raw.iter().map(move |s| if channels == 1 { 0 } else { f(s) });
+        if matches!(stat, Stat::MeanRg | Stat::Opponent) {
+            out.extend(colour(|s| s[2] as i64 - s[1] as i64));
+        }
+        if stat == Stat::Opponent {
+            out.extend(colour(|s| 2 * s[0] as i64 - s[1] as i64 - s[2] as i64));
+        }
+        Ok(out)
+    }
+
+    /// Per cell, the sums of the first three channels (B, G, R; gray in the first).
+    fn channel_sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<[u64; 3]>> {
         if !matches!(channels, 1 | 3 | 4) {
             return Err(HctError::InvalidArgument(format!("images need 1, 3 or 4 channels, got {channels}")));
         }
@@ -150,16 +169,21 @@ impl Layout {
                 }
             }
         }
-        Ok(sums
-            .iter()
-            .map(|s| if channels == 1 { s[0] } else { GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2] })
-            .collect())
+        Ok(sums)
     }
 
-    /// Mean gray level of every cell (row-major), for display and for users.
-    pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<f64>> {
-        let unit = if channels == 1 { 1.0 } else { GRAY_ONE as f64 };
-        Ok(self.sums(pixels, channels, stride)?.iter().zip(&self.counts).map(|(&s, &c)| s as f64 / unit / c as f64).collect())
+    /// The statistic's mean of every cell (channel-major, row-major), for display.
+    pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
+        let sums = self.sums(pixels, channels, stride, stat)?;
+        let n = self.counts.len();
+        Ok(sums
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| {
+                let unit = if i < n { GRAY_ONE as f64 } else { 1.0 };
+                s as f64 / unit / self.counts[i % n] as f64
+            })
+            .collect())
     }
 }
 

@@ -42,17 +42,35 @@ impl Kind {
     }
 }
 
-/// What is averaged over a cell before the cells are compared.
+/// What is averaged over a cell before the cells are compared; each channel of the
+/// statistic gets every plane's bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stat {
     /// Mean gray level (OpenCV's BGR to gray weights).
     Mean = 0,
+    /// Mean gray level, and mean red minus green (an opponent colour channel that
+    /// separates surfaces of equal brightness; 0 everywhere in a gray image).
+    MeanRg = 1,
+    /// Mean gray, red minus green, and blue minus yellow (`2 B - R - G`): the
+    /// opponent colour channels.
+    Opponent = 2,
 }
 
 impl Stat {
     pub fn from_u8(v: u8) -> Option<Stat> {
         match v {
             0 => Some(Stat::Mean),
+            1 => Some(Stat::MeanRg),
+            2 => Some(Stat::Opponent),
+            _ => None,
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Stat> {
+        match name {
+            "mean" => Some(Stat::Mean),
+            "mean+rg" => Some(Stat::MeanRg),
+            "opponent" => Some(Stat::Opponent),
             _ => None,
         }
     }
@@ -60,6 +78,16 @@ impl Stat {
     pub fn name(self) -> &'static str {
         match self {
             Stat::Mean => "mean",
+            Stat::MeanRg => "mean+rg",
+            Stat::Opponent => "opponent",
+        }
+    }
+
+    pub fn channels(self) -> usize {
+        match self {
+            Stat::Mean => 1,
+            Stat::MeanRg => 2,
+            Stat::Opponent => 3,
         }
     }
 }
@@ -132,13 +160,17 @@ impl Spec {
     }
 
     fn total_bits_unchecked(&self) -> usize {
-        self.planes.iter().map(|&p| self.plane_shape(p)).map(|(r, c)| r * c).sum()
+        self.stat.channels() * self.planes.iter().map(|&p| self.plane_shape(p)).map(|(r, c)| r * c).sum::<usize>()
     }
 
-    /// Rows of bits as stored. A cyclic code keeps one row per plane row, all
-    /// `cols` long, so that one shift moves every row; a grid is one flat row.
+    /// Rows of bits as stored. A cyclic code keeps one row per channel and plane row,
+    /// all `cols` long, so that one shift moves every row; a grid is one flat row.
     pub fn bit_rows(&self) -> usize {
-        if self.kind.cyclic() { self.planes.iter().map(|&p| self.plane_shape(p).0).sum() } else { 1 }
+        if self.kind.cyclic() {
+            self.stat.channels() * self.planes.iter().map(|&p| self.plane_shape(p).0).sum::<usize>()
+        } else {
+            1
+        }
     }
 
     pub fn row_bits(&self) -> usize {
