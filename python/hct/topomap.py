@@ -232,6 +232,12 @@ class Map:
 
         return mapfile.load_json(path)
 
+    def to_networkx(self):
+        """The map as a ``networkx.Graph`` (extra ``hull-census[graph]``); see :mod:`hct.graph`."""
+        from . import graph
+
+        return graph.to_networkx(self)
+
 
 def _node_label(counts: Counter, start_label: str | None) -> str | None:
     if not counts:

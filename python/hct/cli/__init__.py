@@ -87,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
               hct demo -o demo/                         # everything on synthetic data
 
             INPUT (map, localize) is a video file, a folder of images, a COLD sequence
-            folder (<seq>/omni_cam + localization/places.lst) or image paths.
+            folder (<seq>/omni_cam + localization/places.lst), a ROS 1/ROS 2 bag or MCAP file
+            (--topic, --odom; 'hct info BAG' lists its topics) or image paths.
             """),
     )
     parser.add_argument("--debug", action="store_true", default=False, help="show the Python traceback on errors")
@@ -123,6 +124,7 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
         ("hct.mapfile", "MapFileError"),
         ("hct.pipeline", "SettingsMismatchError"),
         ("hct.features", "DetectorUnavailableError"),
+        ("hct._extras", "MissingExtraError"),
     ):
         try:
             cls = getattr(importlib.import_module(mod), name, None)

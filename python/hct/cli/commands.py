@@ -157,7 +157,17 @@ def _input_options(p):
     g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index")
     g.add_argument("--camera", choices=("omni_cam", "std_cam"), default=None,
                    help="camera of a COLD sequence folder (default omni_cam)")
+    _bag_options(g)
     return g
+
+
+def _bag_options(g, *, odometry: bool = True):
+    g.add_argument("--topic", default=None, metavar="TOPIC",
+                   help="image topic of a ROS bag / MCAP file (default: its only image topic)")
+    if odometry:
+        g.add_argument("--odom", default=None, metavar="TOPIC",
+                       help="odometry topic of a bag (nav_msgs/Odometry or geometry_msgs/PoseStamped): "
+                            "poses interpolated at each frame's stamp")
 
 
 def _open_input(source, args, *, stride: int | None = None):
@@ -166,6 +176,10 @@ def _open_input(source, args, *, stride: int | None = None):
     kw = {"stride": args.stride if stride is None else stride, "start": args.start, "stop": args.stop}
     if args.camera is not None:
         kw["camera"] = args.camera
+    # Only when given: other sources refuse the bag options.
+    for opt, name in (("topic", "topic"), ("odom", "odometry")):
+        if getattr(args, opt, None) is not None:
+            kw[name] = getattr(args, opt)
     return read_sequence(source, **kw)
 
 
@@ -252,10 +266,25 @@ def add_encode(sub, common, fmt):
                          "layer 2 ...'; with --json a list of objects with path, bits, lengths, ranks,\n"
                          "n_keypoints and hex (the binary form bytes(code)).",
              example="hct encode frame1.png frame2.png --detector orb --layers 3 --json")
-    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files")
+    p.add_argument("images", nargs="+", metavar="IMAGE", help="image files (or ROS bags: every frame)")
     _feature_options(p)
+    _bag_options(p.add_argument_group("bags"), odometry=False)
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run_encode)
+
+
+def _encode_images(args):
+    """(name, image) per IMAGE; a bag gives each frame of its topic, named ``bag#index``."""
+    from ..io.ros import is_bag
+
+    for path in args.images:
+        if os.path.exists(path) and is_bag(path):
+            from ..io import read_sequence
+
+            for frame in read_sequence(path, topic=args.topic):
+                yield f"{path}#{frame.index}", frame.image
+        else:
+            yield path, _read_image(path)
 
 
 def run_encode(args) -> int:
@@ -264,8 +293,7 @@ def run_encode(args) -> int:
 
     detector = _detector(args)
     records = []
-    for path in args.images:
-        img = _read_image(path)
+    for path, img in _encode_images(args):
         mask = _resolve_mask(args.mask, img, path)
         kps, desc = extract(img, detector=detector, mask=mask, max_features=args.max_features)
         code = encode(kps, desc, layers=args.layers, strength=args.strength)
@@ -304,7 +332,7 @@ def add_map(sub, common, fmt):
                          "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
                          "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
              example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
-    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence or image paths")
+    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
     _feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     g = p.add_argument_group("scene change detection")
@@ -389,7 +417,7 @@ def add_localize(sub, common, fmt):
                          "labels when true labels are known) on stderr.",
              example="hct localize seq1.hctmap cold/seq2_cloudy1 --filter hmm -o seq2.csv")
     p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
-    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence or image paths")
+    p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("--rule", choices=("hamming", "paper"), default="hamming",
                    help="node choice: best Hamming similarity (default) or the paper's Eq. 11")
     p.add_argument("--filter", choices=("none", "hmm"), default="none",
@@ -578,12 +606,17 @@ def run_eval(args) -> int:
     return 0
 
 
+from .export import add_export  # noqa: E402  (new verbs live in their own modules)
+from .info import add_info  # noqa: E402
+
 COMMANDS = (
     ("encode", add_encode),
     ("map", add_map),
     ("localize", add_localize),
     ("show", add_show),
     ("plot", add_plot),
+    ("info", add_info),
+    ("export", add_export),
     ("demo", add_demo),
     ("eval", add_eval),
 )

@@ -453,6 +453,8 @@ def read_sequence(
     t_stop: float | None = None,
     grayscale: bool = False,
     camera: str = "omni_cam",
+    topic: str | None = None,
+    odometry: str | None = None,
 ) -> Sequence:
     """Open a sequence of frames for lazy, one-at-a-time reading.
 
@@ -469,6 +471,12 @@ def read_sequence(
           when the sequence has a ``places.lst``.
           Frames are in timestamp order and carry timestamp, pose and label;
           frames listed in ``places.lst`` but absent are reported as skipped;
+        - a **ROS 1 bag** (``.bag``), a **ROS 2 bag** folder (sqlite3 or MCAP
+          storage, with ``metadata.yaml``), or an **MCAP** / ``.db3`` file:
+          the frames of one ``sensor_msgs/Image`` (mono8, mono16, rgb8, bgr8,
+          rgba8, bgra8) or ``sensor_msgs/CompressedImage`` (jpeg, png) topic,
+          streamed, with header stamps (seconds) as timestamps; needs
+          ``pip install 'hull-census[ros]'`` (see :mod:`hct.io.ros`);
         - an explicit **list or tuple of paths**, read in the given order;
         - a list/tuple/iterable of **numpy arrays** (``uint8``, ``(H, W)``,
           ``(H, W, 1)``, ``(H, W, 3)`` BGR or ``(H, W, 4)`` BGRA), or an array
@@ -485,7 +493,8 @@ def read_sequence(
         known length other than a video.
     t_start, t_stop : float, optional
         Time range ``[t_start, t_stop)`` in seconds, in the source's own clock:
-        Unix time for COLD names, seconds from the start for videos. Raises
+        Unix time for COLD names, seconds from the start for videos, header
+        stamps for bags. Raises
         ``ValueError`` for sources without timestamps, or when it selects
         nothing at all on a source whose timestamps are known in advance.
     grayscale : bool, default False
@@ -493,6 +502,13 @@ def read_sequence(
     camera : {"omni_cam", "std_cam"}, default "omni_cam"
         Camera folder of a COLD sequence. Ignored for other sources, and when
         a camera folder itself is given as ``source``.
+    topic : str, optional
+        Bags only: the image topic. Without it, the bag's only image topic;
+        several raise ``ValueError`` listing them with their message counts.
+    odometry : str, optional
+        Bags only: a ``nav_msgs/Odometry`` or ``geometry_msgs/PoseStamped``
+        topic; each frame gets the pose ``(x, y, yaw)`` interpolated at its
+        stamp, ``None`` outside the odometry's time span.
 
     Returns
     -------
@@ -534,8 +550,19 @@ def read_sequence(
         if not os.path.exists(path):
             raise FileNotFoundError(
                 f"{path}: no such file or folder (expected a video, an image, a "
-                "folder of images or a COLD sequence folder)"
+                "folder of images, a COLD sequence folder or a ROS bag)"
             )
+        # Imported here: hct.io.ros builds on this module (and needs rosbags only to open a bag).
+        from . import ros
+
+        if ros.is_bag(path):
+            return ros.read_bag(path, topic=topic, odometry=odometry, stride=stride, start=start,
+                                stop=stop, t_start=t_start, t_stop=t_stop, grayscale=grayscale)
+    if topic is not None or odometry is not None:
+        what = os.fspath(source) if _is_pathlike(source) else "this source"
+        raise ValueError(f"topic= and odometry= select topics of a ROS bag or MCAP file; {what} is not one")
+
+    if _is_pathlike(source):
         if os.path.isdir(path):
             seq_dir = None
             if cold.is_cold_sequence(path):
@@ -557,9 +584,11 @@ def read_sequence(
                 )
             names = sorted(_list_images(path), key=natural_key)
             if not names:
+                hint = ros.folder_hint(path)
                 raise ValueError(
                     f"{path}: no images found (expected files ending in "
-                    f"{', '.join(IMAGE_EXTENSIONS)}, any case)"
+                    f"{', '.join(IMAGE_EXTENSIONS)}, any case"
+                    + (f"); {hint}" if hint else ", or a ROS 2 bag with metadata.yaml)")
                 )
             entries = _plain_entries([os.path.join(path, n) for n in names])
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, path)

@@ -1,0 +1,105 @@
+"""``hct info INPUT``: what an input holds, before building anything from it.
+
+For a bag or MCAP file: its kind, topics with types and message counts, and time
+span (from the index, nothing is decoded). For a folder, COLD sequence or video:
+frame count, image size and time span.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+from . import CLIError
+
+__all__ = ["add_info", "run_info"]
+
+
+def add_info(sub, common, fmt):
+    from .commands import _add
+
+    p = _add(sub, "info", common, fmt,
+             help="list a bag's topics, or a sequence's frames, size and time span",
+             description="Describe INPUT without building anything. A ROS 1 bag, ROS 2 bag folder or\n"
+                         "MCAP file: its topics with message types and counts, which are image and\n"
+                         "odometry topics (for --topic and --odom), and the recording's time span. A\n"
+                         "folder, COLD sequence or video: the number of frames, the image size and the\n"
+                         "time span when the frames have timestamps. Output: text, or JSON with --json.",
+             example="hct info run.bag\nhct info cold/seq1_cloudy1 --json")
+    p.add_argument("input", metavar="INPUT", help="bag, MCAP file, video, image folder or COLD sequence")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=run_info)
+
+
+def _span(start, end) -> str:
+    if start is None:
+        return "no timestamps"
+    return f"{start:.3f} .. {end:.3f} s ({end - start:.3f} s)"
+
+
+def _bag(path: str) -> tuple[dict, list[str]]:
+    from ..io.ros import IMAGE_TYPES, ODOMETRY_TYPES, bag_info
+
+    info = bag_info(path)
+    doc = info.to_dict()
+    lines = [f"{path}: {info.kind}, {info.messages} messages, {len(info.topics)} topics, "
+             f"{_span(info.start, info.end)}"]
+    width = max((len(t.name) for t in info.topics), default=0)
+    for t in info.topics:
+        role = " [image]" if t.msgtype in IMAGE_TYPES else " [odometry]" if t.msgtype in ODOMETRY_TYPES else ""
+        lines.append(f"  {t.name:<{width}}  {t.msgtype or 'mixed types'}  {t.count}{role}")
+    return doc, lines
+
+
+def _frames(path: str) -> tuple[dict, list[str]]:
+    from ..io import read_sequence
+
+    seq = read_sequence(path)
+    doc = {"path": path, "kind": seq.kind, "frames": seq.length, "width": None, "height": None,
+           "start": None, "end": None, "duration": None}
+    if seq.kind == "video":
+        import cv2
+
+        cap = cv2.VideoCapture(path)
+        try:
+            fps = cap.get(cv2.CAP_PROP_FPS)
+            doc["width"] = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)) or None
+            doc["height"] = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)) or None
+        finally:
+            cap.release()
+        if seq.length and fps and fps > 0:
+            doc.update(start=0.0, end=seq.length / fps, duration=seq.length / fps)
+    else:
+        # First and last frame only: their names carry the time span (COLD), and the
+        # first gives the size.
+        first = next(iter(read_sequence(path, stop=1)), None)
+        last = next(iter(read_sequence(path, start=-1)), None) if seq.length else None
+        if first is not None:
+            doc["height"], doc["width"] = first.image.shape[:2]
+        if first is not None and last is not None and first.timestamp is not None and last.timestamp is not None:
+            doc.update(start=first.timestamp, end=last.timestamp, duration=last.timestamp - first.timestamp)
+    size = f"{doc['width']}x{doc['height']}" if doc["width"] else "size unknown"
+    count = "unknown number of" if doc["frames"] is None else str(doc["frames"])
+    lines = [f"{path}: {seq.kind}, {count} frames, {size}, {_span(doc['start'], doc['end'])}"]
+    return doc, lines
+
+
+def run_info(args) -> int:
+    from ..io.ros import is_bag
+
+    path = args.input
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file or folder")
+    if is_bag(path):
+        doc, lines = _bag(path)
+    else:
+        try:
+            doc, lines = _frames(path)
+        except TypeError as exc:  # pragma: no cover - read_sequence takes any path
+            raise CLIError(str(exc)) from None
+    if args.json:
+        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+    else:
+        sys.stdout.write("\n".join(lines) + "\n")
+    return 0
