@@ -6,6 +6,7 @@ Everything goes through ``rosbags.highlevel.AnyReader`` (the optional extra
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
@@ -87,16 +88,21 @@ def _hint(message: str) -> str:
     return ""
 
 
+@functools.cache
+def _default_typestore():
+    typesys = require("rosbags.typesys", "ros", "reading ROS bags and MCAP files")
+    return typesys.get_typestore(typesys.Stores.LATEST)
+
+
 @contextmanager
 def opened(path: str | os.PathLike) -> Iterator:
     """An open ``rosbags`` ``AnyReader`` on ``path``; damage raises :class:`BagError`."""
     highlevel = require("rosbags.highlevel", "ros", "reading ROS bags and MCAP files")
-    typesys = require("rosbags.typesys", "ros", "reading ROS bags and MCAP files")
     path = os.fspath(path)
     try:
         # The default store only serves bags that carry no message definitions.
         reader = highlevel.AnyReader(
-            [Path(path)], default_typestore=typesys.get_typestore(typesys.Stores.LATEST)
+            [Path(path)], default_typestore=_default_typestore()
         )
         reader.open()
     except PermissionError:
