@@ -25,6 +25,10 @@ MODULES = [
     "hct.io.sources",
     "hct.draw",
     "hct.synth",
+    "hct._extras",
+    "hct.io.ros.bag",
+    "hct.io.ros.images",
+    "hct.io.ros.odometry",
 ]
 
 

@@ -8,9 +8,9 @@ Examples
 --------
 >>> from hct.synth import FloorPlan, Tour, render_tour
 >>> from hct.synth.bag import write_bag
->>> plan = FloorPlan.generate(seed=0)
->>> frames = render_tour(plan, Tour.mapping(plan, frames=20), size=(256, 192))
->>> write_bag(frames, "run.bag", odometry="/odom")                # doctest: +SKIP
+>>> plan = FloorPlan.generate(seed=0)                                     # doctest: +SKIP
+>>> frames = render_tour(plan, Tour.mapping(plan, frames=20), size=(256, 192))  # doctest: +SKIP
+>>> write_bag(frames, "run.bag", odometry="/odom")                        # doctest: +SKIP
 20
 """
 
