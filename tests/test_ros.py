@@ -254,7 +254,7 @@ def test_bad_inputs_are_one_line_errors_and_leave_no_file(frames, tmp_path, caps
     # bag options on a source that is not a bag
     img = tmp_path / "img.png"
     cv2.imwrite(str(img), frames[0].image)
-    cases["topic on an image"] = ([img, "--topic", "/x"], ["topic= and odometry= select topics of a ROS bag"])
+    cases["topic on an image"] = ([img, "--topic", "/x"], ["select topics of a ROS bag", "--topic"])
 
     out = tmp_path / "out"
     out.mkdir()

@@ -65,7 +65,8 @@ class Sequence:
     Attributes
     ----------
     kind : str
-        ``"folder"``, ``"paths"``, ``"cold"``, ``"video"`` or ``"arrays"``.
+        ``"folder"``, ``"paths"``, ``"cold"``, ``"video"``, ``"arrays"`` or ``"bag"``
+        (a :class:`hct.io.ros.BagSequence`).
     source : str or None
         The path given (``None`` for paths lists and arrays).
     skipped : list of (int, str or None, str)
@@ -560,7 +561,8 @@ def read_sequence(
                                 stop=stop, t_start=t_start, t_stop=t_stop, grayscale=grayscale)
     if topic is not None or odometry is not None:
         what = os.fspath(source) if _is_pathlike(source) else "this source"
-        raise ValueError(f"topic= and odometry= select topics of a ROS bag or MCAP file; {what} is not one")
+        raise ValueError(f"topic= and odometry= (hct: --topic, --odom) select topics of a ROS bag or MCAP "
+                         f"file; {what} is not one")
 
     if _is_pathlike(source):
         if os.path.isdir(path):
