@@ -264,6 +264,11 @@ class Localizer:
             raise ValueError(f"filter must be None or 'hmm', got {filter!r}")
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise ValueError(f"k must be an int >= 1, got {k!r}")
+        if rule == "paper" and map.settings.code != "hull":
+            raise ValueError(
+                f"rule='paper' (Eq. 11, Psi) is defined for hull codes; this map holds {map.settings.code} codes: "
+                "use rule='hamming'"
+            )
         self.map = map
         self.rule = rule
         self.filter = filter
