@@ -118,11 +118,75 @@ pub(crate) fn best_shift_dispatch(q: &Rotations, x: &[u64], cutoff: usize, acc: 
     #[cfg(target_arch = "x86_64")]
     {
         if crate::cpu::has_avx2() {
+            if q.shifts == 64 && q.words == x.len() && q.words <= 2 * simd::MAX_WORDS_PER_PASS {
+                // SAFETY: the CPU supports AVX2; the shapes are checked above.
+                return unsafe { simd::best_of_64_shifts(q, x, cutoff, acc) };
+            }
             // SAFETY: the CPU supports the features the function is compiled for.
             return unsafe { best_shift_avx2(q, x, cutoff, acc) };
         }
     }
     best_shift(q, x, cutoff, acc)
+}
+
+/// The scan kernel for 64 shifts of one-word rows (64 sectors, the default): four
+/// shifts per 256-bit lane group, popcounts by nibble lookup (AVX2 has no 64-bit
+/// popcount), byte counters summed once per pass. Same answers as `best_shift`.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::Rotations;
+    use std::arch::x86_64::*;
+
+    /// Byte counters hold at most 8 per word: 31 words per pass cannot overflow.
+    pub const MAX_WORDS_PER_PASS: usize = 31;
+
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn best_of_64_shifts(q: &Rotations, x: &[u64], cutoff: usize, acc: &mut [u32]) -> Option<(usize, usize)> {
+        let acc = &mut acc[..64];
+        acc.fill(0);
+        let n = x.len();
+        // Two passes, so that a far code is dropped after half of its words.
+        let half = n.div_ceil(2).min(MAX_WORDS_PER_PASS);
+        for (pass, words) in [(0, 0..half), (1, half..n)] {
+            if words.is_empty() {
+                continue;
+            }
+            // SAFETY: `q.data` holds 64 shifts per word for `x.len()` words.
+            unsafe { add_pass(&q.data, x, words, acc) };
+            if pass == 0 && half < n && *acc.iter().min().expect("64 shifts") as usize >= cutoff {
+                return None;
+            }
+        }
+        let (s, &d) = acc.iter().enumerate().min_by_key(|&(s, &d)| (d, s)).expect("64 shifts");
+        ((d as usize) < cutoff).then_some((d as usize, s))
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_pass(q: &[u64], x: &[u64], words: std::ops::Range<usize>, acc: &mut [u32]) {
+        let lut = _mm256_setr_epi8(
+            0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4,
+        );
+        let low = _mm256_set1_epi8(0x0f);
+        let zero = _mm256_setzero_si256();
+        for g in 0..16 {
+            let mut bytes = zero;
+            for i in words.clone() {
+                // SAFETY: i < x.len() and q has 64 entries per word, 4 g + 3 < 64.
+                let v = unsafe { _mm256_loadu_si256(q.as_ptr().add(i * 64 + 4 * g) as *const __m256i) };
+                let v = _mm256_xor_si256(v, _mm256_set1_epi64x(x[i] as i64));
+                let lo = _mm256_shuffle_epi8(lut, _mm256_and_si256(v, low));
+                let hi = _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16(v, 4), low));
+                bytes = _mm256_add_epi8(bytes, _mm256_add_epi8(lo, hi));
+            }
+            let sums = _mm256_sad_epu8(bytes, zero);
+            let mut out = [0u64; 4];
+            // SAFETY: out holds 4 u64.
+            unsafe { _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, sums) };
+            for (a, v) in acc[4 * g..4 * g + 4].iter_mut().zip(out) {
+                *a += v as u32;
+            }
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -187,26 +187,20 @@ impl Layout {
     }
 }
 
-/// Adds the channel sums of `span` (interleaved, `C` channels) to `out`. Lanes of
-/// `L = 8 C` values add up whole pixels per lane, so the loop vectorises; u32 lanes
-/// cannot overflow within a block of 2^16 values of 16 bits.
+/// Adds the channel sums of `span` (interleaved, `C` channels) to `out`, in u32
+/// (a run is one image row at most, so it cannot overflow for rows under 2^16 pixels
+/// of 16 bits; longer runs are cut into such pieces).
 #[inline(always)]
 fn add_span<P: Copy + Into<u64>, const C: usize, const L: usize>(span: &[P], out: &mut [u64; 3]) {
-    for block in span.chunks(1 << 16) {
-        let mut lanes = [0u32; L];
-        let mut chunks = block.chunks_exact(L);
-        for chunk in &mut chunks {
-            for (a, &v) in lanes.iter_mut().zip(chunk) {
-                *a += v.into() as u32;
+    for piece in span.chunks(C << 16) {
+        let mut s = [0u32; 3];
+        for px in piece.chunks_exact(C) {
+            for k in 0..C.min(3) {
+                s[k] += px[k].into() as u32;
             }
         }
-        for (j, &v) in chunks.remainder().iter().enumerate() {
-            lanes[j] += v.into() as u32;
-        }
-        for (j, &v) in lanes.iter().enumerate() {
-            if j % C < 3 {
-                out[j % C] += v as u64;
-            }
+        for k in 0..3 {
+            out[k] += s[k] as u64;
         }
     }
 }
