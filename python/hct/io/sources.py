@@ -335,17 +335,39 @@ def _select_entries(entries, start, stop, t_start, t_stop, stride, what):
     return sel[::stride]
 
 
+#: Files decoded ahead of the consumer, on a small thread pool (OpenCV's decoders
+#: release the GIL): decoding is most of the cost of a census code.
+_READ_AHEAD = 4
+
+
 def _file_frames(entries: list[_Entry], grayscale: bool):
     def gen(seq: Sequence) -> Iterator[Frame]:
-        for e in entries:
-            if e.missing is not None:
-                seq._skip(e.index, e.path, e.missing)
-                continue
-            img, reason = _decode_file(e.path, grayscale)
-            if img is None:
-                seq._skip(e.index, e.path, reason)
-                continue
-            yield Frame(e.index, img, e.path, e.timestamp, e.pose, e.label)
+        from collections import deque
+        from concurrent.futures import ThreadPoolExecutor
+
+        todo = iter(entries)
+        with ThreadPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
+            pending: deque = deque()
+
+            def submit() -> None:
+                e = next(todo, None)
+                if e is not None:
+                    fut = None if e.missing is not None else pool.submit(_decode_file, e.path, grayscale)
+                    pending.append((e, fut))
+
+            for _ in range(_READ_AHEAD):
+                submit()
+            while pending:
+                e, fut = pending.popleft()
+                submit()
+                if fut is None:
+                    seq._skip(e.index, e.path, e.missing)
+                    continue
+                img, reason = fut.result()
+                if img is None:
+                    seq._skip(e.index, e.path, reason)
+                    continue
+                yield Frame(e.index, img, e.path, e.timestamp, e.pose, e.label)
 
     return gen
 
