@@ -278,9 +278,7 @@ def test_maps_written_before_census_codes_still_load():
     assert m.settings.code == "hull" and m.settings.detector == "orb"
     assert [n.code for n in m.nodes] == [hct.Code.from_bits(["0110", "101"]), hct.Code.from_bits(["1111000", "0"])]
     assert m.assignment == (0, 0, 0, 1)
-    j = Map.load_json(FIXTURES / "v0.1.0-hull.json") if hasattr(Map, "load_json") else None
-    if j is not None:
-        assert j.nodes == m.nodes
+    assert Map.load_json(FIXTURES / "v0.1.0-hull.json").nodes == m.nodes
 
 
 def ring_tour(frames=24, lighting="day", seed=0):
@@ -311,3 +309,9 @@ def test_localising_with_another_kind_is_refused():
         hct.Localizer(m, rule="paper")
     with pytest.raises(SettingsMismatchError, match="hull code"):
         hct.Localizer(m).localize_codes([hct.Code.from_bits(["0101"])], settings=m.settings)
+
+
+def test_census_maps_round_trip_through_json(tmp_path):
+    m = build_map(ring_tour(12))
+    m.save_json(tmp_path / "m.json")
+    assert Map.load_json(tmp_path / "m.json") == m

@@ -46,8 +46,9 @@ format version, truncation and checksum, then the content. Every problem raises
 JSON
 ----
 :func:`to_json` writes ``{"format": "hct-map", "version": 1, "settings": {...},
-"detection": {...}, "frames_read": n, "frames_skipped": n, "nodes": [{"id", "code":
-["0101...", ...one string per layer], "frame", "timestamp", "pose", "label"}],
+"detection": {...}, "frames_read": n, "frames_skipped": n, "nodes": [{"id", "kind", "code":
+["0101...", ...one string per layer or bit row], "code_bytes": hex of ``bytes(code)`` (what
+is read back: it holds a census code's parameters), "frame", "timestamp", "pose", "label"}],
 "edges": [[0, 1], ...], "frames": [{"index", "node", "timestamp", "pose", "label"}]}``
 (``"frames"`` is null when left out). Floats round-trip exactly.
 
@@ -507,7 +508,8 @@ def _json_doc(m: Map, frames: bool) -> dict:
         "frames_read": m.frames_read,
         "frames_skipped": m.frames_skipped,
         "nodes": [
-            {"id": n.id, "code": list(n.code.bits), "frame": n.frame, "timestamp": n.timestamp,
+            {"id": n.id, "kind": n.code.kind, "code": list(n.code.bits), "code_bytes": bytes(n.code).hex(),
+             "frame": n.frame, "timestamp": n.timestamp,
              "pose": None if n.pose is None else list(n.pose), "label": n.label}
             for n in m.nodes
         ],
@@ -532,6 +534,14 @@ def _pose(p):
     return None if p is None else tuple(float(v) for v in p)
 
 
+def _json_code(n: dict):
+    # Census codes need their parameters, which only the binary form holds; JSON
+    # written before census codes has hull bits only.
+    if "code_bytes" in n:
+        return _core.Code.from_bytes(bytes.fromhex(n["code_bytes"]))
+    return _core.Code.from_bits(list(n["code"]))
+
+
 def from_json(text: str, *, path=None) -> Map:
     """Parse :func:`to_json` output; problems raise :class:`MapFileError`."""
     where = path if path is not None else "<json>"
@@ -546,7 +556,7 @@ def from_json(text: str, *, path=None) -> Map:
         raise MapFileError(f"{where}: unsupported map format version {version!r} (this library reads up to {FORMAT_VERSION})")
     try:
         nodes = tuple(
-            Node(int(n["id"]), _core.Code.from_bits(list(n["code"])), int(n["frame"]), n.get("timestamp"),
+            Node(int(n["id"]), _json_code(n), int(n["frame"]), n.get("timestamp"),
                  _pose(n.get("pose")), n.get("label"))
             for n in doc["nodes"]
         )
