@@ -34,7 +34,7 @@ fn realistic_code(r: &mut Rng) -> Code {
         let w = r.next();
         Layer::from_bools(&(0..len).map(|i| (w >> i) & 1 == 1).collect::<Vec<_>>())
     };
-    Code::new(vec![layer(r, 14, 26), layer(r, 10, 20)])
+    Code::new(vec![layer(r, 14, 26), layer(r, 10, 20)]).expect("short layers")
 }
 
 fn fixed_code(r: &mut Rng, lens: &[usize]) -> Code {
@@ -46,6 +46,7 @@ fn fixed_code(r: &mut Rng, lens: &[usize]) -> Code {
             })
             .collect(),
     )
+    .expect("short layers")
 }
 
 fn bench_encode(c: &mut Criterion) {

@@ -1,6 +1,7 @@
 //! The one error type of the core. The Python binding maps each variant to one
 //! Python exception class, in one place.
 
+use crate::hull::code::MAX_LAYER_BITS;
 use std::fmt;
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -15,6 +16,8 @@ pub enum HctError {
     InvalidBit { layer: usize, position: usize, found: char },
     /// A serialised code could not be decoded.
     Decode(DecodeError),
+    /// A layer has more than `MAX_LAYER_BITS` bits.
+    LayerTooLong { layer: usize, len: usize },
     /// An argument is out of its documented range.
     InvalidArgument(String),
 }
@@ -29,6 +32,9 @@ pub enum DecodeError {
     NonZeroPadding,
     VarintOverflow,
     TooLarge { bits: u64 },
+    /// A length field in a redundant (non-shortest) form.
+    NonCanonical,
+    LayerTooLong { layer: usize, len: u64 },
 }
 
 impl fmt::Display for DecodeError {
@@ -46,6 +52,10 @@ impl fmt::Display for DecodeError {
             DecodeError::NonZeroPadding => write!(f, "padding bits are not zero"),
             DecodeError::VarintOverflow => write!(f, "malformed length field"),
             DecodeError::TooLarge { bits } => write!(f, "declares {bits} bits, more than the data holds"),
+            DecodeError::NonCanonical => write!(f, "length field not in its shortest form"),
+            DecodeError::LayerTooLong { layer, len } => {
+                write!(f, "layer {layer} declares {len} bits, more than the limit of {MAX_LAYER_BITS}")
+            }
         }
     }
 }
@@ -64,6 +74,10 @@ impl fmt::Display for HctError {
                 write!(f, "layer {layer}, position {position}: expected '0' or '1', found {found:?}")
             }
             HctError::Decode(e) => write!(f, "cannot decode HCT code: {e}"),
+            HctError::LayerTooLong { layer, len } => write!(
+                f,
+                "layer {layer} has {len} bits, more than the limit of {MAX_LAYER_BITS} bits per layer"
+            ),
             HctError::InvalidArgument(msg) => write!(f, "{msg}"),
         }
     }

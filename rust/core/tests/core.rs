@@ -44,7 +44,7 @@ fn rotate_layer(c: &Code, l: usize, by: usize) -> Code {
         .enumerate()
         .map(|(i, x)| if i == l && !x.is_empty() { x.rotated(by % x.len()) } else { x.clone() })
         .collect();
-    Code::new(layers)
+    Code::new(layers).unwrap()
 }
 
 // ---------------------------------------------------------------- exact values
@@ -389,14 +389,14 @@ proptest! {
     fn inserting_one_bit_costs_one(bits in prop::collection::vec(any::<bool>(), 1..90), at in 0usize..90, v in any::<bool>()) {
         let mut longer = bits.clone();
         longer.insert(at % (bits.len() + 1), v);
-        let a = Code::new(vec![Layer::from_bools(&bits)]);
-        let b = Code::new(vec![Layer::from_bools(&longer)]);
+        let a = Code::new(vec![Layer::from_bools(&bits)]).unwrap();
+        let b = Code::new(vec![Layer::from_bools(&longer)]).unwrap();
         prop_assert_eq!(distance(&a, &b), 1);
     }
 
     #[test]
     fn triangle_inequality_for_equal_lengths(len in 1usize..70, seeds in prop::array::uniform3(any::<u128>())) {
-        let mk = |s: u128| Code::new(vec![Layer::from_bools(&(0..len).map(|i| (s >> (i % 128)) & 1 == 1).collect::<Vec<_>>())]);
+        let mk = |s: u128| Code::new(vec![Layer::from_bools(&(0..len).map(|i| (s >> (i % 128)) & 1 == 1).collect::<Vec<_>>())]).unwrap();
         let (a, b, c) = (mk(seeds[0]), mk(seeds[1]), mk(seeds[2]));
         prop_assert!(distance(&a, &c) <= distance(&a, &b) + distance(&b, &c));
     }
@@ -514,7 +514,7 @@ fn parallel_search_over_many_chunks_equals_brute_force() {
                 Layer::from_bools(&(0..len).map(|i| (w >> i) & 1 == 1).collect::<Vec<_>>())
             })
             .collect();
-        Code::new(layers)
+        Code::new(layers).unwrap()
     };
     let codes: Vec<Code> = (0..50_000).map(|_| mk([6, 4])).collect();
     let idx = Index::from_codes(&codes);

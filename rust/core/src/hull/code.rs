@@ -96,21 +96,42 @@ pub struct Code {
 const MAGIC: u8 = b'H';
 const VERSION: u8 = 1;
 
+/// Most bits one layer of a code may have. Comparing two layers costs O(m * n), so
+/// this bounds every distance, Psi and search step (docs/reliability.md). Real hull
+/// layers have tens to hundreds of sites.
+pub const MAX_LAYER_BITS: usize = 4096;
+
+fn check_len(layer: usize, len: usize) -> Result<()> {
+    if len > MAX_LAYER_BITS {
+        return Err(HctError::LayerTooLong { layer, len });
+    }
+    Ok(())
+}
+
 impl Code {
-    pub fn new(layers: Vec<Layer>) -> Code {
-        Code { layers }
+    /// A code from its layers; no layer may exceed `MAX_LAYER_BITS`.
+    pub fn new(layers: Vec<Layer>) -> Result<Code> {
+        for (l, layer) in layers.iter().enumerate() {
+            check_len(l, layer.len())?;
+        }
+        Ok(Code { layers })
     }
 
     /// Parse layers written as strings of '0' and '1'.
     pub fn from_strs<S: AsRef<str>>(layers: &[S]) -> Result<Code> {
         let mut out = Vec::with_capacity(layers.len());
         for (l, s) in layers.iter().enumerate() {
-            let mut bits = Vec::with_capacity(s.as_ref().len());
-            for (p, c) in s.as_ref().chars().enumerate() {
+            let s = s.as_ref();
+            let mut bits = Vec::with_capacity(s.len().min(MAX_LAYER_BITS));
+            for (p, c) in s.chars().enumerate() {
                 match c {
                     '0' => bits.push(false),
                     '1' => bits.push(true),
                     found => return Err(HctError::InvalidBit { layer: l, position: p, found }),
+                }
+                // Counted here, not from s.len(): a multi-byte character is an InvalidBit.
+                if bits.len() > MAX_LAYER_BITS {
+                    return Err(HctError::LayerTooLong { layer: l, len: s.chars().count() });
                 }
             }
             out.push(Layer::from_bools(&bits));
@@ -196,8 +217,11 @@ impl Code {
         }
         let mut lens = Vec::with_capacity(n_layers as usize);
         let mut total: u64 = 0;
-        for _ in 0..n_layers {
+        for l in 0..n_layers as usize {
             let len = read_varint(data, &mut pos)?;
+            if len > MAX_LAYER_BITS as u64 {
+                return Err(DecodeError::LayerTooLong { layer: l, len }.into());
+            }
             total = total.checked_add(len).ok_or(DecodeError::VarintOverflow)?;
             lens.push(len);
         }
@@ -242,6 +266,8 @@ fn write_varint(out: &mut Vec<u8>, mut v: u64) {
     }
 }
 
+/// LEB128, refusing redundant forms (a last byte of 0 after the first), so that
+/// every code has exactly one binary form and equal codes have equal bytes.
 fn read_varint(data: &[u8], pos: &mut usize) -> Result<u64> {
     let mut v = 0u64;
     for shift in (0..64).step_by(7) {
@@ -253,6 +279,9 @@ fn read_varint(data: &[u8], pos: &mut usize) -> Result<u64> {
         }
         v |= part << shift;
         if byte & 0x80 == 0 {
+            if byte == 0 && shift > 0 {
+                return Err(DecodeError::NonCanonical.into());
+            }
             return Ok(v);
         }
     }

@@ -164,6 +164,38 @@ fn align_wide(x: u128, m: usize, y: u128, n: usize) -> (usize, usize, usize) {
     (best.0 + gap, best.1, best.2)
 }
 
+/// Bits as bytes 0/1, repeated `times` over, so that cyclic reads need no modulo.
+pub(crate) fn repeated_bytes(layer: &Layer, times: usize) -> Vec<u8> {
+    let one: Vec<u8> = (0..layer.len()).map(|i| layer.bit(i) as u8).collect();
+    one.repeat(times)
+}
+
+/// For every relative offset `t` of `y` against `x` (`0 < m <= n`), the mismatch
+/// counts `h[s]` of every rotation `s` of `x`, where rotation `s` of `x` meets `y`
+/// from position `(t + s) mod n`: `row(t, h)` for each `t` in `[0, n)`, until it
+/// returns false. O(m * n), in tight loops over bytes (no modulo, no big numbers).
+pub(crate) fn each_alignment_row(x: &Layer, y: &Layer, mut row: impl FnMut(usize, &[u32]) -> bool) {
+    let (m, n) = (x.len(), y.len());
+    debug_assert!(0 < m && m <= n);
+    let xb = repeated_bytes(x, 1);
+    let yy = repeated_bytes(y, 2);
+    let mut h = vec![0u32; m];
+    // With x[k] facing y[k + t] for k in [s, m) and y[k + t + m] for k in [0, s),
+    // h[s] = h[0] + sum_{k < s} (e2[k] - e1[k]): one running sum gives every s.
+    for t in 0..n {
+        let t2 = (t + m) % n;
+        let (y1, y2) = (&yy[t..t + m], &yy[t2..t2 + m]);
+        let mut run: u32 = xb.iter().zip(y1).map(|(a, b)| (a ^ b) as u32).sum();
+        for (((hk, a), b1), b2) in h.iter_mut().zip(&xb).zip(y1).zip(y2) {
+            *hk = run;
+            run = run + (a ^ b2) as u32 - (a ^ b1) as u32;
+        }
+        if !row(t, &h) {
+            return;
+        }
+    }
+}
+
 /// General alignment for layers of any length, `x` no longer than `y`.
 fn align_bits(x: &Layer, y: &Layer) -> (usize, usize, usize) {
     let (m, n) = (x.len(), y.len());
@@ -172,40 +204,18 @@ fn align_bits(x: &Layer, y: &Layer) -> (usize, usize, usize) {
     if m == 0 {
         return (n, 0, 0);
     }
-    let xb: Vec<bool> = x.to_bools();
-    let yb: Vec<bool> = y.to_bools();
     let floor = x.rank().abs_diff(y.rank()).saturating_sub(gap);
     let mut best = (usize::MAX, 0, 0);
+    each_alignment_row(x, y, |t, h| {
+        let (s, &v) = h.iter().enumerate().min_by_key(|&(_, v)| *v).expect("m > 0");
+        if (v as usize) < best.0 {
+            best = (v as usize, s, (t + s) % n);
+        }
+        best.0 > floor
+    });
     if m == n {
-        for r in 0..n {
-            let h = (0..n).filter(|&i| xb[i] != yb[(r + i) % n]).count();
-            if h < best.0 {
-                best = (h, 0, r);
-                if h == floor {
-                    break;
-                }
-            }
-        }
-        return (best.0, best.1, best.2);
-    }
-    // With x[k] facing y[(k + t) mod n], a rotation s of x splits into k in [s, m) at
-    // offset t and k in [0, s) at offset t + m: two prefix sums give every s at once.
-    let mut p_t = vec![0u32; m + 1];
-    let mut p_tm = vec![0u32; m + 1];
-    'outer: for t in 0..n {
-        for k in 0..m {
-            p_t[k + 1] = p_t[k] + (xb[k] != yb[(k + t) % n]) as u32;
-            p_tm[k + 1] = p_tm[k] + (xb[k] != yb[(k + t + m) % n]) as u32;
-        }
-        for s in 0..m {
-            let h = (p_t[m] - p_t[s] + p_tm[s]) as usize;
-            if h < best.0 {
-                best = (h, s, (t + s) % n);
-                if h == floor {
-                    break 'outer;
-                }
-            }
-        }
+        // Rotating both layers by s keeps h: report it as a rotation of y only.
+        return (best.0, 0, (best.2 + n - best.1) % n);
     }
     (best.0 + gap, best.1, best.2)
 }

@@ -49,7 +49,7 @@ pub fn encode(points: &[[f64; 2]], strengths: &[f64], depth: Depth) -> Result<En
         }
         indices.push(idx);
     }
-    Ok(Encoded { code: Code::new(layers), indices, flat_layers })
+    Ok(Encoded { code: Code::new(layers)?, indices, flat_layers })
 }
 
 /// Eq. 3, cyclic: 0 where a strength is below its predecessor's, else 1.

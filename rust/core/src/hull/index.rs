@@ -73,7 +73,8 @@ impl Index {
             return None;
         }
         let layers = self.stored(id).iter().map(|p| self.unpack(p)).collect();
-        Some(Code::new(layers))
+        // Stored layers came from valid codes, so they are within the limit.
+        Some(Code::new(layers).expect("stored codes are valid"))
     }
 
     fn stored(&self, id: usize) -> &[Packed] {
@@ -192,9 +193,12 @@ impl Index {
         heap.into_sorted_vec()
     }
 
-    /// The `k` nearest stored codes, sorted by (distance, id). Uses rayon's threads.
+    /// The `k` nearest stored codes, sorted by (distance, id): `min(k, len)` hits.
+    /// Uses rayon's threads.
     pub fn search(&self, query: &Code, k: usize) -> Vec<Hit> {
-        if k == 0 || self.is_empty() {
+        // The heaps are sized from k, so k must not exceed what can be returned.
+        let k = k.min(self.len());
+        if k == 0 {
             return Vec::new();
         }
         let q = Query::new(query);
@@ -211,6 +215,7 @@ impl Index {
 
     /// As `search`, on the calling thread only.
     pub fn search_serial(&self, query: &Code, k: usize) -> Vec<Hit> {
+        let k = k.min(self.len());
         if k == 0 {
             return Vec::new();
         }

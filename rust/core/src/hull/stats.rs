@@ -2,7 +2,7 @@
 //! made well defined where they are not (docs/design.md).
 
 use crate::hull::code::{Code, Layer};
-use crate::hull::distance::{align_layers, doubled, window};
+use crate::hull::distance::{align_layers, doubled, each_alignment_row, repeated_bytes, window};
 use num_bigint::BigUint;
 use num_integer::Integer;
 use num_traits::{ToPrimitive, Zero};
@@ -33,7 +33,20 @@ pub fn psi(a: &Code, b: &Code) -> BigUint {
     if n == 0 {
         return BigUint::zero();
     }
-    (0..n).map(|l| psi_layer(a.layer_or_empty(l), b.layer_or_empty(l))).product()
+    let mut factors = Vec::with_capacity(n);
+    for l in 0..n {
+        let f = psi_layer(a.layer_or_empty(l), b.layer_or_empty(l));
+        if f.is_zero() {
+            return f;
+        }
+        factors.push(f);
+    }
+    // Pairwise, so that the big multiplications stay balanced (sub-quadratic in the
+    // total bits) instead of growing one long product.
+    while factors.len() > 1 {
+        factors = factors.chunks(2).map(|c| c.iter().product()).collect();
+    }
+    factors.pop().expect("at least one layer")
 }
 
 /// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, from exact integers.
@@ -78,27 +91,20 @@ pub(crate) fn ratio(num: &BigUint, den: &BigUint) -> f64 {
     v * 2f64.powi(e as i32)
 }
 
-fn value_msb_first(layer: &Layer, start: usize) -> BigUint {
-    let n = layer.len();
-    let mut bytes = vec![0u8; n.div_ceil(8)];
-    // Little-endian bytes of the number: bit i of the rotation has weight 2^(n-1-i).
-    for i in 0..n {
-        if layer.bit((start + i) % n) {
-            let w = n - 1 - i;
-            bytes[w / 8] |= 1 << (w % 8);
-        }
-    }
-    BigUint::from_bytes_le(&bytes)
+/// The number whose binary digits, most significant first, are `bits` (0 or 1 each).
+fn value(bits: &[u8]) -> BigUint {
+    BigUint::from_radix_be(bits, 2).expect("binary digits")
 }
 
 fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
     let (x, y) = if a.len() <= b.len() { (a, b) } else { (b, a) };
     let (m, n) = (x.len(), y.len());
-    let best = align_layers(x, y).distance - (n - m);
+    let yy = repeated_bytes(y, 2);
     if m == 0 {
         // Every rotation of y is an optimal alignment against nothing.
-        return (0..n).map(|r| value_msb_first(y, r)).min().unwrap_or_default();
+        return (0..n).map(|r| &yy[r..r + n]).min().map(value).unwrap_or_default();
     }
+    let best = align_layers(x, y).distance - (n - m);
     if let (Some(xw), Some(yw)) = (x.word(), y.word()) {
         let (xx, yy) = (doubled(xw, m), doubled(yw, n));
         let rev = |w: u64, len: usize| w.reverse_bits() >> (64 - len);
@@ -113,16 +119,45 @@ fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
         }
         return BigUint::from(min_diff);
     }
+    // The closest value to y's rotation r among x's optimal partners is next to it in
+    // the sorted order of x's rotations: sort once, then keep per r only the nearest
+    // partner below and above. O(m * n) plus O(n^2) for the final differences,
+    // instead of one big-number difference per optimal pair.
+    let xx = repeated_bytes(x, 2);
+    let xs = |s: usize| &xx[s..s + m];
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_unstable_by(|&s, &t| xs(s).cmp(xs(t)));
+    let mut rank = vec![0usize; m];
+    for (i, &s) in order.iter().enumerate() {
+        rank[s] = i;
+    }
+    // Rotation r of y as a number is >= 2^m (so above every x) when its first n - m
+    // bits hold a one; otherwise its last m bits decide, digit by digit.
+    let split: Vec<usize> = (0..n)
+        .map(|r| {
+            let (high, low) = yy[r..r + n].split_at(n - m);
+            if high.contains(&1) { m } else { order.partition_point(|&s| xs(s) <= low) }
+        })
+        .collect();
+    let (mut below, mut above) = (vec![None::<usize>; n], vec![None::<usize>; n]);
+    each_alignment_row(x, y, |t, h| {
+        for s in (0..m).filter(|&s| h[s] as usize == best) {
+            let (r, q) = ((t + s) % n, rank[s]);
+            if q < split[r] {
+                below[r] = Some(below[r].map_or(q, |p| p.max(q)));
+            } else {
+                above[r] = Some(above[r].map_or(q, |p| p.min(q)));
+            }
+        }
+        true
+    });
     let mut min_diff: Option<BigUint> = None;
-    for s in 0..m {
-        for r in 0..n {
-            let h = (0..m).filter(|&i| x.bit((s + i) % m) != y.bit((r + i) % n)).count();
-            if h == best {
-                let (vx, vy) = (value_msb_first(x, s), value_msb_first(y, r));
-                let d = if vx > vy { vx - vy } else { vy - vx };
-                if min_diff.as_ref().is_none_or(|cur| d < *cur) {
-                    min_diff = Some(d);
-                }
+    for r in 0..n {
+        let vy = value(&yy[r..r + n]);
+        let diffs = below[r].map(|q| &vy - value(xs(order[q]))).into_iter().chain(above[r].map(|q| value(xs(order[q])) - &vy));
+        for d in diffs {
+            if min_diff.as_ref().is_none_or(|cur| d < *cur) {
+                min_diff = Some(d);
             }
         }
     }
