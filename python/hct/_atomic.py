@@ -3,17 +3,93 @@
 from __future__ import annotations
 
 import os
+import re
 import secrets
+import stat
+import time
 from collections.abc import Iterable
 from contextlib import suppress
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None
+
+#: A temporary file left this long by a writer that died is removed by the next write.
+STALE_SECONDS = 60.0
+
+_KINDS = (
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a named pipe"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISDIR, "a folder"),
+)
+
+
+def _kind(mode: int) -> str:
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
+def resolve_target(path) -> str:
+    """The file a write to ``path`` must replace: symlinks followed, checked.
+
+    Raises ``FileNotFoundError`` when the folder does not exist and ``OSError`` when
+    the target exists but is not a regular file (a device, pipe, socket or folder):
+    replacing ``/dev/null`` or a FIFO with a regular file would break whoever else
+    uses it. Call it before long work, so that a bad output path fails first.
+
+    >>> import tempfile, os
+    >>> resolve_target(os.path.join(tempfile.mkdtemp(), "new.bin")).endswith("new.bin")
+    True
+    """
+    shown = os.fspath(path)
+    real = os.path.realpath(shown)
+    folder = os.path.dirname(real)
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{shown}: folder {folder} does not exist")
+    try:
+        mode = os.stat(real).st_mode
+    except FileNotFoundError:
+        return real
+    if not stat.S_ISREG(mode):
+        raise OSError(f"{shown}: is {_kind(mode)}, not a regular file; refusing to replace it")
+    return real
+
+
+def _clean_stale(folder: str, name: str) -> None:
+    """Remove our own temporary files for ``name`` whose writer is gone (killed).
+
+    A temporary file is stale when it is older than :data:`STALE_SECONDS` and, where
+    ``flock`` exists, nobody holds its lock (a live writer does; the kernel drops
+    the lock when a process dies, even by SIGKILL)."""
+    pattern = re.compile(rf"\.{re.escape(name)}\.[0-9a-f]{{8}}\.tmp")
+    try:
+        entries = [e for e in os.scandir(folder) if pattern.fullmatch(e.name)]
+    except OSError:
+        return
+    for entry in entries:
+        with suppress(OSError):
+            if time.time() - entry.stat(follow_symlinks=False).st_mtime < STALE_SECONDS:
+                continue
+            fd = os.open(entry.path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+            try:
+                if fcntl is not None:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                os.unlink(entry.path)
+            finally:
+                os.close(fd)
 
 
 def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
     """Write ``data`` (bytes or an iterable of byte chunks) to ``path`` atomically.
 
-    The bytes go to a temporary file in the same folder, are flushed and fsynced, and
-    the file is renamed over ``path``; on any failure the temporary file is removed and
-    an existing ``path`` is left as it was. Returns the number of bytes written.
+    The bytes go to a temporary file beside the target, are flushed and fsynced, and
+    the file is renamed over the target; on any failure the temporary file is removed
+    and an existing file is left as it was. A symlinked ``path`` is written through
+    (the file it points to is replaced, the link stays); a target that exists but is
+    not a regular file is refused (:func:`resolve_target`). Temporary files left by a
+    killed writer are removed. Returns the number of bytes written.
 
     Examples
     --------
@@ -22,23 +98,25 @@ def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
     >>> write_atomic(p, b"abc")
     3
     """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: folder {folder} does not exist")
+    real = resolve_target(path)
+    folder, name = os.path.split(real)
+    _clean_stale(folder, name)
     chunks = [data] if isinstance(data, (bytes, bytearray, memoryview)) else data
-    tmp = os.path.join(folder, f".{os.path.basename(path)}.{secrets.token_hex(4)}.tmp")
+    tmp = os.path.join(folder, f".{name}.{secrets.token_hex(4)}.tmp")
     # os.open with 0o666 lets the umask decide the mode, as for a plain open().
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
     written = 0
     try:
         with os.fdopen(fd, "wb") as fh:
+            if fcntl is not None:
+                # Held until closed: tells _clean_stale that this writer is alive.
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
             for chunk in chunks:
                 fh.write(chunk)
                 written += len(chunk)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, real)
     except BaseException:
         with suppress(OSError):
             os.unlink(tmp)

@@ -24,12 +24,15 @@ Example
 from __future__ import annotations
 
 import csv
+import io
 import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from ._atomic import write_atomic
 
 __all__ = ["run", "DEFAULT_FRAMES"]
 
@@ -192,12 +195,13 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     cv2.putText(both, f"second tour, night, frame {near}", (size[0] + 8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55,
                 (255, 255, 255), 1, cv2.LINE_AA)
     save_png(both, out / "frames.png")
-    with open(out / "recognition.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["lighting", "frame", "true_label", "node", "node_label", "score", "correct"])
-        for k in tests:
-            for r in results[k]["_recs"]:
-                w.writerow([k, r.frame, r.true_label, r.node, r.label, f"{r.score:.4f}", int(bool(r.correct))])
+    table = io.StringIO()
+    w = csv.writer(table)
+    w.writerow(["lighting", "frame", "true_label", "node", "node_label", "score", "correct"])
+    for k in tests:
+        for r in results[k]["_recs"]:
+            w.writerow([k, r.frame, r.true_label, r.node, r.label, f"{r.score:.4f}", int(bool(r.correct))])
+    write_atomic(out / "recognition.csv", table.getvalue().encode("utf-8"))
 
     # 6. Summary.
     code_bytes = np.mean([len(bytes(n.code)) for n in m.nodes])
@@ -229,6 +233,6 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         f"({time.perf_counter() - t0:.0f} s)",
     ]
     summary = "\n".join(lines)
-    (out / "summary.txt").write_text(summary + "\n")
+    write_atomic(out / "summary.txt", (summary + "\n").encode("utf-8"))
     _log(progress, t0, "done")
     return summary

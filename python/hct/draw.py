@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._atomic import write_atomic
+from .limits import MAX_DRAW_SIDE
 
 __all__ = [
     "LAYER_COLORS",
@@ -317,6 +318,8 @@ def draw_hull(
     if s < 1:
         raise ValueError(f"scale must be a positive integer or 'auto', got {scale!r}")
     h, w = base.shape[:2]
+    if max(h, w) * s > MAX_DRAW_SIDE:
+        raise ValueError(f"scale {s} would draw {w * s}x{h * s} pixels, more than {MAX_DRAW_SIDE} on a side")
     img = cv2.resize(base, (w * s, h * s), interpolation=cv2.INTER_LINEAR) if s > 1 else base
 
     short = min(img.shape[0], img.shape[1])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .limits import MAX_FEATURES
+
 #: Default detector; chosen by measurement in docs/results.md.
 DEFAULT_DETECTOR = "sift"
 
@@ -33,6 +35,8 @@ def make_detector(detector: str = DEFAULT_DETECTOR, *, max_features: int | None 
     """An OpenCV Feature2D for ``detector`` (see :data:`DETECTORS`)."""
     import cv2
 
+    if max_features is not None and not 1 <= max_features <= MAX_FEATURES:
+        raise ValueError(f"max_features must be in 1..{MAX_FEATURES} (OpenCV takes a C int), got {max_features}")
     name = detector.lower()
     if name == "surf":
         create = _factory(cv2, "SURF_create")

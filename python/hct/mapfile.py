@@ -66,6 +66,7 @@ True
 from __future__ import annotations
 
 import json
+import math
 import os
 import struct
 import zlib
@@ -74,6 +75,7 @@ from dataclasses import dataclass
 
 from . import _core
 from ._atomic import write_atomic as _atomic_write
+from ._read import open_regular
 from .pipeline import Settings
 from .topomap import FrameInfo, Map, Node
 
@@ -380,7 +382,8 @@ def _read_meta(r: _Reader, flags: int, labels: list[str]):
     return ts, pose, label
 
 
-def _decode(data: bytes) -> Map:
+def _check_header(data: bytes) -> None:
+    """Magic and version, from the first bytes alone (before a big file is read)."""
     if not data:
         raise _Corrupt("empty file")
     if len(data) < len(MAGIC) and MAGIC.startswith(data):
@@ -397,6 +400,56 @@ def _decode(data: bytes) -> Map:
         )
     if version < 1:
         raise _Corrupt(f"unknown format version {version}")
+
+
+def _count(v, what: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**63:
+        raise _Corrupt(f"{what} must be an integer in [0, 2^63), got {_short(v)}")
+    return v
+
+
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _scalar(v) -> bool:
+    return v is None or isinstance(v, (bool, int, str)) or (isinstance(v, float) and math.isfinite(v))
+
+
+def _head_fields(head) -> tuple[Settings, dict, int, int]:
+    """Settings, detection, frames_read, frames_skipped of a map, every field checked.
+
+    Shared by the binary settings section and the JSON document, which hold the same
+    keys; anything out of type or range is a _Corrupt, not an error later on.
+    """
+    if not isinstance(head, dict):
+        raise _Corrupt(f"expected a JSON object, got {type(head).__name__}")
+    if "settings" not in head:
+        raise _Corrupt("no settings")
+    try:
+        settings = Settings.from_dict(head["settings"])
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise _Corrupt(f"settings: {exc}") from None
+    detection = head.get("detection")
+    detection = {} if detection is None else detection
+    if not isinstance(detection, dict) or not all(isinstance(k, str) and _scalar(v) for k, v in detection.items()):
+        raise _Corrupt(f"detection must be an object of numbers and strings, got {_short(detection)}")
+    frames_read = _count(head.get("frames_read", 0), "frames_read")
+    frames_skipped = _count(head.get("frames_skipped", 0), "frames_skipped")
+    return settings, dict(detection), frames_read, frames_skipped
+
+
+def _json(text: str):
+    # Deep nesting exhausts the parser's recursion; it is a bad file like any other.
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise _Corrupt("JSON nested too deeply") from None
+
+
+def _decode(data: bytes) -> Map:
+    _check_header(data)
     if len(data) < _HEADER + _CRC:
         raise _Corrupt(f"truncated: {len(data)} bytes, shorter than header and checksum")
     stored = struct.unpack("<I", data[-_CRC:])[0]
@@ -413,12 +466,9 @@ def _decode(data: bytes) -> Map:
             raise _Corrupt(f"missing section {tag!r}")
 
     try:
-        head = json.loads(sections[b"S"].decode("utf-8"))
-        settings = Settings.from_dict(head["settings"])
-        detection = dict(head.get("detection", {}))
-        frames_read = int(head.get("frames_read", 0))
-        frames_skipped = int(head.get("frames_skipped", 0))
-    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        head = _json(sections[b"S"].decode("utf-8"))
+        settings, detection, frames_read, frames_skipped = _head_fields(head)
+    except (UnicodeDecodeError, json.JSONDecodeError, _Corrupt) as exc:
         raise _Corrupt(f"settings section: {exc}") from None
 
     labels: list[str] = []
@@ -472,6 +522,9 @@ def _decode(data: bytes) -> Map:
 
 def loads(data: bytes, *, path=None) -> Map:
     """Parse a binary map file's bytes. ``path`` only names the source in errors."""
+    # bytes(n) of an int would allocate n zero bytes.
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"expected bytes, got {type(data).__name__}")
     try:
         return _decode(bytes(data))
     except _Corrupt as exc:
@@ -484,16 +537,22 @@ def load(path) -> Map:
     Raises
     ------
     MapFileError
-        Empty, foreign (not a map file), truncated, corrupt or future-version file;
-        the message names the path and the problem.
+        Empty, foreign (not a map file), truncated, corrupt or future-version file,
+        not a regular file (a folder, ``/dev/zero``), or larger than
+        :data:`hct.limits.MAX_FILE_BYTES`; the message names the path and the problem.
     FileNotFoundError
         No such file.
     """
     path = os.fspath(path)
-    if os.path.isdir(path):
-        raise MapFileError(f"{path}: is a folder, not a map file")
-    with open(path, "rb") as fh:
-        data = fh.read()
+    fh, _ = open_regular(path, MapFileError)
+    with fh:
+        # The header first: a large foreign file is refused without reading it.
+        data = fh.read(_HEADER)
+        try:
+            _check_header(data)
+        except _Corrupt as exc:
+            raise MapFileError(f"{path}: {exc}") from None
+        data += fh.read()
     return loads(data, path=path)
 
 
@@ -536,29 +595,103 @@ def from_json(text: str, *, path=None) -> Map:
     """Parse :func:`to_json` output; problems raise :class:`MapFileError`."""
     where = path if path is not None else "<json>"
     try:
-        doc = json.loads(text)
+        doc = _json(text)
     except json.JSONDecodeError as exc:
         raise MapFileError(f"{where}: not valid JSON: {exc}") from None
+    except _Corrupt as exc:
+        raise MapFileError(f"{where}: {exc}") from None
     if not isinstance(doc, dict) or doc.get("format") != "hct-map":
         raise MapFileError(f"{where}: not an HCT map JSON document (no \"format\": \"hct-map\")")
     version = doc.get("version")
     if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
         raise MapFileError(f"{where}: unsupported map format version {version!r} (this library reads up to {FORMAT_VERSION})")
     try:
-        nodes = tuple(
-            Node(int(n["id"]), _core.Code.from_bits(list(n["code"])), int(n["frame"]), n.get("timestamp"),
-                 _pose(n.get("pose")), n.get("label"))
-            for n in doc["nodes"]
-        )
-        frames = doc.get("frames") or []
-        infos = tuple(FrameInfo(int(f["index"]), f.get("timestamp"), _pose(f.get("pose")), f.get("label")) for f in frames)
-        assignment = tuple(int(f["node"]) for f in frames)
-        return Map(
-            nodes, tuple(tuple(e) for e in doc["edges"]), assignment, infos, Settings.from_dict(doc["settings"]),
-            int(doc.get("frames_read", 0)), int(doc.get("frames_skipped", 0)), dict(doc.get("detection") or {}),
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise MapFileError(f"{where}: bad map JSON: {type(exc).__name__}: {exc}") from None
+        return _map_from_doc(doc)
+    except _Corrupt as exc:
+        raise MapFileError(f"{where}: bad map JSON: {exc}") from None
+
+
+def _field(obj, key: str, what: str, conv, *, required: bool = False):
+    """``conv(obj[key])``; a missing key or null is None unless ``required``."""
+    if not isinstance(obj, dict):
+        raise _Corrupt(f"{what}: expected an object, got {_short(obj)}")
+    v = obj.get(key)
+    if v is None:
+        if required:
+            raise _Corrupt(f"{what}: no {key!r}")
+        return None
+    try:
+        return conv(v)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise _Corrupt(f"{what}: bad {key!r} {_short(v)}: {exc}") from None
+
+
+def _as_int(v) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**63:
+        raise ValueError("expected an integer in [0, 2^63)")
+    return v
+
+
+def _as_float(v) -> float:
+    # Non-finite values are allowed: the binary format stores any float64, and
+    # json.dumps writes them as NaN / Infinity.
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TypeError("expected a number")
+    return float(v)
+
+
+def _as_str(v) -> str:
+    if not isinstance(v, str):
+        raise TypeError("expected a string")
+    return v
+
+
+def _as_pose(v) -> tuple[float, ...]:
+    if not isinstance(v, list) or len(v) > 64:
+        raise TypeError("expected a list of at most 64 numbers")
+    return tuple(_as_float(x) for x in v)
+
+
+def _as_code(v):
+    if not isinstance(v, list) or not all(isinstance(b, str) for b in v):
+        raise TypeError("expected a list of bit strings")
+    return _core.Code.from_bits(v)
+
+
+def _as_edge(v) -> tuple[int, int]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise TypeError("expected [from, to]")
+    return _as_int(v[0]), _as_int(v[1])
+
+
+def _map_from_doc(doc: dict) -> Map:
+    settings, detection, frames_read, frames_skipped = _head_fields(doc)
+    nodes_doc, edges_doc, frames_doc = doc.get("nodes"), doc.get("edges"), doc.get("frames") or []
+    for key, v in (("nodes", nodes_doc), ("edges", edges_doc), ("frames", frames_doc)):
+        if not isinstance(v, list):
+            raise _Corrupt(f"{key!r} must be a list, got {_short(v)}")
+    nodes = []
+    for i, n in enumerate(nodes_doc):
+        what = f"node {i}"
+        nodes.append(Node(
+            _field(n, "id", what, _as_int, required=True), _field(n, "code", what, _as_code, required=True),
+            _field(n, "frame", what, _as_int, required=True), _field(n, "timestamp", what, _as_float),
+            _field(n, "pose", what, _as_pose), _field(n, "label", what, _as_str),
+        ))
+    edges = [_field({"edge": e}, "edge", f"edge {i}", _as_edge, required=True) for i, e in enumerate(edges_doc)]
+    infos, assignment = [], []
+    for i, f in enumerate(frames_doc):
+        what = f"frame {i}"
+        infos.append(FrameInfo(
+            _field(f, "index", what, _as_int, required=True), _field(f, "timestamp", what, _as_float),
+            _field(f, "pose", what, _as_pose), _field(f, "label", what, _as_str),
+        ))
+        assignment.append(_field(f, "node", what, _as_int, required=True))
+    try:
+        return Map(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read,
+                   frames_skipped, detection)
+    except (ValueError, TypeError) as exc:
+        raise _Corrupt(f"inconsistent content: {exc}") from None
 
 
 def save_json(m: Map, path, *, frames: bool = True, indent: int | None = 1) -> int:
@@ -569,7 +702,8 @@ def save_json(m: Map, path, *, frames: bool = True, indent: int | None = 1) -> i
 def load_json(path) -> Map:
     """Read a map written by :func:`save_json`; problems raise :class:`MapFileError`."""
     path = os.fspath(path)
-    with open(path, "rb") as fh:
+    fh, _ = open_regular(path, MapFileError)
+    with fh:
         raw = fh.read()
     if not raw:
         raise MapFileError(f"{path}: empty file")

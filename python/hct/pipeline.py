@@ -48,6 +48,7 @@ import numpy as np
 from . import _core
 from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
 from .features import DEFAULT_DETECTOR, DETECTORS, _gray, make_detector
+from .limits import MAX_FEATURES, MAX_IMAGE_SIDE
 
 try:  # the frame sources are optional at import time (they are developed alongside)
     from .io import Frame as _IoFrame
@@ -180,8 +181,8 @@ class Settings:
             object.__setattr__(self, "layers", int(layers))
         mf = self.max_features
         if mf is not None:
-            if isinstance(mf, bool) or not isinstance(mf, (int, np.integer)) or mf < 1:
-                raise ValueError(f"Settings.max_features must be None or a positive int, got {mf!r}")
+            if isinstance(mf, bool) or not isinstance(mf, (int, np.integer)) or not 1 <= mf <= MAX_FEATURES:
+                raise ValueError(f"Settings.max_features must be None or an int in 1..{MAX_FEATURES}, got {mf!r}")
             object.__setattr__(self, "max_features", int(mf))
         if isinstance(self.mask, dict):
             if RingMask is None:  # pragma: no cover
@@ -193,11 +194,14 @@ class Settings:
         if size is not None:
             try:
                 w, h = size
-                ok = all(not isinstance(v, bool) and isinstance(v, (int, np.integer)) and v > 0 for v in (w, h))
+                ok = all(not isinstance(v, bool) and isinstance(v, (int, np.integer)) and 0 < v <= MAX_IMAGE_SIDE
+                         for v in (w, h))
             except (TypeError, ValueError):
                 ok = False
             if not ok:
-                raise ValueError(f"Settings.image_size must be None or (width, height) of positive ints, got {size!r}")
+                raise ValueError(
+                    f"Settings.image_size must be None or (width, height) of ints in 1..{MAX_IMAGE_SIDE}, got {size!r}"
+                )
             object.__setattr__(self, "image_size", (int(w), int(h)))
         if not isinstance(self.version, str):
             raise TypeError(f"Settings.version must be a string, got {self.version!r}")

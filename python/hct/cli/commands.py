@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from ..limits import MAX_FEATURES
 from . import CLIError
 
 EXAMPLE_PREFIX = "example:\n  "
@@ -91,6 +92,26 @@ def positive_int(text: str) -> int:
     return n
 
 
+def positive_int_upto(limit: int):
+    """An argument type: a positive integer of at most ``limit``.
+
+    >>> positive_int_upto(10)("7")
+    7
+    """
+
+    def parse(text: str) -> int:
+        n = positive_int(text)
+        if n > limit:
+            raise argparse.ArgumentTypeError(f"expected at most {limit}, got {text!r}")
+        return n
+
+    return parse
+
+
+#: ``hct demo --frames``: the renderer allocates per frame; 300 take about a minute.
+MAX_DEMO_FRAMES = 100_000
+
+
 def nonneg_int(text: str) -> int:
     try:
         n = int(text)
@@ -109,12 +130,16 @@ def size_arg(text: str) -> tuple[int, int]:
     >>> size_arg("512x384")
     (512, 384)
     """
+    from ..limits import MAX_IMAGE_SIDE
+
     try:
         w, h = (int(v) for v in text.lower().split("x"))
-        if w < 1 or h < 1:
+        if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE):
             raise ValueError
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WxH with positive integers, e.g. 512x384, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected WxH with integers in 1..{MAX_IMAGE_SIDE}, e.g. 512x384, got {text!r}"
+        ) from None
     return (w, h)
 
 
@@ -141,7 +166,7 @@ def _feature_options(p, *, mask_default="none", mask_help_extra=""):
                         "norm (the paper's Eq. 3) or keypoint size")
     g.add_argument("--layers", type=layers_arg, default=2, metavar="N|all",
                    help="number of hull layers (default 2)")
-    g.add_argument("--max-features", type=positive_int, default=None, metavar="N",
+    g.add_argument("--max-features", type=positive_int_upto(MAX_FEATURES), default=None, metavar="N",
                    help="keep at most N keypoints per image (detector's own limit)")
     g.add_argument("--mask", type=mask_arg, default=mask_arg(mask_default), metavar="auto|none|cx,cy,rin,rout",
                    help="ring mask of an omnidirectional camera: 'auto' estimates the mirror ring "
@@ -225,18 +250,27 @@ def _detector(args) -> str:
 def _write_text_output(path: str | None, text: str) -> int:
     from .._atomic import write_atomic
 
+    # File names that are not UTF-8 reach us as surrogate escapes (os.fsdecode);
+    # surrogateescape writes their original bytes back, so nothing is lost.
+    data = text.encode("utf-8", "surrogateescape")
     if path in (None, "-"):
-        sys.stdout.write(text)
+        out = getattr(sys.stdout, "buffer", None)
+        if out is None:  # a text-only stream (tests, IDEs)
+            sys.stdout.write(text)
+        else:
+            sys.stdout.flush()
+            out.write(data)
         sys.stdout.flush()
-        return len(text.encode())
-    return write_atomic(path, text.encode("utf-8"))
+        return len(data)
+    return write_atomic(path, data)
 
 
-def _check_output_folder(path: str) -> None:
-    # Fail before minutes of work, not after.
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: the output folder {folder} does not exist")
+def _check_output(path: str) -> str:
+    """Refuse a bad output path before minutes of work, not after; returns the file
+    it will replace (symlinks followed)."""
+    from .._atomic import resolve_target
+
+    return resolve_target(path)
 
 
 # --------------------------------------------------------------------------- #
@@ -283,10 +317,9 @@ def run_encode(args) -> int:
             records.append(rec)
         else:
             # One line per image as soon as it is done: useful on long lists.
-            sys.stdout.write(f"{path}\t{' '.join(code.bits)}\n")
-            sys.stdout.flush()
+            _write_text_output(None, f"{path}\t{' '.join(code.bits)}\n")
     if args.json:
-        sys.stdout.write(json.dumps(records, indent=2) + "\n")
+        _write_text_output(None, json.dumps(records, indent=2) + "\n")
     return 0
 
 
@@ -344,9 +377,9 @@ def _ring_sample(source, args, n: int = 24):
 def run_map(args) -> int:
     from ..topomap import build_map
 
-    _check_output_folder(args.output)
-    if args.json:
-        _check_output_folder(args.json)
+    if args.json and _check_output(args.json) == _check_output(args.output):
+        raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
+    _check_output(args.output)
     source = _source(args.input)
     mask = args.mask
     if isinstance(mask, str):
@@ -409,7 +442,7 @@ def run_localize(args) -> int:
 
     fmt = args.format or ("json" if (args.output or "").lower().endswith(".json") else "csv")
     if args.output not in (None, "-"):
-        _check_output_folder(args.output)
+        _check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
@@ -466,7 +499,7 @@ def run_show(args) -> int:
             scale = positive_int(scale)
         except argparse.ArgumentTypeError as e:
             raise CLIError(f"argument --scale: {e}") from None
-    _check_output_folder(args.output)
+    _check_output(args.output)
     img = _read_image(args.image)
     mask = _resolve_mask(args.mask, img, args.image)
     out = draw_hull(img, detector=_detector(args), strength=args.strength, layers=args.layers,
@@ -502,7 +535,7 @@ def run_plot(args) -> int:
     from ..topomap import Map
     from .results import read_results
 
-    _check_output_folder(args.output)
+    _check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
@@ -539,7 +572,8 @@ def add_demo(sub, common, fmt):
                          "pictures and results to OUTDIR; prints a summary (hct.demo.run).",
              example="hct demo -o demo/ --frames 300 --seed 1")
     p.add_argument("-o", "--out-dir", default="hct-demo", metavar="OUTDIR", help="output folder (default hct-demo)")
-    p.add_argument("--frames", type=positive_int, default=None, metavar="N", help="frames per run")
+    p.add_argument("--frames", type=positive_int_upto(MAX_DEMO_FRAMES), default=None, metavar="N",
+                   help="frames per run")
     p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed of the floor plan")
     p.set_defaults(func=run_demo)
 

@@ -21,6 +21,8 @@ import json
 import math
 import os
 
+from .._read import open_regular
+
 __all__ = ["FIELDS", "format_records", "read_records_text", "read_results", "to_record"]
 
 #: Keys of a record, in CSV column order (``pose`` is written as x, y, heading).
@@ -38,7 +40,10 @@ def _get(obj, name, default=None):
 def _num(v):
     if v is None:
         return None
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an int beyond float range
+        raise ValueError(f"number out of range: {str(v)[:40]}") from None
     return f if math.isfinite(f) else None
 
 
@@ -49,12 +54,22 @@ def _pair(entry) -> tuple[int | None, float | None]:
     if isinstance(entry, dict):
         return _int(entry.get("node")), _num(entry.get("score"))
     if isinstance(entry, (tuple, list)):
+        if not entry:
+            raise ValueError("empty top-k entry")
         return _int(entry[0]), (_num(entry[1]) if len(entry) > 1 else None)
     return _int(entry), None
 
 
 def _int(v):
-    return None if v is None else int(v)
+    """An integer that fits int64 (frame and node numbers), or None."""
+    if v is None:
+        return None
+    if isinstance(v, float) and not (math.isfinite(v) and v.is_integer()):
+        raise ValueError(f"expected an integer, got {v!r}")
+    n = int(v)
+    if not -(2**63) <= n < 2**63:
+        raise ValueError(f"integer out of range: {str(n)[:40]}")
+    return n
 
 
 def to_record(result) -> dict:
@@ -111,6 +126,8 @@ def format_records(results, fmt: str = "csv") -> str:
             r = dict(r)
             r["top_k"] = [{"node": n, "score": s} for n, s in r["top_k"]]
             out.append(r)
+        # ensure_ascii (the default) writes a non-UTF-8 file name's surrogate escapes
+        # as \udcXX, which json.loads turns back into the same str: lossless.
         return json.dumps(out, indent=1) + "\n"
     if fmt != "csv":
         raise ValueError(f"format must be 'csv' or 'json', got {fmt!r}")
@@ -152,6 +169,8 @@ def read_records_text(text: str, fmt: str, *, name: str = "results") -> list[dic
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise ValueError(f"{name}: not valid JSON ({e})") from None
+        except RecursionError:
+            raise ValueError(f"{name}: JSON nested too deeply") from None
         if isinstance(data, dict) and "results" in data:
             data = data["results"]
         if not isinstance(data, list) or not all(isinstance(d, dict) for d in data):
@@ -162,6 +181,19 @@ def read_records_text(text: str, fmt: str, *, name: str = "results") -> list[dic
             raise ValueError(f"{name}: bad value in a result ({e})") from None
     if fmt != "csv":
         raise ValueError(f"format must be 'csv' or 'json', got {fmt!r}")
+    # csv refuses fields over 128 KiB by default (a process-wide setting): a long
+    # top-k list is legitimate, and no field can be longer than the text itself.
+    old_limit = csv.field_size_limit()
+    csv.field_size_limit(max(old_limit, len(text)))
+    try:
+        return _read_csv(text, name)
+    except csv.Error as e:
+        raise ValueError(f"{name}: not a results CSV ({e})") from None
+    finally:
+        csv.field_size_limit(old_limit)
+
+
+def _read_csv(text: str, name: str) -> list[dict]:
     reader = csv.DictReader(io.StringIO(text))
     if reader.fieldnames is None or "frame" not in reader.fieldnames or "node" not in reader.fieldnames:
         raise ValueError(f"{name}: not a results CSV (needs the columns frame and node, as written by 'hct localize')")
@@ -203,10 +235,12 @@ def read_results(path) -> list[dict]:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such results file")
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a results file (not UTF-8 text)") from None
+    fh, _ = open_regular(path, ValueError)
+    with fh:
+        raw = fh.read()
+    if b"\0" in raw:
+        raise ValueError(f"{path}: not a results file (binary data)")
+    # surrogateescape: file names that are not UTF-8 were written as their raw bytes.
+    text = raw.decode("utf-8", "surrogateescape")
     fmt = "json" if text.lstrip()[:1] in ("[", "{") else "csv"
     return read_records_text(text, fmt, name=path)

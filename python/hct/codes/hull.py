@@ -151,6 +151,10 @@ def encode(keypoints, descriptors=None, *, layers: Layers = DEFAULT_LAYERS, stre
     """
     depth = _depth(layers)
     pos, s = strengths_of(keypoints, descriptors, strength=strength)
+    if depth is not None:
+        # Every layer takes at least 3 points, so more layers than points is "all";
+        # clamping keeps any Python int valid (the core takes a machine word).
+        depth = min(depth, len(pos) + 1)
     code, flat = _core.encode_arrays(pos, s, depth)
     if flat:
         what = "descriptor norms" if isinstance(strength, str) and strength == "norm" else "strengths"

@@ -1,0 +1,31 @@
+"""Documented limits on what hct accepts (docs/reliability.md).
+
+Each limit is checked where the value enters (codes, settings, command-line options,
+map and results files), so that no buffer is sized from an unchecked number and no
+call runs unboundedly long.
+
+>>> import hct
+>>> len(hct.Code.from_bits(["1" * MAX_LAYER_BITS]).bits[0]) == MAX_LAYER_BITS
+True
+"""
+
+from __future__ import annotations
+
+__all__ = ["MAX_DRAW_SIDE", "MAX_FEATURES", "MAX_FILE_BYTES", "MAX_IMAGE_SIDE", "MAX_LAYER_BITS"]
+
+#: Bits per code layer; the Rust core enforces it (``hull::code::MAX_LAYER_BITS``) in
+#: ``Code.from_bits``, ``Code.from_bytes``, map loading and ``encode``. Comparing two
+#: layers costs O(m * n), so this bounds every distance, Psi and search step.
+MAX_LAYER_BITS = 4096
+
+#: Keypoints per image (``max_features``): OpenCV takes a C ``int``.
+MAX_FEATURES = 2**31 - 1
+
+#: Width or height of ``image_size`` (frames are resized to it before detection).
+MAX_IMAGE_SIDE = 16384
+
+#: Width or height of a drawing (``hct show``): the image side times ``scale``.
+MAX_DRAW_SIDE = 16384
+
+#: Size of a map file (binary or JSON) or a results file that hct reads.
+MAX_FILE_BYTES = 1 << 30
