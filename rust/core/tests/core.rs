@@ -190,8 +190,9 @@ fn binary_form_is_compact_and_checked() {
     let mut pad = code(&["0110000011010110100010", "01011010010110011"]).to_bytes();
     *pad.last_mut().unwrap() |= 1;
     assert_eq!(err(&pad), DecodeError::NonZeroPadding);
-    // A huge declared length must not allocate or panic.
-    assert!(matches!(err(&[b'H', 1, 1, 0xff, 0xff, 0xff, 0xff, 0x0f]), DecodeError::Truncated { .. }));
+    // A huge declared length must not allocate or panic: it is over the layer limit.
+    assert!(matches!(err(&[b'H', 1, 1, 0xff, 0xff, 0xff, 0xff, 0x0f]), DecodeError::LayerTooLong { layer: 0, .. }));
+    assert!(matches!(err(&[b'H', 1, 1, 0x80, 0x20]), DecodeError::Truncated { .. }));
     assert!(matches!(
         err(&[b'H', 1, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x7f]),
         DecodeError::VarintOverflow
