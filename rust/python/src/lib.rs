@@ -10,7 +10,9 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
+use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, RwLock};
+use std::time::Duration;
 
 create_exception!(hct, CodeDecodeError, PyValueError, "A serialised HCT code could not be decoded.");
 create_exception!(
@@ -28,6 +30,33 @@ fn to_py(e: core::HctError) -> PyErr {
         _ => PyValueError::new_err(e.to_string()),
     }
 }
+
+/// Runs long work `f` on a worker thread and waits for it in slices of 50 ms with the
+/// GIL released, checking for signals in between, so that Ctrl-C raises
+/// `KeyboardInterrupt` at once. The worker cannot be stopped from outside; it finishes
+/// its (bounded, see docs/reliability.md) work and its result is dropped.
+fn interruptible<T: Send + 'static>(py: Python<'_>, f: impl FnOnce() -> T + Send + 'static) -> PyResult<T> {
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    let mut rx = rx;
+    loop {
+        // The receiver is Send but not Sync: move it into the GIL-free wait and back.
+        let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(50)), rx));
+        rx = back;
+        match got {
+            Ok(v) => return Ok(v),
+            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(pyo3::exceptions::PyRuntimeError::new_err("internal error: the worker thread stopped"));
+            }
+        }
+    }
+}
+
+/// Work below this many elementary steps runs inline: a thread costs tens of µs.
+const INLINE_WORK: usize = 1 << 20;
 
 /// A code of any kind: the paper's hull census, or a census of image cells.
 #[derive(Clone, PartialEq, Eq, Hash)]
@@ -255,7 +284,13 @@ fn encode_arrays(
         Some(n) => core::Depth::Layers(n),
         None => core::Depth::All,
     };
-    let encoded = py.detach(|| core::encode(&points, &s, depth)).map_err(to_py)?;
+    // Peeling costs about points x layers; all layers of many points take long.
+    let encoded = if points.len() * if matches!(depth, core::Depth::All) { 64 } else { 1 } < INLINE_WORK {
+        py.detach(|| core::encode(&points, &s, depth))
+    } else {
+        interruptible(py, move || core::encode(&points, &s, depth))?
+    }
+    .map_err(to_py)?;
     let code = PyCode { code: AnyCode::Hull(encoded.code), indices: Some(Arc::new(encoded.indices)) };
     Ok((code, encoded.flat_layers))
 }
@@ -274,7 +309,14 @@ fn encode_arrays(
 #[pyfunction]
 fn distance(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<usize> {
     match (&a.code, &b.code) {
-        (AnyCode::Hull(x), AnyCode::Hull(y)) => Ok(py.detach(|| core::distance(x, y))),
+        (AnyCode::Hull(x), AnyCode::Hull(y)) => {
+            if x.total_bits() * y.total_bits() < INLINE_WORK {
+                Ok(py.detach(|| core::distance(x, y)))
+            } else {
+                let (x, y) = (x.clone(), y.clone());
+                interruptible(py, move || core::distance(&x, &y))
+            }
+        }
         (AnyCode::Census(x), AnyCode::Census(y)) => py.detach(|| census::distance(x, y)).map_err(to_py),
         (x, y) => Err(mixed(x, y)),
     }
@@ -341,7 +383,11 @@ fn omega(prev: &PyCode, cur: &PyCode) -> PyResult<f64> {
 #[pyfunction]
 fn psi(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<BigUint> {
     let (a, b) = (hull_only("psi", a)?, hull_only("psi", b)?);
-    Ok(py.detach(|| core::psi(a, b)))
+    if a.total_bits() * b.total_bits() < INLINE_WORK / 16 {
+        return Ok(py.detach(|| core::psi(a, b)));
+    }
+    let (a, b) = (a.clone(), b.clone());
+    interruptible(py, move || core::psi(&a, &b))
 }
 
 /// Eq. 9: `Psi / sum_l (2^len_a + 2^len_b)`, correctly rounded (not bounded by 1).
@@ -376,7 +422,7 @@ fn is_scene_change(py: Python<'_>, prev: &PyCode, cur: &PyCode, eta1: f64, eta2:
 struct PyIndex {
     /// Searches share the lock; `add`/`extend` wait for running searches to finish,
     /// so an index can be grown from one thread while others search it.
-    inner: RwLock<Backend>,
+    inner: Arc<RwLock<Backend>>,
 }
 
 /// The first code added fixes the kind (and, for census codes, the parameters).
@@ -392,6 +438,15 @@ impl Backend {
             Backend::Empty => 0,
             Backend::Hull(i) => i.len(),
             Backend::Census(i) => i.len(),
+        }
+    }
+
+    /// Rough cost of one scan: stored codes times their words.
+    fn work(&self) -> usize {
+        match self {
+            Backend::Empty => 0,
+            Backend::Hull(i) => i.work(),
+            Backend::Census(i) => i.len() * i.spec().map_or(1, |s| s.words() * s.shifts()),
         }
     }
 
@@ -486,6 +541,19 @@ impl PyIndex {
         self.inner.read().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// Runs `f` on the stored codes, interruptibly when the scan is long.
+    fn with_backend<T: Send + 'static>(
+        &self,
+        py: Python<'_>,
+        queries: usize,
+        f: impl FnOnce(&Backend) -> core::Result<T> + Send + 'static,
+    ) -> PyResult<T> {
+        let work = self.read().work() * queries.max(1);
+        let inner = Arc::clone(&self.inner);
+        let run = move || f(&inner.read().unwrap_or_else(|e| e.into_inner()));
+        if work < INLINE_WORK { py.detach(run) } else { interruptible(py, run)? }.map_err(to_py)
+    }
+
     fn add_all(&self, py: Python<'_>, codes: &[AnyCode]) -> PyResult<()> {
         py.detach(|| {
             let mut g = self.inner.write().unwrap_or_else(|e| e.into_inner());
@@ -511,7 +579,7 @@ impl PyIndex {
     #[new]
     #[pyo3(signature = (codes = None))]
     fn new(py: Python<'_>, codes: Option<&Bound<'_, PyAny>>) -> PyResult<PyIndex> {
-        let index = PyIndex { inner: RwLock::new(Backend::Empty) };
+        let index = PyIndex { inner: Arc::new(RwLock::new(Backend::Empty)) };
         if let Some(c) = codes {
             index.add_all(py, &codes_of(c)?)?;
         }
@@ -555,7 +623,8 @@ impl PyIndex {
     #[pyo3(signature = (query, k = 1))]
     fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: i64) -> PyResult<Hits<'py>> {
         let k = count(k)?;
-        let hits = py.detach(|| self.read().search(&query.code, k)).map_err(to_py)?;
+        let q = query.code.clone();
+        let hits = self.with_backend(py, 1, move |b| b.search(&q, k))?;
         Ok((
             PyArray1::from_iter(py, hits.iter().map(|h| h.id as i64)),
             PyArray1::from_iter(py, hits.iter().map(|h| h.distance as i64)),
@@ -567,18 +636,14 @@ impl PyIndex {
     fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: i64) -> PyResult<HitRows<'py>> {
         let k = count(k)?;
         let qs = codes_of(queries)?;
-        let (rows, len) = py
-            .detach(|| {
-                let g = self.read();
-                g.search_batch(&qs, k).map(|r| (r, g.len()))
-            })
-            .map_err(to_py)?;
+        let n = qs.len();
+        let (rows, len) = self.with_backend(py, n, move |b| b.search_batch(&qs, k).map(|r| (r, b.len())))?;
         let width = k.min(len);
         let ids: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.id as i64)).collect();
         let ds: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.distance as i64)).collect();
         Ok((
-            PyArray1::from_vec(py, ids).reshape([qs.len(), width])?,
-            PyArray1::from_vec(py, ds).reshape([qs.len(), width])?,
+            PyArray1::from_vec(py, ids).reshape([n, width])?,
+            PyArray1::from_vec(py, ds).reshape([n, width])?,
         ))
     }
 }
@@ -809,6 +874,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
     m.add("IncompatibleCodesError", m.py().get_type::<IncompatibleCodesError>())?;
     m.add("MAX_CENSUS_BITS", census::spec::MAX_BITS)?;
+    m.add("MAX_LAYER_BITS", core::hull::code::MAX_LAYER_BITS)?;
     m.add_function(wrap_pyfunction!(polar_layout, m)?)?;
     m.add_function(wrap_pyfunction!(grid_layout, m)?)?;
     m.add_function(wrap_pyfunction!(census_cells, m)?)?;

@@ -67,13 +67,20 @@ impl Index {
         self.len() == 0
     }
 
+    /// Rough cost of one scan in word operations: a long layer against a query
+    /// layer of its length costs about `len^2 / 64`.
+    pub fn work(&self) -> usize {
+        self.layers.len() + self.long.iter().map(|l| l.len() * l.len() / 64).sum::<usize>()
+    }
+
     /// The stored code with id `id`.
     pub fn get(&self, id: usize) -> Option<Code> {
         if id >= self.len() {
             return None;
         }
         let layers = self.stored(id).iter().map(|p| self.unpack(p)).collect();
-        Some(Code::new(layers))
+        // Stored layers came from valid codes, so they are within the limit.
+        Some(Code::new(layers).expect("stored codes are valid"))
     }
 
     fn stored(&self, id: usize) -> &[Packed] {
@@ -192,9 +199,12 @@ impl Index {
         heap.into_sorted_vec()
     }
 
-    /// The `k` nearest stored codes, sorted by (distance, id). Uses rayon's threads.
+    /// The `k` nearest stored codes, sorted by (distance, id): `min(k, len)` hits.
+    /// Uses rayon's threads.
     pub fn search(&self, query: &Code, k: usize) -> Vec<Hit> {
-        if k == 0 || self.is_empty() {
+        // The heaps are sized from k, so k must not exceed what can be returned.
+        let k = k.min(self.len());
+        if k == 0 {
             return Vec::new();
         }
         let q = Query::new(query);
@@ -211,6 +221,7 @@ impl Index {
 
     /// As `search`, on the calling thread only.
     pub fn search_serial(&self, query: &Code, k: usize) -> Vec<Hit> {
+        let k = k.min(self.len());
         if k == 0 {
             return Vec::new();
         }
