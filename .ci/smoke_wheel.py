@@ -28,7 +28,18 @@ assert code.num_layers >= 1 and code.total_bits >= 6, code
 assert hct.distance(code, code) == 0 and hct.similarity(code, code) == 1.0
 assert hct.Code.from_bytes(bytes(code)) == code
 
-m = hct.build_map(frames)
+# The census kinds on real images: the grid code for this ordinary camera, the polar
+# code on the real mirror image (a quarter turn is an exact shift of 16 sectors).
+ring_img = cv2.imread(str(data / "catadioptric" / "example.jpg"))
+ring = hct.estimate_ring(ring_img)
+polar = hct.encode_image(ring_img, kind="polar", mask=ring)
+h, w = ring_img.shape[:2]
+turned = hct.encode_image(cv2.rotate(ring_img, cv2.ROTATE_90_COUNTERCLOCKWISE), kind="polar",
+                          mask=hct.RingMask(center=(ring.center[1], w - 1 - ring.center[0]), inner=ring.inner,
+                                            outer=ring.outer))
+assert hct.distance(polar, turned) == 0, hct.align(polar, turned)
+
+m = hct.build_map(frames, code="grid")
 assert len(m.frames) == len(frames) and len(m) >= 1, m
 with tempfile.TemporaryDirectory() as tmp:
     path = Path(tmp) / "corridor.hctmap"
@@ -40,7 +51,8 @@ ids, dists = back.index.search(code, k=1)
 assert dists[0] <= hct.distance(code, m.nodes[0].code)
 
 out = subprocess.run(
-    [str(Path(sys.executable).with_name("hct")), "encode", str(frames[0])], capture_output=True, text=True, check=True
+    [str(Path(sys.executable).with_name("hct")), "encode", str(frames[0]), "--code", "grid"],
+    capture_output=True, text=True, check=True
 ).stdout
 assert out.strip(), "hct encode printed nothing"
 

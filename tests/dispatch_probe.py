@@ -98,8 +98,53 @@ def probe_hull(rng: random.Random) -> dict:
     }
 
 
+def census_codes(rng: random.Random, n: int, kind: str, rows: int, cols: int, stat: str) -> list[hct.Code]:
+    """Codes of random-walk cell grids, half of them near copies (shifted, a few cells
+    changed) so that the scan's cutoffs and early exits are taken."""
+    import numpy as np
+
+    planes = [(0, 1), (1, 0)] if rows > 1 else [(0, 1)]
+    channels = {"mean": 1, "mean+rg": 2, "opponent": 3}[stat]
+    grids: list = []
+    for _ in range(n):
+        if grids and rng.random() < 0.5:
+            g = np.roll(rng.choice(grids), rng.randrange(cols), axis=1).copy()
+            for _ in range(rng.randint(0, 4)):
+                g[rng.randrange(g.shape[0]), rng.randrange(cols)] += rng.choice((-3, 3))
+        else:
+            g = np.cumsum(np.array([[rng.randint(-5, 5) for _ in range(cols)] for _ in range(rows * channels)]), axis=1)
+        grids.append(g.astype(float))
+    return [hct._core.census_from_cells(g, kind, planes, stat) for g in grids]
+
+
+def _census_probe(rng: random.Random, kind: str, shapes) -> dict:
+    out = {}
+    for rows, cols, stat in shapes:
+        codes = census_codes(rng, 60, kind, rows, cols, stat)
+        name = f"{cols}x{rows}-{stat}"
+        out[f"{name} distances"] = [hct.distance(codes[0], c) for c in codes]
+        out[f"{name} align"] = [hct.align(codes[1], c)[0][2] for c in codes]
+        index = hct.Index(codes[10:])
+        for k in (1, 5, 60):
+            out[f"{name} search k={k}"] = _search(index, codes[:10], k)
+    return out
+
+
+def probe_polar(rng: random.Random) -> dict:
+    """Joint-shift distances, alignments and searches: 64 sectors (the AVX2 kernel) and
+    other widths (the generic one), one to three channels."""
+    return _census_probe(rng, "polar", [(4, 64, "mean+rg"), (6, 64, "mean"), (3, 32, "opponent"), (2, 100, "mean")])
+
+
+def probe_grid(rng: random.Random) -> dict:
+    """Plain Hamming distances and searches of grid codes."""
+    return _census_probe(rng, "grid", [(12, 24, "opponent"), (5, 7, "mean")])
+
+
 KINDS: dict[str, Callable[[random.Random], dict]] = {
     "hull": probe_hull,
+    "polar": probe_polar,
+    "grid": probe_grid,
 }
 
 
