@@ -47,8 +47,9 @@ with tempfile.TemporaryDirectory() as tmp:
     back = hct.Map.load(path)
 assert back == m, "map changed in a save/load round trip"
 assert hct.Map.from_json(m.to_json()) == m, "map changed in a JSON round trip"
-ids, dists = back.index.search(code, k=1)
-assert dists[0] <= hct.distance(code, m.nodes[0].code)
+grid = hct.encode_image(img, kind="grid")
+ids, dists = back.index.search(grid, k=1)
+assert dists[0] <= hct.distance(grid, m.nodes[0].code)
 
 out = subprocess.run(
     [str(Path(sys.executable).with_name("hct")), "encode", str(frames[0]), "--code", "grid"],
