@@ -10,19 +10,20 @@ import hct.demo
 
 def test_small_demo(tmp_path):
     summary = hct.demo.run(out_dir=tmp_path, frames=16, seed=3, progress=False)
-    for name in ("map.png", "hull.png", "frames.png", "map.hctmap", "recognition.csv", "summary.txt"):
+    for name in ("map.png", "hull.png", "frames.png", "map.hctmap", "hull.hctmap", "recognition.csv", "summary.txt"):
         assert (tmp_path / name).is_file(), name
         assert (tmp_path / name).stat().st_size > 0
     assert "nodes" in summary
-    for row in ("HCT", "SIFT ratio-test matching", "pHash 64 bit", "majority area", "previous true label"):
+    for row in ("polar census", "polar census, every frame a node", "HCT", "SIFT ratio-test matching", "pHash 64 bit",
+                "majority area", "previous true label"):
         assert row in summary
     rates = re.findall(r"(\d+\.\d) %", summary)
     assert len(rates) >= 10
     assert all(0.0 <= float(r) <= 100.0 for r in rates)
     assert (tmp_path / "summary.txt").read_text().strip() == summary.strip()
-    m = hct.Map.load(tmp_path / "map.hctmap") if hasattr(hct, "Map") else None
-    if m is not None:
-        assert len(m) >= 1
+    m = hct.Map.load(tmp_path / "map.hctmap")
+    assert len(m) >= 1 and m.settings.code == "polar"
+    assert hct.Map.load(tmp_path / "hull.hctmap").settings.code == "hull"
     lines = (tmp_path / "recognition.csv").read_text().splitlines()
     assert len(lines) == 1 + 2 * 16
 

@@ -6,10 +6,11 @@ second, different tour through the same rooms at night and in day light, builds 
 topological map from the mapping tour, localises every frame of the second tour, and
 compares the result with baselines on the same map nodes. It writes into ``out_dir``:
 
-- ``map.png`` -- the map and the night localisation (:func:`hct.plot.plot_map`);
+- ``map.png`` -- the polar-census map and the night localisation (:func:`hct.plot.plot_map`);
 - ``hull.png`` -- one mapping frame with its hull layers and census bits (:func:`hct.draw.draw_hull`);
 - ``frames.png`` -- the same spot in the mapping tour (day) and in the second tour (night);
-- ``map.hctmap`` -- the map (load it with ``hct.Map.load``);
+- ``map.hctmap`` -- the map of the library's default code, the polar census (load it
+  with ``hct.Map.load``); ``hull.hctmap`` -- the paper's hull-census map;
 - ``recognition.csv`` -- one line per test frame;
 - ``summary.txt`` -- the table that :func:`run` returns.
 
@@ -143,11 +144,33 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         test_fc[k], test_desc[k] = encode_run(v)
     _log(progress, t0, f"encoded all frames ({settings.detector}, {settings.layers} layers, {settings.strength})")
 
-    # 3. The map (the library's distance criterion; the paper's Eq. 10 for comparison).
+    # The library's default code: the polar census of the ring (no keypoints).
+    polar = Settings(mask=mask, image_size=size)
+    t_polar = []
+
+    def polar_run(run_frames):
+        fcs = []
+        for f in run_frames:
+            ta = time.perf_counter()
+            code = hct.encode_image(f.image, kind="polar", mask=mask, **polar.options)
+            t_polar.append(time.perf_counter() - ta)
+            fcs.append(FrameCode(index=f.index, code=code, timestamp=f.timestamp, pose=tuple(f.pose), label=f.label))
+        return fcs
+
+    map_pc = polar_run(mapping)
+    test_pc = {k: polar_run(v) for k, v in tests.items()}
+    _log(progress, t0, f"polar census of all frames ({polar.options['sectors']} sectors x {polar.options['bands']} bands)")
+
+    # 3. The maps: the polar census with the library's defaults, the same with every
+    # frame a node, and the hull census (library criterion; the paper's Eq. 10).
+    pm = build_map(map_pc, settings=polar)
+    pm_all = build_map(map_pc, settings=polar, min_similarity=1.1, min_gap=1)
     m = build_map(map_fc, settings=settings, criterion="distance")
     m_paper = build_map(map_fc, settings=settings, criterion="paper")
-    m.save(out / "map.hctmap")
-    _log(progress, t0, f"map: {len(m)} nodes (Eq. 10 with the paper's thresholds: {len(m_paper)})")
+    pm.save(out / "map.hctmap")
+    m.save(out / "hull.hctmap")
+    _log(progress, t0, f"maps: polar census {len(pm)} nodes; HCT {len(m)} nodes (Eq. 10 with the paper's "
+                       f"thresholds: {len(m_paper)})")
 
     # 4. Localise every test frame; baselines on the same nodes.
     from hct.eval.baselines import cyclic_hamming_matrix, match_matrix, phash  # noqa: F401  (same package)
@@ -163,6 +186,11 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         t_loc = (time.perf_counter() - ta) / len(truth)
         recs_hmm = Localizer(m, filter="hmm").localize(test_fc[k], settings=settings)
         recs_paper = Localizer(m_paper, rule="paper").localize(test_fc[k], settings=settings)
+        ta = time.perf_counter()
+        precs = Localizer(pm).localize(test_pc[k], settings=polar)
+        t_ploc = (time.perf_counter() - ta) / len(truth)
+        precs_hmm = Localizer(pm, filter="hmm").localize(test_pc[k], settings=polar)
+        precs_all = Localizer(pm_all).localize(test_pc[k], settings=polar)
         q_hash, t_hash = phash([f.image for f in tests[k]])
         from hct.eval.baselines import hamming_matrix
 
@@ -170,6 +198,9 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         S, t_pair = match_matrix(test_desc[k], [map_desc[i] for i in node_frames])
         sm = [node_labels[int(j)] for j in np.argmax(S, axis=1)]
         results[k] = {
+            "polar census": np.mean([r.correct for r in precs]),
+            "polar census + HMM filter": np.mean([r.correct for r in precs_hmm]),
+            "polar census, every frame a node": np.mean([r.correct for r in precs_all]),
             "HCT": np.mean([r.correct for r in recs]),
             "HCT + HMM filter": np.mean([r.correct for r in recs_hmm]),
             "HCT, paper's pipeline": np.mean([r.correct for r in recs_paper]),
@@ -177,13 +208,13 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
             "pHash 64 bit": np.mean([a == b for a, b in zip(ph, truth)]),
             "majority area": _majority(truth),
             "previous true label": _previous(truth),
-            "_recs": recs, "_t_loc": t_loc, "_t_hash": t_hash, "_t_pair": t_pair,
+            "_recs": precs, "_t_loc": t_loc, "_t_ploc": t_ploc, "_t_hash": t_hash, "_t_pair": t_pair,
         }
     _log(progress, t0, "localised the second tour (night and day)")
 
     # 5. Pictures and files.
-    plot_map(m, results["night"]["_recs"], out / "map.png",
-             title=f"hct demo (seed {seed}): map from the day tour, localisation at night")
+    plot_map(pm, results["night"]["_recs"], out / "map.png",
+             title=f"hct demo (seed {seed}): polar-census map from the day tour, localisation at night")
     ex = node_frames[min(1, len(node_frames) - 1)]
     kps, desc = hct.extract(mapping[ex].image, detector=settings.detector, mask=mask)
     save_png(draw_hull(mapping[ex].image, kps, map_fc[ex].code, descriptors=desc, mask=mask), out / "hull.png")
@@ -205,6 +236,8 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
 
     # 6. Summary.
     code_bytes = np.mean([len(bytes(n.code)) for n in m.nodes])
+    polar_bytes = np.mean([len(bytes(n.code)) for n in pm.nodes])
+    ms_polar = 1000 * (np.mean(t_polar) + results["night"]["_t_ploc"])
     sift_bytes = np.mean([0 if map_desc[i] is None else map_desc[i].nbytes for i in node_frames])
     ms_hct = 1000 * (np.mean(times["extract"]) + np.mean(times["encode"]) + results["night"]["_t_loc"])
     ms_sift = 1000 * (np.mean(times["extract"]) + results["night"]["_t_pair"] * len(node_frames))
@@ -212,24 +245,29 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     lines = [
         f"hct demo, seed {seed}: {len(mapping)} mapping frames (day) and {len(second_tour)} test frames "
         f"(a different tour), {size[0]}x{size[1]}, {len(areas)} areas ({', '.join(areas)})",
-        f"map: {len(m)} nodes (criterion 'distance'; the paper's Eq. 10 thresholds give {len(m_paper)}), "
+        f"polar census map (the library's default): {len(pm)} nodes, {polar.options['sectors']} sectors x "
+        f"{polar.options['bands']} bands, {pm.nodes[0].code.total_bits} bits",
+        f"HCT map: {len(m)} nodes (criterion 'distance'; the paper's Eq. 10 thresholds give {len(m_paper)}), "
         f"{settings.detector.upper()}, {settings.layers} layers, strength '{settings.strength}'",
         "",
-        f"{'area-level recognition rate':<34}{'day -> night':>14}{'day -> day':>14}",
+        f"{'area-level recognition rate':<38}{'day -> night':>14}{'day -> day':>14}",
     ]
-    for key in ("HCT", "HCT + HMM filter", "HCT, paper's pipeline", "SIFT ratio-test matching", "pHash 64 bit",
+    for key in ("polar census", "polar census + HMM filter", "polar census, every frame a node", "HCT",
+                "HCT + HMM filter", "HCT, paper's pipeline", "SIFT ratio-test matching", "pHash 64 bit",
                 "majority area", "previous true label"):
         note = {"HCT, paper's pipeline": "  (Eq. 10 map, min-Psi rule)",
-                "SIFT ratio-test matching": "  (same nodes)", "pHash 64 bit": "  (same nodes)",
+                "polar census, every frame a node": f"  ({len(pm_all)} nodes)",
+                "SIFT ratio-test matching": "  (HCT map's nodes)", "pHash 64 bit": "  (HCT map's nodes)",
                 "previous true label": "  (temporal oracle)"}.get(key, "")
-        lines.append(f"{key:<34}{_pct(results['night'][key]):>14}{_pct(results['day'][key]):>14}{note}")
+        lines.append(f"{key:<38}{_pct(results['night'][key]):>14}{_pct(results['day'][key]):>14}{note}")
     lines += [
-        f"{'paper (COLD-Freiburg)':<34}{_pct(PAPER_RATE):>14}",
+        f"{'paper (COLD-Freiburg)':<38}{_pct(PAPER_RATE):>14}",
         "",
-        f"bytes per node: HCT {code_bytes:.1f}, pHash 8, SIFT descriptors {sift_bytes:,.0f}",
-        f"time per test frame: HCT {ms_hct:.1f} ms (extract + encode + localise), "
-        f"SIFT matching {ms_sift:.1f} ms (extract + match against {len(node_frames)} nodes)",
-        f"files in {out}: map.png hull.png frames.png map.hctmap recognition.csv summary.txt",
+        f"bytes per node: polar census {polar_bytes:.0f}, HCT {code_bytes:.1f}, pHash 8, SIFT descriptors "
+        f"{sift_bytes:,.0f}",
+        f"time per test frame: polar census {ms_polar:.2f} ms (encode + localise), HCT {ms_hct:.1f} ms (extract + "
+        f"encode + localise), SIFT matching {ms_sift:.1f} ms (extract + match against {len(node_frames)} nodes)",
+        f"files in {out}: map.png hull.png frames.png map.hctmap hull.hctmap recognition.csv summary.txt",
         f"({time.perf_counter() - t0:.0f} s)",
     ]
     summary = "\n".join(lines)
