@@ -453,18 +453,23 @@ def test_corrupt_files_are_skipped_and_counted(tmp_path):
 
 
 def test_sequence_is_lazy(tmp_path):
-    for i in range(3):
+    from hct.io.sources import _READ_AHEAD
+
+    n = _READ_AHEAD + 4
+    for i in range(n):
         _write(tmp_path / f"f{i}.png", 10 * i)
     seq = read_sequence(tmp_path)
     it = iter(seq)
     first = next(it)
     assert first.index == 0 and seq.skipped == []
-    # Files are decoded only when reached: one removed now is skipped later.
-    (tmp_path / "f1.png").unlink()
+    # Files are decoded at most _READ_AHEAD frames ahead of the consumer: one further
+    # away, removed now, is skipped when reached.
+    gone = _READ_AHEAD + 2
+    (tmp_path / f"f{gone}.png").unlink()
     with pytest.warns(FrameSkippedWarning):
         rest = list(it)
-    assert [f.index for f in rest] == [2]
-    assert seq.skipped[0][0] == 1 and seq.skipped[0][2].startswith("cannot read")
+    assert [f.index for f in rest] == [i for i in range(1, n) if i != gone]
+    assert seq.skipped[0][0] == gone and seq.skipped[0][2].startswith("cannot read")
 
 
 def test_missing_and_empty_sources(tmp_path):

@@ -28,10 +28,10 @@ def add_export(sub, common, fmt):
 def run_export(args) -> int:
     from ..graph import export, format_for
     from ..topomap import Map
-    from .commands import _check_output_folder, _say
+    from .commands import _check_output, _say
 
     fmt = format_for(args.output, args.format)  # a bad suffix fails before any reading
-    _check_output_folder(args.output)
+    _check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
