@@ -4,7 +4,9 @@
 use hct_core as core;
 use hct_core::census::{self, CensusCode, CensusIndex};
 use num_bigint::BigUint;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -336,9 +338,7 @@ fn align(a: &PyCode, b: &PyCode) -> PyResult<Vec<(usize, usize, usize)>> {
         (AnyCode::Hull(x), AnyCode::Hull(y)) => {
             Ok(core::align(x, y).into_iter().map(|x| (x.distance, x.shift_a, x.shift_b)).collect())
         }
-        (AnyCode::Census(x), AnyCode::Census(y)) => {
-            census::align(x, y).map(|(d, s)| vec![(d, 0, s)]).map_err(to_py)
-        }
+        (AnyCode::Census(x), AnyCode::Census(y)) => census::align(x, y).map(|(d, s)| vec![(d, 0, s)]).map_err(to_py),
         (x, y) => Err(mixed(x, y)),
     }
 }
@@ -641,10 +641,7 @@ impl PyIndex {
         let width = k.min(len);
         let ids: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.id as i64)).collect();
         let ds: Vec<i64> = rows.iter().flat_map(|r| r.iter().map(|h| h.distance as i64)).collect();
-        Ok((
-            PyArray1::from_vec(py, ids).reshape([n, width])?,
-            PyArray1::from_vec(py, ds).reshape([n, width])?,
-        ))
+        Ok((PyArray1::from_vec(py, ids).reshape([n, width])?, PyArray1::from_vec(py, ds).reshape([n, width])?))
     }
 }
 
@@ -686,6 +683,7 @@ fn cell_count(name: &str, v: usize) -> PyResult<u16> {
 /// radii between `inner` and `outer` around `center` (x, y).
 #[pyfunction]
 #[pyo3(signature = (width, height, center, inner, outer, bands, sectors))]
+#[allow(clippy::too_many_arguments)] // one per geometric quantity, as Python passes them
 fn polar_layout(
     py: Python<'_>,
     width: usize,

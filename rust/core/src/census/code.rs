@@ -69,7 +69,11 @@ impl CensusCode {
         for (l, s) in rows.iter().enumerate() {
             let s = s.as_ref();
             if s.len() != spec.row_bits() {
-                return Err(HctError::LengthMismatch { what: "bits in a row", expected: spec.row_bits(), got: s.len() });
+                return Err(HctError::LengthMismatch {
+                    what: "bits in a row",
+                    expected: spec.row_bits(),
+                    got: s.len(),
+                });
             }
             for (p, c) in s.chars().enumerate() {
                 match c {
@@ -100,17 +104,12 @@ impl CensusCode {
 
     pub fn bit_rows(&self) -> Vec<String> {
         let rb = self.spec.row_bits();
-        (0..self.spec.bit_rows())
-            .map(|r| (0..rb).map(|c| if self.bit(r, c) { '1' } else { '0' }).collect())
-            .collect()
+        (0..self.spec.bit_rows()).map(|r| (0..rb).map(|c| if self.bit(r, c) { '1' } else { '0' }).collect()).collect()
     }
 
     /// Ones per bit row (the same under every shift).
     pub fn ranks(&self) -> Vec<usize> {
-        self.words
-            .chunks(self.spec.words_per_row())
-            .map(|r| r.iter().map(|w| w.count_ones() as usize).sum())
-            .collect()
+        self.words.chunks(self.spec.words_per_row()).map(|r| r.iter().map(|w| w.count_ones() as usize).sum()).collect()
     }
 
     /// `C`, version, kind, rows, cols (varints), statistic, plane count, planes as
@@ -155,7 +154,8 @@ impl CensusCode {
     /// Decode one code from the start of `data`; returns it and the bytes used. Only
     /// the canonical form is accepted, so equal codes have equal bytes.
     pub fn decode_prefix(data: &[u8]) -> Result<(CensusCode, usize)> {
-        let byte = |pos: usize| data.get(pos).copied().ok_or(DecodeError::Truncated { needed: pos + 1, got: data.len() });
+        let byte =
+            |pos: usize| data.get(pos).copied().ok_or(DecodeError::Truncated { needed: pos + 1, got: data.len() });
         let magic = *data.first().ok_or(DecodeError::Empty)?;
         if magic != MAGIC {
             return Err(DecodeError::BadMagic(magic).into());

@@ -125,10 +125,20 @@ impl Layout {
     /// red minus green, then `2 B - R - G`, as the statistic asks (0 for a gray image).
     /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
     /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
-    pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<i64>> {
+    pub fn sums<P: Copy + Into<u64>>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        stat: Stat,
+    ) -> Result<Vec<i64>> {
         let raw = self.channel_sums(pixels, channels, stride)?;
         let gray = raw.iter().map(|s| {
-            if channels == 1 { (s[0] * GRAY_ONE) as i64 } else { (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64 }
+            if channels == 1 {
+                (s[0] * GRAY_ONE) as i64
+            } else {
+                (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64
+            }
         });
         let mut out: Vec<i64> = gray.collect();
         let colour = |f: fn(&[u64; 3]) -> i64| raw.iter().map(move |s| if channels == 1 { 0 } else { f(s) });
@@ -173,7 +183,13 @@ impl Layout {
     }
 
     /// The statistic's mean of every cell (channel-major, row-major), for display.
-    pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
+    pub fn means<P: Copy + Into<u64>>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        stat: Stat,
+    ) -> Result<Vec<f64>> {
         let sums = self.sums(pixels, channels, stride, stat)?;
         let n = self.counts.len();
         Ok(sums
