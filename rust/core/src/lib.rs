@@ -9,6 +9,7 @@
 //!
 //! No Python here; the PyO3 crate in `rust/python` only converts types and errors.
 
+mod bytes;
 pub mod census;
 pub mod cpu;
 pub mod error;

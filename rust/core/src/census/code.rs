@@ -1,6 +1,7 @@
 //! A census code: the packed bits of every plane, and its binary form.
 
 use super::spec::{Kind, MAX_BITS, Plane, Spec, Stat};
+use crate::bytes::{pack_bits, read_varint, unpack_bits, write_varint};
 use crate::error::{DecodeError, HctError, Result};
 
 /// Bits as rows of `spec.row_bits()`, row `r` bit `c` at
@@ -125,21 +126,7 @@ impl CensusCode {
             out.extend([p.dr, p.dc]);
         }
         let (rows, rb) = (s.bit_rows(), s.row_bits());
-        let mut acc = 0u8;
-        let mut filled = 0;
-        for r in 0..rows {
-            for c in 0..rb {
-                acc = (acc << 1) | self.bit(r, c) as u8;
-                filled += 1;
-                if filled == 8 {
-                    out.push(acc);
-                    (acc, filled) = (0, 0);
-                }
-            }
-        }
-        if filled > 0 {
-            out.push(acc << (8 - filled));
-        }
+        pack_bits(&mut out, (0..rows).flat_map(|r| (0..rb).map(move |c| self.bit(r, c))));
         out
     }
 
@@ -186,11 +173,7 @@ impl CensusCode {
         if data.len() - pos < used {
             return Err(DecodeError::Truncated { needed: pos + used, got: data.len() }.into());
         }
-        let payload = &data[pos..pos + used];
-        if total % 8 != 0 && payload[used - 1] & ((1u8 << (8 - total % 8)) - 1) != 0 {
-            return Err(DecodeError::NonZeroPadding.into());
-        }
-        let bits: Vec<bool> = (0..total).map(|i| (payload[i / 8] >> (7 - i % 8)) & 1 == 1).collect();
+        let bits = unpack_bits(&data[pos..pos + used], total)?;
         Ok((CensusCode::from_bools(spec, &bits), pos + used))
     }
 }
@@ -215,31 +198,8 @@ fn census_bits(spec: &Spec, ge: impl Fn(usize, usize) -> bool) -> Vec<bool> {
     bits
 }
 
-fn write_varint(out: &mut Vec<u8>, mut v: u64) {
-    loop {
-        let byte = (v & 0x7f) as u8;
-        v >>= 7;
-        if v == 0 {
-            out.push(byte);
-            return;
-        }
-        out.push(byte | 0x80);
-    }
-}
-
-/// A canonical varint of at most 16 bits (no redundant zero continuation bytes).
+/// A canonical varint of at most 16 bits.
 fn read_small(data: &[u8], pos: &mut usize) -> Result<u16> {
-    let mut v = 0u64;
-    for shift in [0, 7, 14] {
-        let byte = *data.get(*pos).ok_or(DecodeError::Truncated { needed: *pos + 1, got: data.len() })?;
-        *pos += 1;
-        v |= ((byte & 0x7f) as u64) << shift;
-        if byte & 0x80 == 0 {
-            if byte == 0 && shift > 0 {
-                return Err(DecodeError::VarintOverflow.into());
-            }
-            return u16::try_from(v).map_err(|_| DecodeError::VarintOverflow.into());
-        }
-    }
-    Err(DecodeError::VarintOverflow.into())
+    let v = read_varint(data, pos)?;
+    u16::try_from(v).map_err(|_| DecodeError::VarintOverflow.into())
 }

@@ -1,5 +1,6 @@
 //! The code value: layers of bits, outermost layer first.
 
+use crate::bytes::{pack_bits, read_varint, unpack_bits, write_varint};
 use crate::error::{DecodeError, HctError, Result};
 
 /// One cyclic layer of bits. Bit `i` lives at `words[i / 64] >> (i % 64)`.
@@ -172,22 +173,7 @@ impl Code {
         for layer in &self.layers {
             write_varint(&mut out, layer.len as u64);
         }
-        let mut acc = 0u8;
-        let mut filled = 0;
-        for layer in &self.layers {
-            for i in 0..layer.len {
-                acc = (acc << 1) | layer.bit(i) as u8;
-                filled += 1;
-                if filled == 8 {
-                    out.push(acc);
-                    acc = 0;
-                    filled = 0;
-                }
-            }
-        }
-        if filled > 0 {
-            out.push(acc << (8 - filled));
-        }
+        pack_bits(&mut out, self.layers.iter().flat_map(|l| (0..l.len).map(move |i| l.bit(i))));
         out
     }
 
@@ -233,57 +219,13 @@ impl Code {
             }
             return Err(DecodeError::Truncated { needed: pos + needed_bytes as usize, got: data.len() }.into());
         }
-        let payload = &data[pos..];
-        let mut bit_pos = 0usize;
+        let bits = unpack_bits(&data[pos..], total as usize)?;
         let mut layers = Vec::with_capacity(lens.len());
+        let mut start = 0;
         for len in lens {
-            let bits: Vec<bool> = (0..len as usize)
-                .map(|i| {
-                    let p = bit_pos + i;
-                    (payload[p / 8] >> (7 - p % 8)) & 1 == 1
-                })
-                .collect();
-            bit_pos += len as usize;
-            layers.push(Layer::from_bools(&bits));
+            layers.push(Layer::from_bools(&bits[start..start + len as usize]));
+            start += len as usize;
         }
-        let used_bytes = bit_pos.div_ceil(8);
-        if bit_pos % 8 != 0 && payload[used_bytes - 1] & ((1u8 << (8 - bit_pos % 8)) - 1) != 0 {
-            return Err(DecodeError::NonZeroPadding.into());
-        }
-        Ok((Code { layers }, pos + used_bytes))
+        Ok((Code { layers }, pos + (total as usize).div_ceil(8)))
     }
-}
-
-fn write_varint(out: &mut Vec<u8>, mut v: u64) {
-    loop {
-        let byte = (v & 0x7f) as u8;
-        v >>= 7;
-        if v == 0 {
-            out.push(byte);
-            return;
-        }
-        out.push(byte | 0x80);
-    }
-}
-
-/// LEB128, refusing redundant forms (a last byte of 0 after the first), so that
-/// every code has exactly one binary form and equal codes have equal bytes.
-fn read_varint(data: &[u8], pos: &mut usize) -> Result<u64> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let byte = *data.get(*pos).ok_or(DecodeError::Truncated { needed: *pos + 1, got: data.len() })?;
-        *pos += 1;
-        let part = (byte & 0x7f) as u64;
-        if shift == 63 && part > 1 {
-            return Err(DecodeError::VarintOverflow.into());
-        }
-        v |= part << shift;
-        if byte & 0x80 == 0 {
-            if byte == 0 && shift > 0 {
-                return Err(DecodeError::NonCanonical.into());
-            }
-            return Ok(v);
-        }
-    }
-    Err(DecodeError::VarintOverflow.into())
 }
