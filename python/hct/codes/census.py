@@ -20,7 +20,10 @@ __all__ = ["STATS", "as_image", "check_planes", "check_stat", "encode_with", "la
 
 #: Cell statistics: gray mean; gray and red minus green; gray, red minus green and
 #: blue minus yellow (``2 B - R - G``). Colour channels are 0 for gray images.
-STATS = ("mean", "mean+rg", "opponent")
+#: ``"structure"`` (panorama and grid kinds, the panorama default): gray mean and
+#: mean gradient magnitude census, band-normalised across bands, plus two
+#: orientation bits per cell (docs/design.md, "Panorama code (issue 10)").
+STATS = ("mean", "mean+rg", "opponent", "structure")
 
 #: Layouts kept per process (one per image size and geometry).
 _CACHE_SIZE = 16

@@ -3,6 +3,14 @@ full width is one turn) cut into sectors (columns) x bands (rows) of a vertical
 field, with the polar kind's bits and distance. A mirror-ring image unwrapped about
 its centre is such a panorama; a change of heading is a cyclic shift of the columns,
 so a turn by whole sectors leaves the distance at 0.
+
+The default (docs/design.md, "Panorama code (issue 10)") is 32 sectors x 5 bands of
+rows [2/7, 1) of the height (the sky dropped), statistic ``"structure"``: per cell
+the mean gray and the mean gradient magnitude, each with next-sector and next-band
+bits (the band comparisons on each band divided by its mean over the sectors), and
+two orientation bits (signs of the cell sums of ``(gx^2 - gy^2) / |g|`` and
+``2 gx gy / |g|``): 896 bits, 112 bytes. Gradients are central differences that
+wrap across the seam, so a turn by whole sectors is still exact.
 """
 
 from __future__ import annotations
@@ -13,11 +21,11 @@ from .polar import _count
 __all__ = ["DEFAULTS", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"sectors": 64, "bands": 6, "planes": ((0, 1), (1, 0)), "stat": "mean", "rows": (0.0, 1.0)}
+DEFAULTS = {"sectors": 32, "bands": 5, "planes": ((0, 1), (1, 0)), "stat": "structure", "rows": (64 / 224, 1.0)}
 
 
-def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"], stat: str = DEFAULTS["stat"],
-           rows=DEFAULTS["rows"]):
+def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["bands"], planes=DEFAULTS["planes"],
+           stat: str = DEFAULTS["stat"], rows=DEFAULTS["rows"]):
     """Panorama census code.
 
     Parameters
@@ -28,10 +36,12 @@ def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"
         Cells: columns of equal angle, rows of equal height.
     planes : sequence of (dr, dc)
         As for the polar kind: ``(0, 1)`` next sector, ``(1, 0)`` next band down.
-    stat : {"mean", "mean+rg", "opponent"}
-        Cell statistic, as for the polar kind.
+    stat : {"structure", "mean", "mean+rg", "opponent"}
+        Cell statistic: ``"structure"`` (default; gray and gradient-magnitude census
+        plus orientation bits, see above), or the polar kind's means.
     rows : (top, bottom)
-        The vertical field used, as fractions of the height (e.g. ``(0.2, 0.9)``
+        The vertical field used, as fractions of the height (default ``(2/7, 1)``:
+        rows 64..224 of a 224-pixel panorama, the sky dropped; e.g. ``(0.2, 0.9)``
         drops sky at the top and the vehicle at the bottom).
 
     Examples
@@ -39,7 +49,15 @@ def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"
     >>> import numpy as np, hct
     >>> pano = np.random.default_rng(0).integers(0, 255, (64, 256, 3), dtype=np.uint8)
     >>> c = hct.encode_image(pano, kind="panorama")
-    >>> hct.distance(c, hct.encode_image(np.roll(pano, 40, axis=1), kind="panorama"))  # 10 of 64 sectors
+    >>> c.params["stat"], len(c.bits), len(c.bits[0])  # 28 rows of 32 bits
+    ('structure', 28, 32)
+    >>> hct.distance(c, hct.encode_image(np.roll(pano, 40, axis=1), kind="panorama"))  # 5 of 32 sectors
+    0
+    >>> hct.encode_image(pano.astype(np.uint16) * 3, kind="panorama") == c  # gain
+    True
+    >>> m = hct.encode_image(pano, kind="panorama", stat="mean", sectors=64, bands=6, rows=(0, 1))
+    >>> hct.distance(m, hct.encode_image(np.roll(pano, 40, axis=1), kind="panorama", stat="mean", sectors=64,
+    ...                                  bands=6, rows=(0, 1)))  # 10 of 64 sectors
     0
     """
     img = census.as_image(image)
@@ -48,7 +66,7 @@ def encode(image, *, sectors: int = 64, bands: int = 6, planes=DEFAULTS["planes"
     h, w = img.shape[:2]
     y0, y1 = field_rows(rows, h)
     key = ("panorama", w, h, y0, y1, bands, sectors)
-    lay = census.layout(key, lambda: census._core.grid_layout(w, h, (0, y0, w, y1), bands, sectors))
+    lay = census.layout(key, lambda: census._core.grid_layout(w, h, (0, y0, w, y1), bands, sectors, wrap=True))
     return census.encode_with(lay, img, "panorama", planes, stat)
 
 

@@ -704,9 +704,11 @@ fn polar_layout(
 }
 
 /// Cells of the field `(x0, y0, x1, y1)` of an image of `width x height`, split into
-/// `cols x rows` cells.
+/// `cols x rows` cells. `wrap=True`: a 360-degree panorama, the field spans the full
+/// width and column `width - 1` is next to column 0 (for the structure statistic's
+/// gradients).
 #[pyfunction]
-#[pyo3(signature = (width, height, field, rows, cols))]
+#[pyo3(signature = (width, height, field, rows, cols, wrap = false))]
 fn grid_layout(
     py: Python<'_>,
     width: usize,
@@ -714,17 +716,30 @@ fn grid_layout(
     field: (usize, usize, usize, usize),
     rows: usize,
     cols: usize,
+    wrap: bool,
 ) -> PyResult<PyLayout> {
     let (r, c) = (cell_count("rows", rows)?, cell_count("cols", cols)?);
+    if wrap && (field.0 != 0 || field.2 != width) {
+        return Err(PyValueError::new_err(format!(
+            "a wrapping (panorama) layout spans the full width 0..{width}, got x {}..{}",
+            field.0, field.2
+        )));
+    }
     let layout = py
-        .detach(|| census::Layout::grid(width, height, [field.0, field.1, field.2, field.3], rows, cols))
+        .detach(|| {
+            if wrap {
+                census::Layout::panorama(width, height, field.1, field.3, rows, cols)
+            } else {
+                census::Layout::grid(width, height, [field.0, field.1, field.2, field.3], rows, cols)
+            }
+        })
         .map_err(to_py)?;
     Ok(PyLayout { layout, rows: r, cols: c })
 }
 
 fn stat_of(stat: &str) -> PyResult<census::Stat> {
     census::Stat::from_name(stat).ok_or_else(|| {
-        PyValueError::new_err(format!("unknown cell statistic {stat:?}; choose 'mean', 'mean+rg' or 'opponent'"))
+        PyValueError::new_err(format!("unknown cell statistic {stat:?}; choose 'mean', 'mean+rg', 'opponent' or 'structure'"))
     })
 }
 
@@ -741,7 +756,8 @@ fn spec_of(kind: &str, rows: u16, cols: u16, planes: &[(u8, u8)], stat: &str) ->
 }
 
 /// Mean of every cell, shape (channels * rows, cols) (gray, then red minus green for
-/// `stat="mean+rg"` and `"opponent"`, then `2 B - R - G` for `"opponent"`), of a C-contiguous uint8 or uint16 image (H, W), (H, W, 3) BGR
+/// `stat="mean+rg"` and `"opponent"`, then `2 B - R - G` for `"opponent"`; for
+/// `"structure"` gray, gradient magnitude and the two orientation sums), of a C-contiguous uint8 or uint16 image (H, W), (H, W, 3) BGR
 /// or (H, W, 4) BGRA of the layout's size.
 #[pyfunction]
 #[pyo3(signature = (layout, image, stat = "mean"))]
@@ -753,7 +769,7 @@ fn census_cells<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let stat = stat_of(stat)?;
     let means = with_pixels(py, layout, image, |l, px, ch| px.means(l, ch, l.width(), stat))?;
-    PyArray1::from_vec(py, means).reshape([layout.rows as usize * stat.channels(), layout.cols as usize])
+    PyArray1::from_vec(py, means).reshape([layout.rows as usize * stat.cell_values(), layout.cols as usize])
 }
 
 /// Runs `f` on the image's pixels (uint8 or uint16, C-contiguous, of the layout's
@@ -797,13 +813,6 @@ enum Pixels<'a> {
 }
 
 impl Pixels<'_> {
-    fn sums(&self, l: &census::Layout, ch: usize, w: usize, stat: census::Stat) -> core::Result<Vec<i64>> {
-        match self {
-            Pixels::U8(p) => l.sums(p, ch, w * ch, stat),
-            Pixels::U16(p) => l.sums(p, ch, w * ch, stat),
-        }
-    }
-
     fn means(&self, l: &census::Layout, ch: usize, w: usize, stat: census::Stat) -> core::Result<Vec<f64>> {
         match self {
             Pixels::U8(p) => l.means(p, ch, w * ch, stat),
@@ -825,7 +834,10 @@ fn census_encode(
 ) -> PyResult<PyCode> {
     let spec = spec_of(kind, layout.rows, layout.cols, &planes, stat)?;
     let code = with_pixels(py, layout, image, |l, px, ch| {
-        CensusCode::from_sums(spec.clone(), &px.sums(l, ch, l.width(), spec.stat)?, l.counts())
+        match px {
+            Pixels::U8(p) => CensusCode::from_image(spec.clone(), l, p, ch, l.width() * ch),
+            Pixels::U16(p) => CensusCode::from_image(spec.clone(), l, p, ch, l.width() * ch),
+        }
     })?;
     Ok(PyCode::plain(AnyCode::Census(code)))
 }
@@ -841,7 +853,7 @@ fn census_from_cells(
     stat: &str,
 ) -> PyResult<PyCode> {
     let a = cells.as_array();
-    let ch = stat_of(stat)?.channels();
+    let ch = stat_of(stat)?.cell_values();
     if a.nrows() % ch != 0 {
         return Err(PyValueError::new_err(format!("{stat} cells need a multiple of {ch} rows, got {}", a.nrows())));
     }

@@ -1,5 +1,6 @@
 //! A census code: the packed bits of every plane, and its binary form.
 
+use super::layout::{Layout, StructureSums};
 use super::spec::{Kind, MAX_BITS, Plane, Spec, Stat};
 use crate::error::{DecodeError, HctError, Result};
 
@@ -18,15 +19,102 @@ impl CensusCode {
     /// The census of a `spec.rows x spec.cols` grid of cell values per channel of the
     /// statistic (channel-major, then row-major): per channel and plane, cell `(r, c)`
     /// >= cell `(r + dr, c + dc)` (columns wrap for cyclic kinds).
+    ///
+    /// For `Stat::Structure` the cells are `4 x rows x cols` values as
+    /// `Layout::means` gives them (gray, gradient magnitude, the two orientation
+    /// sums); comparisons across bands are of values divided by their band's mean
+    /// over the columns, and the orientation bits are `value >= 0`.
     pub fn from_cells(spec: Spec, cells: &[f64]) -> Result<CensusCode> {
-        let n = spec.rows as usize * spec.cols as usize * spec.stat.channels();
+        let n = spec.rows as usize * spec.cols as usize * spec.stat.cell_values();
         if cells.len() != n {
             return Err(HctError::LengthMismatch { what: "cells", expected: n, got: cells.len() });
         }
         if let Some(i) = cells.iter().position(|v| v.is_nan()) {
             return Err(HctError::InvalidArgument(format!("cell {i} is NaN")));
         }
+        if spec.stat == Stat::Structure {
+            let m = n / 4;
+            let ge = float_band_ge(&spec, &cells[..2 * m], None);
+            let mut bits = census_bits(&spec, ge);
+            bits.extend(cells[2 * m..].iter().map(|&v| v >= 0.0));
+            return Ok(CensusCode::from_bools(spec, &bits));
+        }
         let bits = census_bits(&spec, |i, j| cells[i] >= cells[j]);
+        Ok(CensusCode::from_bools(spec, &bits))
+    }
+
+    /// The code of an image through `layout` (its cells must be the spec's grid):
+    /// the statistic's cell sums, then their census. `pixels` as for `Layout::sums`.
+    pub fn from_image<P: Copy + Into<u64>>(
+        spec: Spec,
+        layout: &Layout,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+    ) -> Result<CensusCode> {
+        if layout.cells() != (spec.rows as usize, spec.cols as usize) {
+            return Err(HctError::InvalidArgument(format!(
+                "the layout has {:?} (rows, cols) cells, the code {} x {}",
+                layout.cells(),
+                spec.rows,
+                spec.cols
+            )));
+        }
+        if spec.stat == Stat::Structure {
+            if spec.kind == Kind::Panorama && !layout.wraps() {
+                return Err(HctError::InvalidArgument(
+                    "a panorama structure code needs a panorama layout (columns wrap at the seam)".into(),
+                ));
+            }
+            let sums = layout.structure(pixels, channels, stride)?;
+            return CensusCode::from_structure(spec, &sums, layout.counts());
+        }
+        let sums = layout.sums(pixels, channels, stride, spec.stat)?;
+        CensusCode::from_sums(spec, &sums, layout.counts())
+    }
+
+    /// The `Stat::Structure` code of a layout's cell sums. Gray comparisons are exact
+    /// (integers, cross-multiplied by the cell counts and the band sums and pixel
+    /// counts, in 256 bits): band normalisation divides each cell mean by the mean
+    /// gray of its band's pixels (the mean of its cells' means when they have equal
+    /// pixel counts, as 1024 px into 32 sectors). Gradient comparisons are of f64
+    /// cell means divided by their band's mean, the band sum taken in sorted order so
+    /// that it does not depend on which column comes first.
+    pub fn from_structure(spec: Spec, sums: &StructureSums, counts: &[u64]) -> Result<CensusCode> {
+        if spec.stat != Stat::Structure {
+            return Err(HctError::InvalidArgument(format!("structure sums for a {} code", spec.stat.name())));
+        }
+        let (rows, cols) = (spec.rows as usize, spec.cols as usize);
+        let cells = rows * cols;
+        if sums.gray.len() != cells || sums.grad.len() != cells || sums.orient.len() != 2 * cells || counts.len() != cells {
+            return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
+        }
+        if counts.contains(&0) {
+            return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
+        }
+        if sums.gray.iter().any(|&g| g < 0) || sums.grad.iter().chain(&sums.orient).any(|v| !v.is_finite()) {
+            return Err(HctError::InvalidArgument("structure sums must be finite and the gray sums non-negative".into()));
+        }
+        let band_n: Vec<u128> = (0..rows).map(|r| counts[r * cols..(r + 1) * cols].iter().map(|&c| c as u128).sum()).collect();
+        let band_s: Vec<u128> = (0..rows).map(|r| sums.gray[r * cols..(r + 1) * cols].iter().map(|&g| g as u128).sum()).collect();
+        let gray_ge = |i: usize, j: usize| -> bool {
+            let (a, b) = (i / cols, j / cols);
+            let (si, sj, ni, nj) = (sums.gray[i] as u128, sums.gray[j] as u128, counts[i] as u128, counts[j] as u128);
+            if a == b {
+                return si * nj >= sj * ni;
+            }
+            match (band_s[a] == 0, band_s[b] == 0) {
+                (true, true) | (false, true) => true,
+                (true, false) => sj == 0,
+                // s_i N_a / (n_i S_a) >= s_j N_b / (n_j S_b)
+                _ => mul_wide(si * band_n[a], nj * band_s[b]) >= mul_wide(sj * band_n[b], ni * band_s[a]),
+            }
+        };
+        let means: Vec<f64> = sums.grad.iter().zip(counts).map(|(&g, &c)| g / c as f64).collect();
+        let grad_ge = float_band_ge(&spec, &means, Some((&sums.grad, counts)));
+        let ge = |i: usize, j: usize| if i < cells { gray_ge(i, j) } else { grad_ge(i - cells, j - cells) };
+        let mut bits = census_bits(&spec, |i, j| ge(i, j));
+        bits.extend(sums.orient.iter().map(|&v| v >= 0.0));
         Ok(CensusCode::from_bools(spec, &bits))
     }
 
@@ -192,6 +280,55 @@ impl CensusCode {
         }
         let bits: Vec<bool> = (0..total).map(|i| (payload[i / 8] >> (7 - i % 8)) & 1 == 1).collect();
         Ok((CensusCode::from_bools(spec, &bits), pos + used))
+    }
+}
+
+/// `a * b` in 256 bits as (high, low), compared lexicographically.
+fn mul_wide(a: u128, b: u128) -> (u128, u128) {
+    const M: u128 = u64::MAX as u128;
+    let (a0, a1, b0, b1) = (a & M, a >> 64, b & M, b >> 64);
+    let (p00, p01, p10, p11) = (a0 * b0, a0 * b1, a1 * b0, a1 * b1);
+    let mid = (p00 >> 64) + (p01 & M) + (p10 & M);
+    let lo = (p00 & M) | (mid << 64);
+    let hi = p11 + (p01 >> 64) + (p10 >> 64) + (mid >> 64);
+    (hi, lo)
+}
+
+/// Sum in sorted order: the same for any order of the same values.
+fn sorted_sum(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.iter().sum()
+}
+
+/// `ge(i, j)` of channel-major cell means (channels of `rows x cols`) divided by
+/// their band's mean: within one band the plain comparison (the mean cancels);
+/// a band with mean 0 normalises to 0. With `exact = Some((sums, counts))` the
+/// within-band comparison is `sums[i] counts[j] >= sums[j] counts[i]` and a band's
+/// mean is its sum over its pixels; else the mean of its cells' values.
+fn float_band_ge<'a>(spec: &Spec, means: &'a [f64], exact: Option<(&'a [f64], &'a [u64])>) -> impl Fn(usize, usize) -> bool + 'a {
+    let cols = spec.cols as usize;
+    let bands = means.len() / cols;
+    let band_mean: Vec<f64> = (0..bands)
+        .map(|r| match exact {
+            Some((s, c)) => {
+                let n: u64 = c[(r * cols) % c.len()..][..cols].iter().sum();
+                sorted_sum(&s[r * cols..(r + 1) * cols]) / n as f64
+            }
+            None => sorted_sum(&means[r * cols..(r + 1) * cols]) / cols as f64,
+        })
+        .collect();
+    let norm: Vec<f64> =
+        means.iter().enumerate().map(|(i, &v)| if band_mean[i / cols] > 0.0 { v / band_mean[i / cols] } else { 0.0 }).collect();
+    move |i, j| {
+        if i / cols == j / cols {
+            match exact {
+                Some((s, c)) => s[i] * c[j % c.len()] as f64 >= s[j] * c[i % c.len()] as f64,
+                None => means[i] >= means[j],
+            }
+        } else {
+            norm[i] >= norm[j]
+        }
     }
 }
 

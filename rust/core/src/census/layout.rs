@@ -23,6 +23,23 @@ pub struct Layout {
     row_start: Vec<u32>,
     runs: Vec<Run>,
     counts: Vec<u64>,
+    /// Whether image column `width - 1` is next to column 0 (a panorama's seam), for
+    /// the gradients of `Stat::Structure`.
+    wrap_x: bool,
+}
+
+/// Per-cell sums of `Stat::Structure` (row-major cells), in units where the gray is
+/// in 2^-14 of a pixel value and a derivative is the difference of the two
+/// neighbours (twice the central difference).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StructureSums {
+    /// Gray sums, exact.
+    pub gray: Vec<i64>,
+    /// Sums of the gradient magnitude `|g| = sqrt(gx^2 + gy^2)`.
+    pub grad: Vec<f64>,
+    /// Sums of `(gx^2 - gy^2) / |g|`, then of `2 gx gy / |g|` (pixels with `|g| = 0`
+    /// add 0): `2 x cells` values.
+    pub orient: Vec<f64>,
 }
 
 /// OpenCV's fixed-point BGR to gray weights (`cv2.COLOR_BGR2GRAY`: 0.114, 0.587,
@@ -107,6 +124,26 @@ impl Layout {
         b.finish()
     }
 
+    /// Cells of a 360-degree panorama: the full width is one turn, rows `[y0, y1)`
+    /// are the vertical field, `cols` sectors x `rows` bands. As `grid` over the full
+    /// width, and the columns wrap for gradients (column `width - 1` is next to 0), so
+    /// a roll of the image by whole sectors rolls every cell statistic exactly.
+    pub fn panorama(width: usize, height: usize, y0: usize, y1: usize, rows: usize, cols: usize) -> Result<Layout> {
+        let mut l = Layout::grid(width, height, [0, y0, width, y1], rows, cols)?;
+        l.wrap_x = true;
+        Ok(l)
+    }
+
+    /// Whether columns wrap (a panorama layout).
+    pub fn wraps(&self) -> bool {
+        self.wrap_x
+    }
+
+    /// Cell rows and columns.
+    pub fn cells(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+
     pub fn width(&self) -> usize {
         self.width
     }
@@ -126,6 +163,9 @@ impl Layout {
     /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
     /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
     pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<i64>> {
+        if stat == Stat::Structure {
+            return Ok(self.structure(pixels, channels, stride)?.gray);
+        }
         let raw = self.channel_sums(pixels, channels, stride)?;
         let gray = raw.iter().map(|s| {
             if channels == 1 { (s[0] * GRAY_ONE) as i64 } else { (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64 }
@@ -141,8 +181,7 @@ impl Layout {
         Ok(out)
     }
 
-    /// Per cell, the sums of the first three channels (B, G, R; gray in the first).
-    fn channel_sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<[u64; 3]>> {
+    fn check_pixels<P>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<()> {
         if !matches!(channels, 1 | 3 | 4) {
             return Err(HctError::InvalidArgument(format!("images need 1, 3 or 4 channels, got {channels}")));
         }
@@ -155,6 +194,90 @@ impl Layout {
                 self.height
             )));
         }
+        Ok(())
+    }
+
+    /// The sums of `Stat::Structure` of every cell. Gray per pixel is exact (integer
+    /// weights); `gx` is `I[y][x+1] - I[y][x-1]` (columns wrap for a panorama layout,
+    /// else one-sided `2 (I[y][1] - I[y][0])` at the image's first and last columns),
+    /// `gy` likewise over rows, using the image rows above and below the field where
+    /// they exist and one-sided at the image's top and bottom rows. The derivatives
+    /// are exact integers; the magnitude and orientation terms are f64, computed
+    /// per pixel by the same operations wherever that pixel lands, and summed per
+    /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
+    pub fn structure<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<StructureSums> {
+        self.check_pixels(pixels, channels, stride)?;
+        let (w, h) = (self.width, self.height);
+        let mut gray = vec![0i64; w * h];
+        for y in 0..h {
+            let row = &pixels[y * stride..];
+            let out = &mut gray[y * w..(y + 1) * w];
+            for (x, g) in out.iter_mut().enumerate() {
+                *g = if channels == 1 {
+                    (row[x].into() * GRAY_ONE) as i64
+                } else {
+                    let px = &row[x * channels..];
+                    (GRAY_BGR[0] * px[0].into() + GRAY_BGR[1] * px[1].into() + GRAY_BGR[2] * px[2].into()) as i64
+                };
+            }
+        }
+        let n = self.rows * self.cols;
+        let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
+        let at = |x: usize, y: usize| gray[y * w + x];
+        for y in 0..h {
+            let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
+            if runs.is_empty() {
+                continue;
+            }
+            let gy_of = |x: usize| -> i64 {
+                if h == 1 {
+                    0
+                } else if y == 0 {
+                    2 * (at(x, 1) - at(x, 0))
+                } else if y == h - 1 {
+                    2 * (at(x, h - 1) - at(x, h - 2))
+                } else {
+                    at(x, y + 1) - at(x, y - 1)
+                }
+            };
+            let gx_of = |x: usize| -> i64 {
+                if w == 1 {
+                    0
+                } else if self.wrap_x {
+                    at((x + 1) % w, y) - at((x + w - 1) % w, y)
+                } else if x == 0 {
+                    2 * (at(1, y) - at(0, y))
+                } else if x == w - 1 {
+                    2 * (at(w - 1, y) - at(w - 2, y))
+                } else {
+                    at(x + 1, y) - at(x - 1, y)
+                }
+            };
+            for run in runs {
+                let cell = run.cell as usize;
+                let (mut sg, mut sm, mut sc, mut ss) = (0i64, 0f64, 0f64, 0f64);
+                for x in run.x0 as usize..run.x1 as usize {
+                    sg += at(x, y);
+                    let (gx, gy) = (gx_of(x) as f64, gy_of(x) as f64);
+                    let m = (gx * gx + gy * gy).sqrt();
+                    if m > 0.0 {
+                        sm += m;
+                        sc += (gx * gx - gy * gy) / m;
+                        ss += 2.0 * gx * gy / m;
+                    }
+                }
+                out.gray[cell] += sg;
+                out.grad[cell] += sm;
+                out.orient[cell] += sc;
+                out.orient[n + cell] += ss;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Per cell, the sums of the first three channels (B, G, R; gray in the first).
+    fn channel_sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<[u64; 3]>> {
+        self.check_pixels(pixels, channels, stride)?;
         let n = self.rows * self.cols;
         let mut sums = vec![[0u64; 3]; n];
         for y in 0..self.height {
@@ -173,7 +296,19 @@ impl Layout {
     }
 
     /// The statistic's mean of every cell (channel-major, row-major), for display.
+    /// For `Structure`: gray, gradient magnitude, and the two orientation sums, each
+    /// per pixel, with derivatives in pixel values per pixel (central differences).
     pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
+        if stat == Stat::Structure {
+            let s = self.structure(pixels, channels, stride)?;
+            let n = self.counts.len();
+            let unit = GRAY_ONE as f64;
+            let mut out: Vec<f64> = s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
+            let d = 2.0 * unit;
+            out.extend(s.grad.iter().zip(&self.counts).map(|(&g, &c)| g / d / c as f64));
+            out.extend(s.orient.iter().enumerate().map(|(i, &g)| g / d / self.counts[i % n] as f64));
+            return Ok(out);
+        }
         let sums = self.sums(pixels, channels, stride, stat)?;
         let n = self.counts.len();
         Ok(sums
@@ -273,6 +408,7 @@ impl Builder {
             row_start: self.row_start,
             runs: self.runs,
             counts: self.counts,
+            wrap_x: false,
         })
     }
 }

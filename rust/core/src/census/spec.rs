@@ -54,6 +54,15 @@ pub enum Stat {
     /// Mean gray, red minus green, and blue minus yellow (`2 B - R - G`): the
     /// opponent colour channels.
     Opponent = 2,
+    /// Structure of the gray image (issue 10, the panorama default): per cell the mean
+    /// gray and the mean gradient magnitude (two channels that get every plane's bits,
+    /// the comparisons across bands on band-normalised values: each band divided by
+    /// its mean), then two orientation bits per cell, the signs of the cell sums of
+    /// `(gx^2 - gy^2) / |g|` and `2 gx gy / |g|` (`2 * rows` extra bit rows of
+    /// `cols` bits, so one shift moves them too). Gradients are central differences
+    /// of gray, wrapping across the seam for a panorama layout; not for rings (the
+    /// orientation is in image axes, which turn with a mirror).
+    Structure = 3,
 }
 
 impl Stat {
@@ -62,6 +71,7 @@ impl Stat {
             0 => Some(Stat::Mean),
             1 => Some(Stat::MeanRg),
             2 => Some(Stat::Opponent),
+            3 => Some(Stat::Structure),
             _ => None,
         }
     }
@@ -71,6 +81,7 @@ impl Stat {
             "mean" => Some(Stat::Mean),
             "mean+rg" => Some(Stat::MeanRg),
             "opponent" => Some(Stat::Opponent),
+            "structure" => Some(Stat::Structure),
             _ => None,
         }
     }
@@ -80,6 +91,7 @@ impl Stat {
             Stat::Mean => "mean",
             Stat::MeanRg => "mean+rg",
             Stat::Opponent => "opponent",
+            Stat::Structure => "structure",
         }
     }
 
@@ -88,6 +100,24 @@ impl Stat {
             Stat::Mean => 1,
             Stat::MeanRg => 2,
             Stat::Opponent => 3,
+            Stat::Structure => 2,
+        }
+    }
+
+    /// Values per cell that `CensusCode::from_cells` takes (and `Layout::means`
+    /// gives): the channels, plus the two orientation sums for `Structure`.
+    pub fn cell_values(self) -> usize {
+        match self {
+            Stat::Structure => 4,
+            s => s.channels(),
+        }
+    }
+
+    /// Per-cell bit rows beyond the planes' (as a multiple of the cell rows).
+    pub fn extra_row_sets(self) -> usize {
+        match self {
+            Stat::Structure => 2,
+            _ => 0,
         }
     }
 }
@@ -129,6 +159,11 @@ impl Spec {
         if self.kind.cyclic() && self.cols < 2 {
             return bad(format!("a {} code needs at least 2 columns, got {}", self.kind.name(), self.cols));
         }
+        if self.stat == Stat::Structure && self.kind == Kind::Polar {
+            return bad("the structure statistic is for panoramas and grids: its orientation bits are in image \
+                        axes, which turn with a mirror ring (use mean, mean+rg or opponent)"
+                .into());
+        }
         if self.planes.is_empty() {
             return bad("a census code needs at least one bit plane".into());
         }
@@ -161,6 +196,7 @@ impl Spec {
 
     fn total_bits_unchecked(&self) -> usize {
         self.stat.channels() * self.planes.iter().map(|&p| self.plane_shape(p)).map(|(r, c)| r * c).sum::<usize>()
+            + self.stat.extra_row_sets() * self.rows as usize * self.cols as usize
     }
 
     /// Rows of bits as stored. A cyclic code keeps one row per channel and plane row,
@@ -168,6 +204,7 @@ impl Spec {
     pub fn bit_rows(&self) -> usize {
         if self.kind.cyclic() {
             self.stat.channels() * self.planes.iter().map(|&p| self.plane_shape(p).0).sum::<usize>()
+                + self.stat.extra_row_sets() * self.rows as usize
         } else {
             1
         }
