@@ -178,10 +178,11 @@ def test_tsunami_panoramas_heading_roll_is_exact_and_gain_invariant():
     import cv2
 
     img = cv2.imread(str(TSUNAMI / "t1" / "00000007.jpg"))
-    assert img.shape[1] % 64 == 0
     a = hct.encode_image(img, kind="panorama")
-    step = img.shape[1] // 64
-    for sectors in (1, 5, 33):
+    cols = a.params["cols"]
+    assert img.shape[1] % cols == 0
+    step = img.shape[1] // cols
+    for sectors in (1, 5, cols // 2 + 1):
         rolled = np.ascontiguousarray(np.roll(img, sectors * step, axis=1))
         # np.roll moves column c to c + k, so a matches the rolled code read from column k.
         assert hct.align(a, hct.encode_image(rolled, kind="panorama")) == [(0, 0, sectors)]
