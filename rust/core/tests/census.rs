@@ -233,8 +233,9 @@ fn parallel_search_over_many_chunks_with_ties_equals_brute_force() {
         (x % 3) as f64
     };
     // Few distinct values, so many codes tie at every distance.
-    let codes: Vec<CensusCode> =
-        (0..40_000).map(|_| CensusCode::from_cells(s.clone(), &(0..48).map(|_| next()).collect::<Vec<_>>()).unwrap()).collect();
+    let codes: Vec<CensusCode> = (0..40_000)
+        .map(|_| CensusCode::from_cells(s.clone(), &(0..48).map(|_| next()).collect::<Vec<_>>()).unwrap())
+        .collect();
     let mut index = CensusIndex::new();
     for c in &codes {
         index.push(c).unwrap();
@@ -252,4 +253,151 @@ fn parallel_search_over_many_chunks_with_ties_equals_brute_force() {
     }
     // k beyond the index is every code, never a huge allocation.
     assert_eq!(index.search(&codes[0], usize::MAX).unwrap().len(), codes.len());
+}
+
+// ------------------------------------------------------------------ structure statistic (issue 10)
+
+fn structure_spec(kind: Kind, rows: u16, cols: u16) -> Spec {
+    Spec::new(kind, rows, cols, vec![AZ, RAD], Stat::Structure).unwrap()
+}
+
+/// A deterministic pseudo-random BGR image.
+fn noise_bgr(w: usize, h: usize, seed: u64) -> Vec<u8> {
+    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..w * h * 3)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 24) as u8
+        })
+        .collect()
+}
+
+/// The structure code of a BGR panorama straight from the definition, in f64 and
+/// rationals: gray with OpenCV's weights, gradients as neighbour differences (wrapping
+/// columns, one-sided at the image's top and bottom rows), cells by equal division.
+fn structure_direct(img: &[u8], w: usize, h: usize, y0: usize, y1: usize, rows: usize, cols: usize) -> Vec<String> {
+    let gray = |x: usize, y: usize| {
+        let p = &img[(y * w + x) * 3..];
+        (1868 * p[0] as i64 + 9617 * p[1] as i64 + 4899 * p[2] as i64) as f64
+    };
+    let gx = |x: usize, y: usize| gray((x + 1) % w, y) - gray((x + w - 1) % w, y);
+    let gy = |x: usize, y: usize| {
+        if y == 0 {
+            2.0 * (gray(x, 1) - gray(x, 0))
+        } else if y == h - 1 {
+            2.0 * (gray(x, h - 1) - gray(x, h - 2))
+        } else {
+            gray(x, y + 1) - gray(x, y - 1)
+        }
+    };
+    let plane = |f: &dyn Fn(f64, f64, f64) -> f64| -> Vec<Vec<f64>> {
+        let mut t = vec![vec![0.0; cols]; rows];
+        for y in y0..y1 {
+            for x in 0..w {
+                t[(y - y0) * rows / (y1 - y0)][x * cols / w] += f(gray(x, y), gx(x, y), gy(x, y));
+            }
+        }
+        t
+    };
+    let g = plane(&|v, _, _| v);
+    let m = plane(&|_, a, b| (a * a + b * b).sqrt());
+    let oc = plane(&|_, a, b| {
+        let m = (a * a + b * b).sqrt();
+        if m > 0.0 { (a * a - b * b) / m } else { 0.0 }
+    });
+    let os = plane(&|_, a, b| {
+        let m = (a * a + b * b).sqrt();
+        if m > 0.0 { 2.0 * a * b / m } else { 0.0 }
+    });
+    let s = |v: Vec<bool>| v.iter().map(|&b| if b { '1' } else { '0' }).collect::<String>();
+    let mut out = Vec::new();
+    for t in [&g, &m] {
+        for r in 0..rows {
+            out.push(s((0..cols).map(|c| t[r][c] >= t[r][(c + 1) % cols]).collect()));
+        }
+        let mean: Vec<f64> = t.iter().map(|row| row.iter().sum::<f64>() / cols as f64).collect();
+        for r in 0..rows - 1 {
+            out.push(s((0..cols).map(|c| t[r][c] / mean[r] >= t[r + 1][c] / mean[r + 1]).collect()));
+        }
+    }
+    for t in [&oc, &os] {
+        for r in 0..rows {
+            out.push(s((0..cols).map(|c| t[r][c] >= 0.0).collect()));
+        }
+    }
+    out
+}
+
+#[test]
+fn structure_bits_match_the_definition() {
+    // Equal cells (32 / 8 columns, 8 / 4 rows), the field away from and at the image edges.
+    let (w, h) = (32, 12);
+    for (seed, (y0, y1)) in [(1u64, (2usize, 10usize)), (2, (0, 12)), (3, (4, 12))] {
+        let img = noise_bgr(w, h, seed);
+        let l = Layout::panorama(w, h, y0, y1, 4, 8).unwrap();
+        let c = CensusCode::from_image(structure_spec(Kind::Panorama, 4, 8), &l, &img, 3, 3 * w).unwrap();
+        assert_eq!(c.bit_rows().len(), 2 * (4 + 3) + 2 * 4);
+        assert_eq!(c.bit_rows(), structure_direct(&img, w, h, y0, y1, 4, 8), "seed {seed}");
+    }
+}
+
+#[test]
+fn structure_roll_by_whole_sectors_and_gain_are_exact() {
+    let (w, h, cols) = (64, 20, 16);
+    let step = w / cols;
+    let spec = structure_spec(Kind::Panorama, 5, cols as u16);
+    let l = Layout::panorama(w, h, 3, 20, 5, cols).unwrap();
+    for seed in 1..6u64 {
+        let img = noise_bgr(w, h, seed);
+        let a = CensusCode::from_image(spec.clone(), &l, &img, 3, 3 * w).unwrap();
+        for k in [1, 3, cols / 2 + 1, cols - 1] {
+            let mut rolled = vec![0u8; img.len()];
+            for y in 0..h {
+                for x in 0..w {
+                    let to = (y * w + (x + k * step) % w) * 3;
+                    rolled[to..to + 3].copy_from_slice(&img[(y * w + x) * 3..][..3]);
+                }
+            }
+            let b = CensusCode::from_image(spec.clone(), &l, &rolled, 3, 3 * w).unwrap();
+            assert_eq!(census::distance(&a, &b).unwrap(), 0, "seed {seed} roll {k}");
+            assert_eq!(census::align(&a, &b).unwrap().0, 0);
+        }
+        for gain in [2u16, 3, 7, 250] {
+            let g: Vec<u16> = img.iter().map(|&v| v as u16 * gain).collect();
+            assert_eq!(CensusCode::from_image(spec.clone(), &l, &g, 3, 3 * w).unwrap(), a, "seed {seed} gain {gain}");
+        }
+        // Gray input: the same image as gray has the same code whatever its gain.
+        let gray: Vec<u8> = img.chunks(3).map(|p| p[1]).collect();
+        let g1 = CensusCode::from_image(spec.clone(), &l, &gray, 1, w).unwrap();
+        let g3: Vec<u16> = gray.iter().map(|&v| v as u16 * 3).collect();
+        assert_eq!(CensusCode::from_image(spec.clone(), &l, &g3, 1, w).unwrap(), g1);
+        // Bytes round-trip with the statistic byte 3.
+        let bytes = a.to_bytes();
+        assert_eq!(bytes[5], 3);
+        assert_eq!(CensusCode::from_bytes(&bytes).unwrap(), a);
+    }
+}
+
+#[test]
+fn structure_is_refused_where_it_does_not_hold() {
+    assert!(Spec::new(Kind::Polar, 4, 8, vec![AZ, RAD], Stat::Structure).is_err());
+    // A panorama structure code needs columns that wrap.
+    let (w, h) = (32, 8);
+    let img = noise_bgr(w, h, 9);
+    let plain = Layout::grid(w, h, [0, 0, w, h], 2, 8).unwrap();
+    assert!(CensusCode::from_image(structure_spec(Kind::Panorama, 2, 8), &plain, &img, 3, 3 * w).is_err());
+    // The grid kind takes it, one-sided at the image's side columns.
+    let g = CensusCode::from_image(structure_spec(Kind::Grid, 2, 8), &plain, &img, 3, 3 * w).unwrap();
+    assert_eq!(g.total_bits(), 2 * (2 * 7 + 8) + 2 * 16);
+    // Cells as values (means) give the same code as the image when the cells are equal.
+    let l = Layout::panorama(w, h, 0, h, 2, 8).unwrap();
+    let spec = structure_spec(Kind::Panorama, 2, 8);
+    let m = l.means(&img, 3, 3 * w, Stat::Structure).unwrap();
+    assert_eq!(m.len(), 4 * 16);
+    assert_eq!(
+        CensusCode::from_cells(spec.clone(), &m).unwrap(),
+        CensusCode::from_image(spec, &l, &img, 3, 3 * w).unwrap()
+    );
 }

@@ -143,4 +143,3 @@ impl CensusIndex {
         heap.into_sorted_vec()
     }
 }
-
