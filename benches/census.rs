@@ -72,9 +72,7 @@ fn bench_search(c: &mut Criterion) {
     }
     let query = CensusCode::from_cells(spec.clone(), &cells(&mut r, n_cells)).unwrap();
     let mut g = c.benchmark_group("census distance");
-    g.bench_function("polar 896 bits, one pair", |b| {
-        b.iter(|| census::distance(black_box(&query), &codes[0]).unwrap())
-    });
+    g.bench_function("polar 896 bits, one pair", |b| b.iter(|| census::distance(black_box(&query), &codes[0]).unwrap()));
     g.finish();
     let mut g = c.benchmark_group("census search");
     g.sample_size(10);

@@ -29,34 +29,22 @@ pub enum DecodeError {
     Empty,
     BadMagic(u8),
     UnsupportedVersion(u8),
-    Truncated {
-        needed: usize,
-        got: usize,
-    },
-    TrailingBytes {
-        extra: usize,
-    },
+    Truncated { needed: usize, got: usize },
+    TrailingBytes { extra: usize },
     NonZeroPadding,
     VarintOverflow,
-    TooLarge {
-        bits: u64,
-    },
+    TooLarge { bits: u64 },
     Malformed(String),
     /// A length field in a redundant (non-shortest) form.
     NonCanonical,
-    LayerTooLong {
-        layer: usize,
-        len: u64,
-    },
+    LayerTooLong { layer: usize, len: u64 },
 }
 
 impl fmt::Display for DecodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             DecodeError::Empty => write!(f, "empty input"),
-            DecodeError::BadMagic(b) => {
-                write!(f, "not an hct code (first byte 0x{b:02x}, expected 0x48 'H' or 0x43 'C')")
-            }
+            DecodeError::BadMagic(b) => write!(f, "not an hct code (first byte 0x{b:02x}, expected 0x48 'H' or 0x43 'C')"),
             DecodeError::UnsupportedVersion(v) => {
                 write!(f, "unsupported code format version {v} (this library reads version 1)")
             }
@@ -90,9 +78,10 @@ impl fmt::Display for HctError {
                 write!(f, "layer {layer}, position {position}: expected '0' or '1', found {found:?}")
             }
             HctError::Decode(e) => write!(f, "cannot decode HCT code: {e}"),
-            HctError::LayerTooLong { layer, len } => {
-                write!(f, "layer {layer} has {len} bits, more than the limit of {MAX_LAYER_BITS} bits per layer")
-            }
+            HctError::LayerTooLong { layer, len } => write!(
+                f,
+                "layer {layer} has {len} bits, more than the limit of {MAX_LAYER_BITS} bits per layer"
+            ),
             HctError::InvalidArgument(msg) => write!(f, "{msg}"),
             HctError::Incompatible { a, b } => {
                 write!(f, "cannot compare codes of different kinds or parameters: {a} vs {b}")

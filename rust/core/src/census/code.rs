@@ -86,25 +86,17 @@ impl CensusCode {
         }
         let (rows, cols) = (spec.rows as usize, spec.cols as usize);
         let cells = rows * cols;
-        if sums.gray.len() != cells
-            || sums.grad.len() != cells
-            || sums.orient.len() != 2 * cells
-            || counts.len() != cells
-        {
+        if sums.gray.len() != cells || sums.grad.len() != cells || sums.orient.len() != 2 * cells || counts.len() != cells {
             return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
         }
         if counts.contains(&0) {
             return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
         }
         if sums.gray.iter().any(|&g| g < 0) || sums.grad.iter().chain(&sums.orient).any(|v| !v.is_finite()) {
-            return Err(HctError::InvalidArgument(
-                "structure sums must be finite and the gray sums non-negative".into(),
-            ));
+            return Err(HctError::InvalidArgument("structure sums must be finite and the gray sums non-negative".into()));
         }
-        let band_n: Vec<u128> =
-            (0..rows).map(|r| counts[r * cols..(r + 1) * cols].iter().map(|&c| c as u128).sum()).collect();
-        let band_s: Vec<u128> =
-            (0..rows).map(|r| sums.gray[r * cols..(r + 1) * cols].iter().map(|&g| g as u128).sum()).collect();
+        let band_n: Vec<u128> = (0..rows).map(|r| counts[r * cols..(r + 1) * cols].iter().map(|&c| c as u128).sum()).collect();
+        let band_s: Vec<u128> = (0..rows).map(|r| sums.gray[r * cols..(r + 1) * cols].iter().map(|&g| g as u128).sum()).collect();
         let gray_ge = |i: usize, j: usize| -> bool {
             let (a, b) = (i / cols, j / cols);
             let (si, sj, ni, nj) = (sums.gray[i] as u128, sums.gray[j] as u128, counts[i] as u128, counts[j] as u128);
@@ -165,11 +157,7 @@ impl CensusCode {
         for (l, s) in rows.iter().enumerate() {
             let s = s.as_ref();
             if s.len() != spec.row_bits() {
-                return Err(HctError::LengthMismatch {
-                    what: "bits in a row",
-                    expected: spec.row_bits(),
-                    got: s.len(),
-                });
+                return Err(HctError::LengthMismatch { what: "bits in a row", expected: spec.row_bits(), got: s.len() });
             }
             for (p, c) in s.chars().enumerate() {
                 match c {
@@ -200,12 +188,17 @@ impl CensusCode {
 
     pub fn bit_rows(&self) -> Vec<String> {
         let rb = self.spec.row_bits();
-        (0..self.spec.bit_rows()).map(|r| (0..rb).map(|c| if self.bit(r, c) { '1' } else { '0' }).collect()).collect()
+        (0..self.spec.bit_rows())
+            .map(|r| (0..rb).map(|c| if self.bit(r, c) { '1' } else { '0' }).collect())
+            .collect()
     }
 
     /// Ones per bit row (the same under every shift).
     pub fn ranks(&self) -> Vec<usize> {
-        self.words.chunks(self.spec.words_per_row()).map(|r| r.iter().map(|w| w.count_ones() as usize).sum()).collect()
+        self.words
+            .chunks(self.spec.words_per_row())
+            .map(|r| r.iter().map(|w| w.count_ones() as usize).sum())
+            .collect()
     }
 
     /// `C`, version, kind, rows, cols (varints), statistic, plane count, planes as
@@ -250,8 +243,7 @@ impl CensusCode {
     /// Decode one code from the start of `data`; returns it and the bytes used. Only
     /// the canonical form is accepted, so equal codes have equal bytes.
     pub fn decode_prefix(data: &[u8]) -> Result<(CensusCode, usize)> {
-        let byte =
-            |pos: usize| data.get(pos).copied().ok_or(DecodeError::Truncated { needed: pos + 1, got: data.len() });
+        let byte = |pos: usize| data.get(pos).copied().ok_or(DecodeError::Truncated { needed: pos + 1, got: data.len() });
         let magic = *data.first().ok_or(DecodeError::Empty)?;
         if magic != MAGIC {
             return Err(DecodeError::BadMagic(magic).into());
@@ -314,11 +306,7 @@ fn sorted_sum(v: &[f64]) -> f64 {
 /// a band with mean 0 normalises to 0. With `exact = Some((sums, counts))` the
 /// within-band comparison is `sums[i] counts[j] >= sums[j] counts[i]` and a band's
 /// mean is its sum over its pixels; else the mean of its cells' values.
-fn float_band_ge<'a>(
-    spec: &Spec,
-    means: &'a [f64],
-    exact: Option<(&'a [f64], &'a [u64])>,
-) -> impl Fn(usize, usize) -> bool + 'a {
+fn float_band_ge<'a>(spec: &Spec, means: &'a [f64], exact: Option<(&'a [f64], &'a [u64])>) -> impl Fn(usize, usize) -> bool + 'a {
     let cols = spec.cols as usize;
     let bands = means.len() / cols;
     let band_mean: Vec<f64> = (0..bands)
@@ -330,11 +318,8 @@ fn float_band_ge<'a>(
             None => sorted_sum(&means[r * cols..(r + 1) * cols]) / cols as f64,
         })
         .collect();
-    let norm: Vec<f64> = means
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| if band_mean[i / cols] > 0.0 { v / band_mean[i / cols] } else { 0.0 })
-        .collect();
+    let norm: Vec<f64> =
+        means.iter().enumerate().map(|(i, &v)| if band_mean[i / cols] > 0.0 { v / band_mean[i / cols] } else { 0.0 }).collect();
     move |i, j| {
         if i / cols == j / cols {
             match exact {

@@ -141,12 +141,7 @@ mod simd {
     pub const MAX_WORDS_PER_PASS: usize = 31;
 
     #[target_feature(enable = "avx2")]
-    pub unsafe fn best_of_64_shifts(
-        q: &Rotations,
-        x: &[u64],
-        cutoff: usize,
-        acc: &mut [u32],
-    ) -> Option<(usize, usize)> {
+    pub unsafe fn best_of_64_shifts(q: &Rotations, x: &[u64], cutoff: usize, acc: &mut [u32]) -> Option<(usize, usize)> {
         let acc = &mut acc[..64];
         acc.fill(0);
         let n = x.len();

@@ -143,3 +143,4 @@ impl CensusIndex {
         heap.into_sorted_vec()
     }
 }
+

@@ -162,23 +162,13 @@ impl Layout {
     /// red minus green, then `2 B - R - G`, as the statistic asks (0 for a gray image).
     /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
     /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
-    pub fn sums<P: Copy + Into<u64>>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-        stat: Stat,
-    ) -> Result<Vec<i64>> {
+    pub fn sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<i64>> {
         if stat == Stat::Structure {
             return Ok(self.structure(pixels, channels, stride)?.gray);
         }
         let raw = self.channel_sums(pixels, channels, stride)?;
         let gray = raw.iter().map(|s| {
-            if channels == 1 {
-                (s[0] * GRAY_ONE) as i64
-            } else {
-                (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64
-            }
+            if channels == 1 { (s[0] * GRAY_ONE) as i64 } else { (GRAY_BGR[0] * s[0] + GRAY_BGR[1] * s[1] + GRAY_BGR[2] * s[2]) as i64 }
         });
         let mut out: Vec<i64> = gray.collect();
         let colour = |f: fn(&[u64; 3]) -> i64| raw.iter().map(move |s| if channels == 1 { 0 } else { f(s) });
@@ -215,12 +205,7 @@ impl Layout {
     /// are exact integers; the magnitude and orientation terms are f64, computed
     /// per pixel by the same operations wherever that pixel lands, and summed per
     /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
-    pub fn structure<P: Copy + Into<u64>>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-    ) -> Result<StructureSums> {
+    pub fn structure<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<StructureSums> {
         self.check_pixels(pixels, channels, stride)?;
         let (w, h) = (self.width, self.height);
         let mut gray = vec![0i64; w * h];
@@ -313,19 +298,12 @@ impl Layout {
     /// The statistic's mean of every cell (channel-major, row-major), for display.
     /// For `Structure`: gray, gradient magnitude, and the two orientation sums, each
     /// per pixel, with derivatives in pixel values per pixel (central differences).
-    pub fn means<P: Copy + Into<u64>>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-        stat: Stat,
-    ) -> Result<Vec<f64>> {
+    pub fn means<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
         if stat == Stat::Structure {
             let s = self.structure(pixels, channels, stride)?;
             let n = self.counts.len();
             let unit = GRAY_ONE as f64;
-            let mut out: Vec<f64> =
-                s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
+            let mut out: Vec<f64> = s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
             let d = 2.0 * unit;
             out.extend(s.grad.iter().zip(&self.counts).map(|(&g, &c)| g / d / c as f64));
             out.extend(s.orient.iter().enumerate().map(|(i, &g)| g / d / self.counts[i % n] as f64));

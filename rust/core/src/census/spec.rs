@@ -154,10 +154,7 @@ impl Spec {
             return bad(format!("a census grid needs at least 1 x 1 cells, got {} x {}", self.cols, self.rows));
         }
         if self.cols > MAX_COLS || self.rows > MAX_COLS {
-            return bad(format!(
-                "a census grid has at most {MAX_COLS} columns and rows, got {} x {}",
-                self.cols, self.rows
-            ));
+            return bad(format!("a census grid has at most {MAX_COLS} columns and rows, got {} x {}", self.cols, self.rows));
         }
         if self.kind.cyclic() && self.cols < 2 {
             return bad(format!("a {} code needs at least 2 columns, got {}", self.kind.name(), self.cols));
@@ -242,6 +239,10 @@ impl Spec {
 
     /// Refuse to compare codes of different kinds or parameters.
     pub fn check_same(&self, other: &Spec) -> Result<()> {
-        if self == other { Ok(()) } else { Err(HctError::Incompatible { a: self.describe(), b: other.describe() }) }
+        if self == other {
+            Ok(())
+        } else {
+            Err(HctError::Incompatible { a: self.describe(), b: other.describe() })
+        }
     }
 }

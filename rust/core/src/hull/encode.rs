@@ -1,7 +1,7 @@
 //! From keypoints to a code: peel, then one bit per site (Eq. 3-4).
 
-use crate::error::{HctError, Result};
 use crate::hull::code::{Code, Layer};
+use crate::error::{HctError, Result};
 use crate::hull::peel::{Depth, peel};
 
 /// Relative spread below which a layer's strengths count as all equal.

@@ -154,8 +154,7 @@ fn psi_layer(a: &Layer, b: &Layer) -> BigUint {
     let mut min_diff: Option<BigUint> = None;
     for r in 0..n {
         let vy = value(&yy[r..r + n]);
-        let diffs =
-            below[r].map(|q| &vy - value(xs(order[q]))).into_iter().chain(above[r].map(|q| value(xs(order[q])) - &vy));
+        let diffs = below[r].map(|q| &vy - value(xs(order[q]))).into_iter().chain(above[r].map(|q| value(xs(order[q])) - &vy));
         for d in diffs {
             if min_diff.as_ref().is_none_or(|cur| d < *cur) {
                 min_diff = Some(d);
