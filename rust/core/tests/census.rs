@@ -233,9 +233,8 @@ fn parallel_search_over_many_chunks_with_ties_equals_brute_force() {
         (x % 3) as f64
     };
     // Few distinct values, so many codes tie at every distance.
-    let codes: Vec<CensusCode> = (0..40_000)
-        .map(|_| CensusCode::from_cells(s.clone(), &(0..48).map(|_| next()).collect::<Vec<_>>()).unwrap())
-        .collect();
+    let codes: Vec<CensusCode> =
+        (0..40_000).map(|_| CensusCode::from_cells(s.clone(), &(0..48).map(|_| next()).collect::<Vec<_>>()).unwrap()).collect();
     let mut index = CensusIndex::new();
     for c in &codes {
         index.push(c).unwrap();
