@@ -198,9 +198,9 @@ def _code_options(p):
                         "census of keypoints (the feature options below apply to it)")
     g.add_argument("--cells", type=cells_arg, default=None, metavar="CxR",
                    help="census cells: sectors x bands (polar, panorama) or columns x rows (grid); "
-                        "default: the kind's (64x4 polar, 64x6 panorama, 24x12 grid)")
+                        "default: the kind's (64x4 polar, 32x5 panorama, 24x12 grid)")
     g.add_argument("--field", type=field_arg, default=None, metavar="TOP,BOTTOM",
-                   help="panorama: the rows used, as fractions of the height (default 0,1)")
+                   help="panorama: the rows used, as fractions of the height (default 0.2857,1: the top 2/7 dropped)")
     return g
 
 
