@@ -145,3 +145,35 @@ def savefig(fig, path) -> None:
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+# ------------------------------------------------------------------------ census codes
+#: Short names of the census variants the evaluation reports.
+def census_name(kind: str, ring: str | None = None, opts: dict | None = None) -> str:
+    """'polar (true ring)', 'grid', 'grid 16x8 mean h+v'..."""
+    base = kind if not ring else f"{kind} ({ring} ring)"
+    return base if not opts else f"{base} {describe_options(kind, opts)}"
+
+
+def describe_options(kind: str, opts: dict) -> str:
+    from hct.codes import options_of
+
+    o = options_of(kind, opts)
+    planes = {(0, 1): "h" if kind == "grid" else "az", (1, 0): "v" if kind == "grid" else "rad"}
+    pl = "+".join(planes.get(tuple(p), f"{p[0]},{p[1]}") for p in o["planes"])
+    size = f"{o['cols']}x{o['rows']}" if kind == "grid" else f"{o['sectors']}x{o['bands']}"
+    return f"{size} {pl} {o['stat']}"
+
+
+def census_codes(ctx, name: str, images_fn, kind: str, mask=None, mask_name: str = "none", **opts):
+    """``(codes, seconds per image)`` of ``hct.encode_image(kind=...)`` over the image set
+    ``name`` (images from ``images_fn()``), memoised per (set, kind, mask, options)."""
+    key = ("census", name, kind, mask_name, tuple(sorted((k, repr(v)) for k, v in opts.items())))
+
+    def make():
+        imgs = images_fn()
+        t0 = time.perf_counter()
+        codes = [hct.encode_image(im, kind=kind, mask=mask, **opts) for im in imgs]
+        return codes, (time.perf_counter() - t0) / max(1, len(imgs))
+
+    return ctx.memo(key, make)

@@ -170,6 +170,13 @@ class DemoTours:
     ring: object  # hct.synth.RingGeometry
     mask: object  # hct.mask.RingMask
     render_seconds: float
+    spins: int = 0  # full turns on the spot in the spin variants of the second tour
+
+    def frames(self, which: str) -> list:
+        """'mapping', a lighting name ('night', 'day'), or 'night+spin' / 'day+spin'."""
+        if which == "mapping":
+            return self.mapping
+        return self.second[which]
 
 
 def ring_mask(ring):
@@ -179,8 +186,13 @@ def ring_mask(ring):
 
 
 def demo_tours(*, seed: int = 0, frames: int = 300, second_frames: int | None = None,
-               lightings=("night", "day"), size=(512, 384)) -> DemoTours:
-    """Render the mapping tour (day) and the second tour under each named lighting."""
+               lightings=("night", "day"), size=(512, 384), spin_lightings=()) -> DemoTours:
+    """Render the mapping tour (day) and the second tour under each named lighting.
+
+    ``spin_lightings``: lightings under which the second tour is also rendered with
+    on-the-spot full turns (one in every room but the corridor: ``spin = rooms - 1``),
+    stored as ``second["<lighting>+spin"]``; same frame count, so the spins take frames
+    from the driving."""
     import time
 
     from hct.synth import FloorPlan, Lighting, Tour, render_tour
@@ -196,7 +208,13 @@ def demo_tours(*, seed: int = 0, frames: int = 300, second_frames: int | None = 
     for k, name in enumerate(lightings):
         light = getattr(Lighting, name)()
         second[name] = list(render_tour(plan, stour, size=size, lighting=light, seed=seed + 1 + k))
-    return DemoTours(plan, mapping, second, ring, ring_mask(ring), time.perf_counter() - t0)
+    spins = max(1, len(plan.rooms) - 1)
+    if spin_lightings:
+        sptour = Tour.second(plan, frames=second_frames or frames, spin=spins)
+        for k, name in enumerate(spin_lightings):
+            light = getattr(Lighting, name)()
+            second[f"{name}+spin"] = list(render_tour(plan, sptour, size=size, lighting=light, seed=seed + 11 + k))
+    return DemoTours(plan, mapping, second, ring, ring_mask(ring), time.perf_counter() - t0, spins)
 
 
 # ------------------------------------------------------------------- shared, memoised sets
@@ -206,11 +224,12 @@ def demo_frames(ctx) -> int:
 
 def demo(ctx) -> DemoTours:
     """The demo tours of this run (rendered once): mapping tour in day light, second
-    tour under night and day light."""
+    tour under night and day light, and the second tour with spins under both."""
 
     def make():
-        d = demo_tours(seed=ctx.seed, frames=demo_frames(ctx), lightings=("night", "day"))
-        ctx.log(f"  rendered demo tours ({len(d.mapping)} + 2 x {len(d.second['night'])} frames) "
+        d = demo_tours(seed=ctx.seed, frames=demo_frames(ctx), lightings=("night", "day"),
+                       spin_lightings=("night", "day"))
+        ctx.log(f"  rendered demo tours ({len(d.mapping)} + {len(d.second)} x {len(d.second['night'])} frames) "
                 f"in {d.render_seconds:.1f} s")
         return d
 
@@ -218,9 +237,10 @@ def demo(ctx) -> DemoTours:
 
 
 def demo_features(ctx, which: str, detector: str):
-    """Features of 'mapping', 'night' or 'day' (second tour) with the ring mask."""
+    """Features of 'mapping', 'night', 'day', 'night+spin' or 'day+spin' (second tour)
+    with the ring mask."""
     d = demo(ctx)
-    frames = d.mapping if which == "mapping" else d.second[which]
+    frames = d.frames(which)
     return ctx.features(f"demo/{which}", lambda: [f.image for f in frames], detector, d.mask, "ring")
 
 

@@ -40,9 +40,14 @@ class Protocol:
     """A mapping run and a test run with area labels (features extracted lazily)."""
 
     def __init__(self, name, map_feats, map_labels, query_feats, query_labels, *, map_images, query_images,
-                 mask=None, map_poses=None, query_poses=None, note="", short=None):
+                 mask=None, map_poses=None, query_poses=None, note="", short=None, camera="mirror",
+                 map_set=None, query_set=None, spin=False, sweep=True):
         self.name = name
         self.short = short or name
+        self.camera = camera  # "mirror" (catadioptric ring) or "perspective"
+        self.map_set, self.query_set = map_set or f"{name}/map", query_set or f"{name}/query"
+        self.spin = spin  # the test tour turns on the spot
+        self.sweep = sweep  # run the hull settings sweep on it
         self._mf, self._qf = map_feats, query_feats
         self.map_labels, self.query_labels = list(map_labels), list(query_labels)
         self.map_images, self.query_images = map_images, query_images
@@ -85,14 +90,40 @@ def _settings(det, L, st, mask):
     return Settings(code="hull", detector=det, strength=st, layers=L, mask=mask)
 
 
+def _phash_set(ctx, proto: Protocol, which: str):
+    name = proto.map_set if which == "map" else proto.query_set
+    images = proto.map_images if which == "map" else proto.query_images
+    return ctx.memo(("phash", name), lambda: B.phash(images()))
+
+
+def _match_columns(ctx, proto: Protocol, det: str, node_frames) -> tuple[np.ndarray, float]:
+    """Ratio-test matches of every test frame against the given mapping frames, one
+    column per mapping frame, memoised per column (maps share node frames); mean
+    seconds per pair of the columns computed here."""
+    qfe = proto.feats("query", det)
+    mfe = proto.feats("map", det)
+    cols, spent, pairs = [], 0.0, 0
+    for i in node_frames:
+        key = ("matches", det, proto.map_set, proto.query_set, int(i))
+        if key not in ctx._memo:
+            col, t_pair = B.match_matrix([f.desc for f in qfe], [mfe[i].desc])
+            ctx._memo[key] = (col[:, 0], t_pair)
+        col, t_pair = ctx._memo[key]
+        cols.append(col)
+        spent += t_pair * len(qfe)
+        pairs += len(qfe)
+    return np.stack(cols, axis=1), spent / max(1, pairs)
+
+
 def _node_baselines(ctx, proto: Protocol, m, with_kaze: bool):
     """Other descriptors against the same map nodes (the frames that start them)."""
     node_frames = [n.frame for n in m.nodes]
     node_labels = [n.label for n in m.nodes]
     truth = proto.query_labels
     out = []
-    mh, _ = B.phash([proto.map_images()[i] for i in node_frames])
-    qh, t_h = B.phash(proto.query_images())
+    mh_all, _ = _phash_set(ctx, proto, "map")
+    mh = mh_all[node_frames]
+    qh, t_h = _phash_set(ctx, proto, "query")
     for name, D in (("pHash, Hamming", B.hamming_matrix(qh, mh)), ("pHash, cyclic Hamming", B.cyclic_hamming_matrix(qh, mh))):
         pred = [node_labels[int(j)] for j in np.argmin(D, axis=1)]
         out.append(dict(method=f"{name} vs the same nodes", rate=M.recognition_rate(pred, truth),
@@ -100,7 +131,7 @@ def _node_baselines(ctx, proto: Protocol, m, with_kaze: bool):
     for det in (["sift", "kaze"] if with_kaze else ["sift"]):
         mfe = proto.feats("map", det)
         qfe = proto.feats("query", det)
-        S, t_pair = B.match_matrix([f.desc for f in qfe], [mfe[i].desc for i in node_frames])
+        S, t_pair = _match_columns(ctx, proto, det, node_frames)
         pred = [node_labels[int(j)] for j in np.argmax(S, axis=1)]
         out.append(dict(method=f"{det.upper()} ratio-test matching vs the same nodes", rate=M.recognition_rate(pred, truth),
                         ms=1000 * (float(np.mean([f.seconds for f in qfe])) + t_pair * len(node_frames)),
@@ -113,16 +144,20 @@ def protocols(ctx: Context) -> list[Protocol]:
     d = demo(ctx)
     ml = [f.label for f in d.mapping]
     mp = [f.pose for f in d.mapping]
-    for light in ("night", "day"):
-        frames = d.second[light]
+    for light in ("night", "day", "night+spin", "day+spin"):
+        frames = d.frames(light)
+        spin = light.endswith("+spin")
+        lname = light.replace("+spin", f", {d.spins} spins")
         out.append(Protocol(
-            f"demo: mapping tour (day) -> second tour ({light})",
+            f"demo: mapping tour (day) -> second tour ({lname})",
             lambda det: demo_features(ctx, "mapping", det), ml,
             (lambda det, light=light: demo_features(ctx, light, det)), [f.label for f in frames],
             map_images=lambda: [f.image for f in d.mapping],
             query_images=(lambda frames=frames: [f.image for f in frames]),
             mask=d.mask, map_poses=mp, query_poses=[f.pose for f in frames],
-            note="room labels from the renderer", short=f"demo day -> {light}"))
+            note="room labels from the renderer" + (f"; the test tour turns {d.spins} times on the spot" if spin else ""),
+            short=f"demo day -> {light.replace('+spin', ' + spins')}", camera="mirror", map_set="demo/mapping",
+            query_set=f"demo/{light}", spin=spin, sweep=not spin))
     routes = pepper_routes(ctx)
     if routes is not None:
         conf, fwd, rev, fi, ri = routes
@@ -132,7 +167,8 @@ def protocols(ctx: Context) -> list[Protocol]:
             lambda det: pepper_features(ctx, "reverse", det), [i.label for i in ri],
             map_images=lambda: [i.image for i in fi], query_images=lambda: [i.image for i in ri],
             note="undirected segment labels (Edge_XY and Edge_YX are the same segment)",
-            short="Pepper forward -> reverse"))
+            short="Pepper forward -> reverse", camera="perspective", map_set="pepper/forward",
+            query_set="pepper/reverse"))
         even = list(range(0, len(fi), 2))
         odd = list(range(1, len(fi), 2))
         out.append(Protocol(
@@ -141,7 +177,8 @@ def protocols(ctx: Context) -> list[Protocol]:
             lambda det: [pepper_features(ctx, "forward", det)[i] for i in odd], [fi[i].label for i in odd],
             map_images=lambda: [fi[i].image for i in even], query_images=lambda: [fi[i].image for i in odd],
             note="same run and direction, interleaved keyframes: an easy control, not another run",
-            short="Pepper even -> odd keyframes"))
+            short="Pepper even -> odd keyframes", camera="perspective", map_set="pepper/forward/even",
+            query_set="pepper/forward/odd"))
     return out
 
 
@@ -178,7 +215,7 @@ def run(ctx: Context) -> Section:
                                           random_node=rand_node, rate=rate(recs),
                                           ms_loc=1000 * t_loc, recs=recs))
         # 2) sweep over detectors / layers / strengths (distance criterion)
-        for det in detectors:
+        for det in (detectors if proto.sweep else []):
             for L in layer_opts:
                 for st in strengths:
                     if st == "norm" and det != "sift":
@@ -194,9 +231,13 @@ def run(ctx: Context) -> Section:
                                            rate=r[None], rate_hmm=r["hmm"], rate_dense=rd))
         # 3) other descriptors against the same nodes (defaults, distance criterion)
         m = maps[(proto.name, "distance")]
-        for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick):
-            base_rows.append(dict(info, nodes=len(m), **b))
+        for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
+            base_rows.append(dict(info, nodes=len(m), code="hull", **b))
+        for crit in ("distance", "every frame"):
+            _hmm_case(ctx, proto, "hull", "hull", crit, maps[(proto.name, crit)], s0)
     sec.data.update(main=main_rows, sweep=sweep_rows, base=base_rows, protos=[p.name for p in protos])
+    census_rows, census_base, census_sweep, census_maps = _census_part(ctx, protos)
+    sec.data.update(census=census_rows, census_base=census_base, census_sweep=census_sweep)
 
     # ----------------------------------------------------------------------- text
     sec.text(f"""
@@ -284,11 +325,24 @@ Edge_ path, and the offline sequence has no labels.
               [[r["protocol"], r["detector"], r["layers"], r["strength"], r["nodes"], pct(r["rate"]),
                 pct(r["rate_hmm"]), pct(r["rate_dense"]), pct(r["majority"])] for r in sweep_rows])
 
+    _census_text(sec, protos, main_rows, census_rows, census_base, census_sweep, demo(ctx).spins)
+
     # ----------------------------------------------------------------------- plots
     import matplotlib
 
     matplotlib.use("Agg")
     from hct.plot import plot_map
+
+    for p in [q for q in protos if q.camera == "mirror" and not q.spin][:1] + \
+            [q for q in protos if q.name.startswith("Pepper: forward loop, even")]:
+        r = next(r for r in census_rows if r["protocol"] == p.name and r["map"] == "default"
+                 and r["filter"] == "none")
+        m = census_maps[(p.name, r["code"], "default")]
+        fname = "recognition_" + ("demo_night" if p.camera == "mirror" else "pepper_even_odd") + f"_{r['kind']}.png"
+        plot_map(m, r["recs"], ctx.img_dir / fname,
+                 title=f"{p.short}, {r['code']} default map: {len(m)} nodes, {pct(r['rate'])} correct")
+        sec.figure(fname, f"{p.name}: {r['code']} code, default map (`build_map(code=\"{r['kind']}\")`) and "
+                          "per-frame recognition")
 
     for p in protos[:1] + [q for q in protos if q.name.startswith("Pepper: forward loop (")]:
         crit = "distance"
@@ -301,10 +355,16 @@ Edge_ path, and the offline sequence has no labels.
 
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 3.8))
+    fig, ax = plt.subplots(figsize=(10, 4.0))
     names = [p.short for p in protos]
     x = np.arange(len(protos))
+    def census_rate(p, mp):
+        rr = [r for r in census_rows if r["protocol"] == p.name and r["map"] == mp and r["filter"] == "none"]
+        return rr[0]["rate"] if rr else 0
+
     series = [
+        ("census code, default map", [census_rate(p, "default") for p in protos]),
+        ("census code, every frame", [census_rate(p, "every frame") for p in protos]),
         ("HCT defaults", [next(r["rate"] for r in main_rows if r["protocol"] == p.name and r["criterion"] == "distance"
                                and r["rule"] == "hamming" and r["filter"] == "none") for p in protos]),
         ("HCT + HMM", [next(r["rate"] for r in main_rows if r["protocol"] == p.name and r["criterion"] == "distance"
@@ -318,13 +378,201 @@ Edge_ path, and the offline sequence has no labels.
     for k, (lab, vals) in enumerate(series):
         ax.bar(x + (k - len(series) / 2 + 0.5) * w, vals, w, label=lab)
     ax.axhline(PAPER_RATE, color="k", ls="--", lw=1, label="paper (COLD)")
-    ax.set_xticks(x, names, fontsize=8)
+    ax.set_xticks(x, names, fontsize=6)
     ax.set_ylabel("area-level recognition rate")
     ax.set_ylim(0, 1.25)
     ax.set_yticks(np.arange(0, 1.01, 0.2))
     ax.legend(fontsize=6, ncol=4, loc="upper center")
     savefig(fig, ctx.img_dir / "recognition_rates.png")
-    sec.figure("recognition_rates.png", "Recognition rates: HCT (defaults), other descriptors on the same nodes, baselines")
-    for r in main_rows:
+    sec.figure("recognition_rates.png", "Recognition rates: the census code of the camera type (polar with the "
+               "true ring on the demo, grid on Pepper), HCT (defaults), other descriptors on the HCT map's nodes, baselines")
+    for r in main_rows + census_rows:
         r.pop("recs", None)
     return sec
+
+
+# ============================================================================ census codes
+#: Thresholds of the census default-map sweep (``build_map(min_similarity=...)``, gap 5).
+SWEEP_T = tuple(float(x) for x in np.round(np.arange(0.50, 0.701, 0.02), 2))
+#: Issue targets for area-level recognition on the demo, day map -> night test.
+TARGET_DEFAULT_MAP = 0.95
+TARGET_EVERY_FRAME = 0.98
+
+
+def census_variants(ctx, proto: Protocol):
+    """(name, kind, mask, mask name) of the census codes run on a protocol: the polar code
+    on mirror-ring images with the renderer's true ring and with the ring that the
+    library estimates when none is given (``hct.estimate_ring`` of the first mapping
+    frame, reused for the test run, as ``build_map`` and ``Localizer`` do); the grid code
+    on the perspective camera."""
+    if proto.camera == "mirror":
+        from hct.mask import estimate_ring
+
+        d = demo(ctx)
+        est = ctx.memo(("demo-estimated-ring",), lambda: estimate_ring(d.mapping[0].image))
+        return [("polar (true ring)", "polar", d.mask, "true"), ("polar (estimated ring)", "polar", est, "estimated")]
+    return [("grid", "grid", None, "none")]
+
+
+def census_frame_codes(ctx, proto: Protocol, which: str, kind: str, mask, mask_name: str):
+    from .common import census_codes
+
+    if which == "map":
+        name, imgs, labels, poses = proto.map_set, proto.map_images, proto.map_labels, proto.map_poses
+    else:
+        name, imgs, labels, poses = proto.query_set, proto.query_images, proto.query_labels, proto.query_poses
+    codes, t = census_codes(ctx, name, imgs, kind, mask, mask_name)
+    return [FrameCode(index=i, code=c, label=labels[i], pose=None if poses is None else tuple(poses[i]))
+            for i, c in enumerate(codes)], t
+
+
+def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m, settings, qf=None):
+    """Keep what the HMM study needs: every test frame's per-node scores on this map."""
+    if qf is None:
+        qf, _ = frame_codes(proto.feats("query", settings.detector), proto.query_labels, settings, proto.query_poses)
+    loc = Localizer(m, rule="hamming")
+    S = np.stack([loc.scores(fc.code)[1] for fc in qf])
+    ctx.memo(("hmm-cases",), list).append(dict(
+        protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin, code=code_name, kind=kind,
+        map=map_name, nodes=len(m), edges=list(m.edges), node_labels=[n.label for n in m.nodes],
+        truth=list(proto.query_labels), scores=S))
+
+
+def _census_part(ctx, protos):
+    rows, base, sweep, maps = [], [], [], {}
+    for proto in protos:
+        truth = proto.query_labels
+        _, maj = M.majority_baseline(truth)
+        for name, kind, mask, mname in census_variants(ctx, proto):
+            s = Settings(code=kind, mask=mask if kind == "polar" else None)
+            mf, _ = census_frame_codes(ctx, proto, "map", kind, mask, mname)
+            qf, t_enc = census_frame_codes(ctx, proto, "query", kind, mask, mname)
+            for mp, kw in (("default", {}), ("every frame", dict(min_similarity=2.0, min_gap=1))):
+                m = build_map(mf, settings=s, **kw)
+                maps[(proto.name, name, mp)] = m
+                labs = [n.label for n in m.nodes]
+                for filt in (None, "hmm"):
+                    t0 = time.perf_counter()
+                    recs = Localizer(m, rule="hamming", filter=filt).localize(qf, settings=s)
+                    t_loc = (time.perf_counter() - t0) / max(1, len(qf))
+                    rows.append(dict(
+                        protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin, code=name,
+                        kind=kind, ring=mname, map=mp, nodes=len(m), node_areas=len(set(labs)),
+                        areas=len(set(proto.map_labels)), reachable=float(np.mean([t in set(labs) for t in truth])),
+                        random_node=float(np.mean([labs.count(t) / len(labs) for t in truth])), majority=maj,
+                        filter=filt or "none", rate=rate(recs), ms_enc=1000 * t_enc, ms_loc=1000 * t_loc,
+                        bits=mf[0].code.total_bits, bytes=len(bytes(mf[0].code)), recs=recs,
+                        min_similarity=m.detection.get("min_similarity"), min_gap=m.detection.get("min_gap")))
+                _hmm_case(ctx, proto, name, kind, mp, m, s, qf)
+            if mname != "estimated":  # descriptors on the nodes of the default map (true ring: one of the two)
+                m = maps[(proto.name, name, "default")]
+                for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
+                    base.append(dict(protocol=proto.name, short=proto.short, code=name, nodes=len(m), **b))
+            for th in SWEEP_T:
+                m = build_map(mf, settings=s, min_similarity=th)
+                recs = Localizer(m, rule="hamming").localize(qf, settings=s)
+                sweep.append(dict(protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin,
+                                  code=name, kind=kind, threshold=th, nodes=len(m), rate=rate(recs)))
+        ctx.log(f"  census codes on {proto.short}: done")
+    return rows, base, sweep, maps
+
+
+def _verdict(ok: bool) -> str:
+    return "**met**" if ok else "**missed**"
+
+
+def census_targets(census_rows, census_base):
+    """The issue's recognition targets, one line each: (text, met)."""
+    out = []
+    for r in census_rows:
+        if r["camera"] != "mirror" or "night" not in r["protocol"] or r["filter"] != "none":
+            continue
+        target = TARGET_DEFAULT_MAP if r["map"] == "default" else TARGET_EVERY_FRAME
+        out.append((f"{r['short']}, {r['code']}, {r['map']} map ({r['nodes']} nodes): {pct(r['rate'])} "
+                    f"(target >= {pct(target, 0)})", r["rate"] >= target))
+    for r in census_rows:
+        if r["camera"] != "perspective" or "even" not in r["protocol"] or r["map"] != "default" or r["filter"] != "none":
+            continue
+        sift = next((b for b in census_base if b["protocol"] == r["protocol"] and b["code"] == r["code"]
+                     and b["method"].startswith("SIFT")), None)
+        if sift is not None:
+            out.append((f"{r['short']}, {r['code']} default map ({r['nodes']} nodes): {pct(r['rate'])} against "
+                        f"SIFT ratio-test matching on the same nodes {pct(sift['rate'])} (target: above it)",
+                        r["rate"] > sift["rate"]))
+    return out
+
+
+def _census_text(sec, protos, main_rows, census_rows, census_base, census_sweep, spins) -> None:
+    from hct.scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
+
+    sec.text(f"""
+### Census codes (`hct.encode_image(kind="polar" | "grid")`)
+
+Same protocol and test frames, with the census code of the camera type: the **polar**
+code (defaults: {describe('polar')}) on the demo's mirror-ring images, with the renderer's
+**true** ring and with the ring the library **estimates** when none is given
+(`hct.estimate_ring` of the first mapping frame, reused for the test run, as
+`build_map` / `Localizer` do); the **grid** code (defaults: {describe('grid')}) on Pepper's
+perspective camera. **default** map = `build_map(frames, code=kind)` with the library
+defaults for that kind (criterion `distance`, min_similarity
+{DEFAULT_MIN_SIMILARITY['polar']} for polar / {DEFAULT_MIN_SIMILARITY['grid']} for grid, minimum gap
+{DEFAULT_MIN_GAP}); **every frame** = every mapping frame a node. Rule `hamming` (the
+paper's Psi rule is defined for hull codes only); filter `hmm` with `Localizer`'s default
+parameters. **HCT (hull)** is the hull code's rate on the same test with the same kind of
+map (its defaults, `distance` criterion, or every frame), rule `hamming`, same filter.
+The spin tests use a second tour that turns {spins} times on the spot
+(once in every room), rendered with the same frame count; the map is the same day map.
+""")
+    hull = {(r["protocol"], r["criterion"], r["filter"]): r["rate"] for r in main_rows if r["rule"] == "hamming"}
+    rows = []
+    for r in census_rows:
+        crit = "distance" if r["map"] == "default" else "every frame"
+        rows.append([r["protocol"], r["code"], r["bits"], r["map"], r["nodes"], f"{r['node_areas']}/{r['areas']}",
+                     r["filter"], pct(r["rate"]), pct(hull.get((r["protocol"], crit, r["filter"]))), pct(r["reachable"]),
+                     pct(r["random_node"]), pct(r["majority"])])
+    sec.table(["test", "code", "bits", "map", "nodes", "areas with a node", "filter", "census rate", "HCT (hull), same map kind",
+               "reachable", "random node", "majority"], rows,
+              title="Area-level recognition rate of the census codes, library defaults per kind")
+
+    by = {}
+    for b in census_base:
+        by.setdefault((b["protocol"], b["code"]), {})[b["method"].split(" vs ")[0]] = b["rate"]
+    rows = []
+    for (proto, code), d in by.items():
+        r = next(x for x in census_rows if x["protocol"] == proto and x["code"] == code and x["map"] == "default"
+                 and x["filter"] == "none")
+        rows.append([proto, code, r["nodes"], pct(r["rate"]), pct(d.get("SIFT ratio-test matching")),
+                     pct(d.get("KAZE ratio-test matching")), pct(d.get("pHash, Hamming")),
+                     pct(d.get("pHash, cyclic Hamming"))])
+    sec.table(["test", "census code", "nodes", "census rate", "SIFT matching", "KAZE matching", "pHash", "pHash cyclic"],
+              rows, title="Other descriptors against the nodes of the census default map (same nodes, "
+                          "only the descriptor differs; KAZE not run on the spin tests, to save time)")
+
+    tg = census_targets(census_rows, census_base)
+    sec.data["targets"] = tg
+    sec.text("Issue targets (generated):\n\n" + "\n".join(f"- {t}: {_verdict(ok)}" for t, ok in tg))
+
+    # threshold sweep
+    for code in sorted({r["code"] for r in census_sweep}):
+        rr = [r for r in census_sweep if r["code"] == code]
+        ps = [p for p in protos if any(r["protocol"] == p.name for r in rr)]
+        kind = rr[0]["kind"]
+        rows = []
+        for th in SWEEP_T:
+            cells = [next(r for r in rr if r["protocol"] == p.name and r["threshold"] == th) for p in ps]
+            rows.append([f"{th:.2f}" + (" (default)" if abs(th - DEFAULT_MIN_SIMILARITY[kind]) < 1e-9 else ""),
+                         " / ".join(str(c["nodes"]) for c in cells)] + [pct(c["rate"]) for c in cells]
+                        + [pct(float(np.mean([c["rate"] for c in cells])))])
+        sec.table(["min_similarity", "nodes"] + [p.short for p in ps] + ["mean"], rows,
+                  title=f"{code}: default map (`distance`, gap {DEFAULT_MIN_GAP}) by threshold, no filter")
+
+
+def describe(kind: str) -> str:
+    from hct.codes import options_of
+
+    from .common import describe_options
+
+    o = options_of(kind)
+    ring = {"mask": hct.RingMask(center=(256.0, 192.0), inner=40.0, outer=180.0)} if kind == "polar" else {}
+    bits = hct.encode_image(np.zeros((384, 512), np.uint8), kind=kind, **ring).total_bits
+    return f"{describe_options(kind, o)}, {bits} bits"
