@@ -234,7 +234,9 @@ def run(ctx: Context) -> Section:
         for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
             base_rows.append(dict(info, nodes=len(m), code="hull", **b))
         for crit in ("distance", "every frame"):
-            _hmm_case(ctx, proto, "hull", "hull", crit, maps[(proto.name, crit)], s0)
+            _hmm_case(ctx, proto, "hull", "hull", crit, maps[(proto.name, crit)], s0,
+                      hmm_rate=next(r["rate"] for r in main_rows if r["protocol"] == proto.name and r["criterion"] == crit
+                                    and r["rule"] == "hamming" and r["filter"] == "hmm"))
     sec.data.update(main=main_rows, sweep=sweep_rows, base=base_rows, protos=[p.name for p in protos])
     census_rows, census_base, census_sweep, census_maps = _census_part(ctx, protos)
     sec.data.update(census=census_rows, census_base=census_base, census_sweep=census_sweep)
@@ -426,7 +428,7 @@ def census_frame_codes(ctx, proto: Protocol, which: str, kind: str, mask, mask_n
             for i, c in enumerate(codes)], t
 
 
-def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m, settings, qf=None):
+def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m, settings, qf=None, hmm_rate=None):
     """Keep what the HMM study needs: every test frame's per-node scores on this map."""
     if qf is None:
         qf, _ = frame_codes(proto.feats("query", settings.detector), proto.query_labels, settings, proto.query_poses)
@@ -435,7 +437,9 @@ def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m,
     ctx.memo(("hmm-cases",), list).append(dict(
         protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin, code=code_name, kind=kind,
         map=map_name, nodes=len(m), edges=list(m.edges), node_labels=[n.label for n in m.nodes],
-        truth=list(proto.query_labels), scores=S))
+        truth=list(proto.query_labels), scores=S, localizer_hmm=hmm_rate, assignment=list(m.assignment),
+        map_xy=None if proto.map_poses is None else np.asarray(proto.map_poses, dtype=float)[:, :2],
+        query_xy=None if proto.query_poses is None else np.asarray(proto.query_poses, dtype=float)[:, :2]))
 
 
 def _census_part(ctx, protos):
@@ -463,7 +467,7 @@ def _census_part(ctx, protos):
                         filter=filt or "none", rate=rate(recs), ms_enc=1000 * t_enc, ms_loc=1000 * t_loc,
                         bits=mf[0].code.total_bits, bytes=len(bytes(mf[0].code)), recs=recs,
                         min_similarity=m.detection.get("min_similarity"), min_gap=m.detection.get("min_gap")))
-                _hmm_case(ctx, proto, name, kind, mp, m, s, qf)
+                _hmm_case(ctx, proto, name, kind, mp, m, s, qf, hmm_rate=rows[-1]["rate"])
             if mname != "estimated":  # descriptors on the nodes of the default map (true ring: one of the two)
                 m = maps[(proto.name, name, "default")]
                 for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
