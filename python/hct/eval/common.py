@@ -152,7 +152,7 @@ def savefig(fig, path) -> None:
 def census_name(kind: str, ring: str | None = None, opts: dict | None = None) -> str:
     """'polar (true ring)', 'grid', 'grid 16x8 mean h+v'..."""
     base = kind if not ring else f"{kind} ({ring} ring)"
-    return base if not opts else f"{base} {describe_options(kind, opts)}"
+    return base if opts is None else f"{base} {describe_options(kind, opts)}"
 
 
 def describe_options(kind: str, opts: dict) -> str:

@@ -63,9 +63,17 @@ def _pairs(poses, rng, limit=400):
     return diff
 
 
+#: Census codes compared here: (method name, feature key, kind). "polar" needs a ring, so
+#: it is not run on Corridor (a fisheye camera, not a mirror).
+CENSUS = (("polar code, true ring (similarity)", "polar-true", "polar"),
+          ("polar code, estimated ring (similarity)", "polar-est", "polar"),
+          ("grid code (similarity)", "grid", "grid"))
+
+
 def _methods(ctx):
     L0 = hct.DEFAULT_LAYERS
-    m = [(f"HCT {hct.DEFAULT_DETECTOR} L={L0} (similarity)", "hct", L0), (f"HCT {hct.DEFAULT_DETECTOR} L=3 (similarity)", "hct", 3),
+    m = [(name, "census", key) for name, key, _ in CENSUS]
+    m += [(f"HCT {hct.DEFAULT_DETECTOR} L={L0} (similarity)", "hct", L0), (f"HCT {hct.DEFAULT_DETECTOR} L=3 (similarity)", "hct", 3),
          ("SIFT ratio-test matches", "match", "sift"), ("pHash similarity (1 - Hamming/64)", "phash", False),
          ("pHash similarity, cyclic", "phash", True)]
     if not ctx.quick:
@@ -74,6 +82,8 @@ def _methods(ctx):
 
 
 def _score_fn(kind, arg, fa, fb, ha, hb):
+    if kind == "census":
+        return hct.similarity(fa[arg], fb[arg])
     if kind == "hct":
         return hct.similarity(encode_features(fa[hct.DEFAULT_DETECTOR], layers=arg),
                               encode_features(fb[hct.DEFAULT_DETECTOR], layers=arg))
@@ -90,8 +100,17 @@ def run(ctx: Context) -> Section:
     poses, ref, changed, mask, d = ctx.memo(("conditions-render",), lambda: _render_sets(ctx, n_poses))
     dets = sorted({hct.DEFAULT_DETECTOR, "sift"} | ({"kaze"} if not ctx.quick else set()))
 
+    from hct.mask import estimate_ring
+
+    est = ctx.memo(("demo-estimated-ring",), lambda: estimate_ring(d.mapping[0].image))
+
     def feats(images):
-        return [{det: extract_one(im, det, mask) for det in dets} for im in images]
+        out = [{det: extract_one(im, det, mask) for det in dets} for im in images]
+        for f, im in zip(out, images):
+            f["polar-true"] = hct.encode_image(im, kind="polar", mask=mask)
+            f["polar-est"] = hct.encode_image(im, kind="polar", mask=est)
+            f["grid"] = hct.encode_image(im, kind="grid")
+        return out
 
     fref = feats(ref)
     fchg = {c: feats(changed[c]) for c in CONDITIONS}
@@ -116,6 +135,9 @@ def run(ctx: Context) -> Section:
         n = len(cor.queries)
         fq = {det: ctx.features("corridor/query", lambda: [i.image for i in cor.queries], det) for det in dets}
         fr = {det: ctx.features("corridor/ref", lambda: [i.image for i in cor.refs], det) for det in dets}
+        fq["grid"] = [hct.encode_image(i.image, kind="grid") for i in cor.queries]
+        fr["grid"] = [hct.encode_image(i.image, kind="grid") for i in cor.refs]
+        keys = list(dets) + ["grid"]
         hq = [B.phash_bits(i.image) for i in cor.queries]
         hr = [B.phash_bits(i.image) for i in cor.refs]
         cdiff = [(i, j) for i in range(n) for j in range(n) if abs(i - j) > 5]
@@ -123,8 +145,11 @@ def run(ctx: Context) -> Section:
             idx = rng.choice(len(cdiff), size=2000, replace=False)
             cdiff = [cdiff[k] for k in sorted(idx)]
         for name, kind, arg in methods:
+            if kind == "census" and arg.startswith("polar"):
+                continue
+
             def sc(i, j):
-                return _score_fn(kind, arg, {k: fq[k][i] for k in dets}, {k: fr[k][j] for k in dets}, hq[i], hr[j])
+                return _score_fn(kind, arg, {k: fq[k][i] for k in keys}, {k: fr[k][j] for k in keys}, hq[i], hr[j])
             same = [sc(i, i) for i in range(n)]
             other = [sc(i, j) for i, j in cdiff]
             dist[("Corridor", name)] = (same, other)
@@ -137,21 +162,37 @@ Demo: {len(poses)} poses along the mapping tour, each rendered as a day referenc
 each changed condition (same pose; "turned 90 deg" = same position, heading + 90 degrees,
 day light). Same place = reference vs changed image of the same pose; different places =
 reference vs changed image of a pose at least {MIN_APART} m away ({len(diff)} pairs). Keypoints
-inside the mirror ring. **AUC** = probability that a same-place pair scores higher than a
+inside the mirror ring. Census codes with the library defaults of their kind: the polar code
+with the renderer's true ring and with the ring `hct.estimate_ring` finds in the first
+mapping frame; the grid code on the whole image (on the demo it sees the mirror image as
+an ordinary picture, so a turn on the spot changes it). **AUC** = probability that a same-place pair scores higher than a
 different-place pair (0.5 = no separation, 1 = perfect). Corridor: query i vs ref i
 against query i vs refs more than 5 frames away.
 """)
     sec.table(["condition", "method", "median same place", "median different places", "AUC"],
               rows + cor_rows, digits=3)
     lines = []
-    hname = methods[0][0]
+    hname = next(m[0] for m in methods if m[1] == "hct")
+    pname = CENSUS[0][0]
     for c in list(CONDITIONS) + (["Corridor"] if cor_rows else []):
         r = [x for x in rows + cor_rows if (x[0] == c or (c == "Corridor" and x[0].startswith("Corridor")))]
         h = next(x for x in r if x[1] == hname)
         ph = next(x for x in r if x[1].startswith("pHash similarity (1"))
+        pol = next((x for x in r if x[1] == pname), None)
+        grd = next((x for x in r if x[1] == CENSUS[2][0]), None)
         best = max(r, key=lambda x: x[4])
-        lines.append(f"- {c}: HCT (defaults) AUC {h[4]:.2f} (medians {h[2]:.2f} same vs {h[3]:.2f} different); "
+        lines.append(f"- {c}: " + (f"polar code (true ring) AUC {pol[4]:.2f} (medians {pol[2]:.2f} same vs {pol[3]:.2f} "
+                                   "different); " if pol else "")
+                     + (f"grid code AUC {grd[4]:.2f}; " if grd else "")
+                     + f"HCT (defaults) AUC {h[4]:.2f} (medians {h[2]:.2f} same vs {h[3]:.2f} different); "
                      f"pHash AUC {ph[4]:.2f}; best: {best[1]} AUC {best[4]:.2f}.")
+    # AUC at a glance
+    mnames = [m[0] for m in methods]
+    conds = list(CONDITIONS) + (["Corridor"] if cor_rows else [])
+    auc = {(x[0] if not x[0].startswith("Corridor") else "Corridor", x[1]): x[4] for x in rows + cor_rows}
+    sec.table(["condition"] + mnames, [[c] + [auc.get((c, m)) for m in mnames] for c in conds], digits=2,
+              title="AUC (same place vs different places) at a glance; '-' = not run (polar needs a mirror ring)")
+    sec.data["auc"] = auc
     sec.text("Reading the table (generated):\n\n" + "\n".join(lines))
 
     # Table II-style example: one pose, day / cloudy / night
@@ -193,19 +234,17 @@ against query i vs refs more than 5 frames away.
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = [("night", m[0]) for m in methods] + ([("Corridor", m[0]) for m in methods] if cor_rows else [])
-    show = [k for k in keys if "cyclic" not in k[1] and "L=3" not in k[1]]
-    ncol = len([m for m in methods if "cyclic" not in m[0] and "L=3" not in m[0]])
-    nrow = len(show) // ncol
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.3 * ncol, 2.7 * nrow), squeeze=False)
-    for ax, key in zip(axes.ravel(), show):
-        same, other = dist[key]
-        lo, hi = min(min(same), min(other)), max(max(same), max(other))
-        bins = np.linspace(lo, hi if hi > lo else lo + 1, 25)
-        ax.hist(other, bins=bins, alpha=0.6, density=True, label="different places")
-        ax.hist(same, bins=bins, alpha=0.6, density=True, label="same place")
-        ax.set_title(f"{key[0]}: {key[1]}", fontsize=7)
-        ax.tick_params(labelsize=6)
+    shown = [m[0] for m in methods if "cyclic" not in m[0] and "L=3" not in m[0] and "estimated" not in m[0]]
+    rows_k = [[("night", n) for n in shown]] + ([[("Corridor", n) for n in shown if ("Corridor", n) in dist]]
+                                                 if cor_rows else [])
+    ncol = max(len(r) for r in rows_k)
+    nrow = len(rows_k)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.0 * ncol, 2.7 * nrow), squeeze=False)
+    for ax in axes.ravel():
+        ax.set_visible(False)
+    for ri, rk in enumerate(rows_k):
+        for ci, key in enumerate(rk):
+            _hist(axes[ri, ci], key, dist[key])
     axes[0, 0].legend(fontsize=6)
     savefig(fig, ctx.img_dir / "conditions_histograms.png")
     sec.figure("conditions_histograms.png", "Score distributions, same place vs different places: demo day vs "
@@ -213,10 +252,22 @@ against query i vs refs more than 5 frames away.
 
     from hct.plot import plot_similarity_distributions
 
-    groups = [("different places (night)", dist[("night", hname)][1])] + [
-        (f"same pose, {c}", dist[(c, hname)][0]) for c in CONDITIONS]
-    plot_similarity_distributions(groups, ctx.img_dir / "conditions_hct.png",
-                                  title=f"{hname}: same pose under changed conditions vs different places")
-    sec.figure("conditions_hct.png", "HCT similarity (defaults) of the same pose under each condition, "
-               "and of different places")
+    for name, fname, cap in ((pname, "conditions_polar.png", "Polar code (defaults, true ring)"),
+                             (hname, "conditions_hct.png", "HCT similarity (defaults)")):
+        groups = [("different places (night)", dist[("night", name)][1])] + [
+            (f"same pose, {c}", dist[(c, name)][0]) for c in CONDITIONS]
+        plot_similarity_distributions(groups, ctx.img_dir / fname,
+                                      title=f"{name}: same pose under changed conditions vs different places")
+        sec.figure(fname, f"{cap} of the same pose under each condition, and of different places")
     return sec
+
+
+def _hist(ax, key, sd) -> None:
+    same, other = sd
+    ax.set_visible(True)
+    lo, hi = min(min(same), min(other)), max(max(same), max(other))
+    bins = np.linspace(lo, hi if hi > lo else lo + 1, 25)
+    ax.hist(other, bins=bins, alpha=0.6, density=True, label="different places")
+    ax.hist(same, bins=bins, alpha=0.6, density=True, label="same place")
+    ax.set_title(f"{key[0]}: {key[1]}", fontsize=7)
+    ax.tick_params(labelsize=6)

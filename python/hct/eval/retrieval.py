@@ -17,6 +17,12 @@ from .datasets import load_corridor
 from .report import Section
 
 KS = (1, 5, 10)
+#: Grid census variants run on Corridor: the default ({} = hct.codes.grid.DEFAULTS), the
+#: issue's starting recipe (64x16 gray, both planes), gray-only and smaller forms.
+GRID_VARIANTS = ({}, dict(cols=64, rows=16, planes=((0, 1), (1, 0)), stat="mean"), dict(stat="mean"),
+                 dict(cols=40, rows=20, stat="mean"), dict(cols=16, rows=8))
+#: Issue targets for the grid census on Corridor.
+TARGET_R1, TARGET_R5 = 0.60, 0.90
 
 
 def _paper_score(a, b) -> float:
@@ -118,6 +124,20 @@ def run(ctx: Context) -> Section:
                                      ms_image=1000 * float(np.mean([f.seconds for f in fq + fr])),
                                      us_pair=1e6 * tpair, bits=None)))
 
+    # census codes (grid kind: an ordinary camera, no rotation)
+    census = []
+    for opts in GRID_VARIANTS:
+        from .common import census_codes, census_name
+
+        qc, tq = census_codes(ctx, "corridor/query", qimgs, "grid", **opts)
+        rc, tr = census_codes(ctx, "corridor/ref", rimgs, "grid", **opts)
+        with Timer() as t:
+            S = similarity_matrix(qc, rc)
+        census.append(_scores_row(census_name("grid", None, opts) + (" (default)" if not opts else ""), S, pos,
+                                  dict(kind="census", code="grid", options=opts, default=not opts,
+                                       bits=float(qc[0].total_bits), bytes=float(len(bytes(qc[0]))),
+                                       ms_image=1000 * (tq + tr) / 2, us_pair=1e6 * t.seconds / (nq * nr))))
+
     # chance
     chance = {f"R@{k}": M.chance_recall_at_k(nr, pos, k) for k in KS}
     trials = 50 if ctx.quick else 300
@@ -135,8 +155,9 @@ def run(ctx: Context) -> Section:
     dflt = next((r for r in hct_rows if r["detector"] == hct.DEFAULT_DETECTOR and r["layers"] == hct.DEFAULT_LAYERS
                  and r["strength"] == hct.DEFAULT_STRENGTH and r["mask"] == "none" and r["rule"] == "hamming"),
                 {"R@1": float("nan"), "R@5": float("nan")})
+    gdef = next(r for r in census if r["default"])
     sec.data.update(rows=rows, base=base, chance=chance, r1_hi=r1_hi, best=best, best5=best5,
-                    best_base=best_base, nq=nq, nr=nr)
+                    best_base=best_base, nq=nq, nr=nr, census=census, grid_default=gdef)
 
     sec.text(f"""
 Data: `corridor/query` ({nq} images) against `corridor/ref` ({nr} images), 160x120 fisheye;
@@ -173,11 +194,24 @@ The best baseline, **{best_base['method']}**, reaches R@1 {best_base['R@1']:.3f}
         return [r["method"], r["R@1"], r["R@5"], r["R@10"], r["AP top-1"], r["AP pairs"],
                 r.get("bits"), r.get("bytes"), r.get("ms_image"), r.get("us_pair")]
 
+    sift = next((r for r in base if r["method"].startswith("SIFT")), None)
+    kaze = next((r for r in base if r["method"].startswith("KAZE")), None)
+    sec.text(f"""
+**Grid census** (`hct.encode_image(kind="grid")`, plain Hamming, `hct.similarity`): the
+library default ({gdef['method']}, {gdef['bits']:.0f} bits, {gdef['bytes']:.0f} bytes) gives
+R@1 **{gdef['R@1']:.3f}**, R@5 **{gdef['R@5']:.3f}**, R@10 {gdef['R@10']:.3f}, AP pairs {gdef['AP pairs']:.3f},
+against the hull code's {dflt['R@1']:.3f} / {dflt['R@5']:.3f} (defaults)""" + (f", SIFT matching {sift['R@1']:.3f} / {sift['R@5']:.3f}" if sift else "")
+             + (f", KAZE matching {kaze['R@1']:.3f} / {kaze['R@5']:.3f}" if kaze else "") + f""".
+Issue targets R@1 >= {TARGET_R1:.2f}: {'**met**' if gdef['R@1'] >= TARGET_R1 else '**missed**'}; R@5 >= {TARGET_R5:.2f}:
+{'**met**' if gdef['R@5'] >= TARGET_R5 else '**missed**'}. The other grid rows are variants measured
+alongside (the issue's 64x16 gray starting recipe with both planes; gray only; smaller).
+""")
     sec.table(head, [["chance (random ranking)", chance["R@1"], chance["R@5"], chance["R@10"],
                       chance["AP top-1"], chance["AP pairs"], None, None, None, None]]
+              + [trow(r) for r in census]
               + [trow(r) for r in base]
               + [trow(r) for r in sorted(hct_rows, key=lambda r: -r["R@1"])[:12]],
-              title="Baselines and the 12 best HCT variants by R@1", digits=3)
+              title="Grid census codes, baselines and the 12 best HCT (hull) variants by R@1", digits=3)
     sec.text("All HCT variants (detector, mask, layers, strength; similarity rule 'hamming' unless marked):")
     sec.table(head, [trow(r) for r in hct_rows], digits=3)
     sec.text("`ms/img` is detection + description (+ encoding or hashing) per image on one core; "
@@ -194,7 +228,7 @@ The best baseline, **{best_base['method']}**, reaches R@1 {best_base['R@1']:.3f}
     ks = np.arange(1, 21)
     ax.plot(ks, [M.chance_recall_at_k(nr, pos, int(k)) for k in ks],
             "k--", label="chance")
-    plotted = [best] + ([best5] if best5 is not best else []) + base
+    plotted = [gdef] + [best] + ([best5] if best5 is not best else []) + base
     for r in plotted:
         ax.plot(ks, [M.recall_at_k(r["_S"], pos, int(k)) for k in ks], label=r["method"])
     ax.set_xlabel("K")
@@ -203,5 +237,6 @@ The best baseline, **{best_base['method']}**, reaches R@1 {best_base['R@1']:.3f}
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     savefig(fig, ctx.img_dir / "corridor_recall_at_k.png")
-    sec.figure("corridor_recall_at_k.png", "Recall@K on Corridor for the best HCT variants, the baselines and chance")
+    sec.figure("corridor_recall_at_k.png", "Recall@K on Corridor for the default grid census, the best HCT variants, "
+               "the baselines and chance")
     return sec

@@ -71,7 +71,38 @@ def run(ctx: Context) -> Section:
                 p, r, _ = M.event_precision_recall(chg, truth, tol)
                 cur.append((float(th), len(chg), p, r))
             curves[(set_name, L)] = cur
-    sec.data.update(rows=rows, curves=curves)
+    # census codes: the kind of the camera, the library's default criterion, and a threshold sweep
+    from .common import census_codes
+    from .recognition import SWEEP_T
+
+    census_rows, census_curves = [], {}
+    csets = []
+    from hct.mask import estimate_ring
+
+    est = ctx.memo(("demo-estimated-ring",), lambda: estimate_ring(d.mapping[0].image))
+    mimgs = lambda: [f.image for f in d.mapping]  # noqa: E731
+    for code, mask, mname in (("polar (true ring)", d.mask, "true"), ("polar (estimated ring)", est, "estimated")):
+        codes, _ = census_codes(ctx, "demo/mapping", mimgs, "polar", mask, mname)
+        csets.append((sets[0][0], code, "polar", codes, sets[0][2], sets[0][3]))
+    if routes is not None:
+        for which, items in (("forward", routes[3]), ("reverse", routes[4])):
+            codes, _ = census_codes(ctx, f"pepper/{which}", lambda items=items: [i.image for i in items], "grid")
+            csets.append((f"Pepper {which} route (Edge_ folders)", "grid", "grid", codes, M.transitions([i.group for i in items]), 2))
+    for set_name, code, kind, codes, truth, tol in csets:
+        n = len(codes)
+        th0 = _MIN_SIM[kind]
+        chg = detect(codes, criterion="distance")
+        census_rows.append(dict(set=set_name, code=code, kind=kind, layers="-", tol=tol, n=n, true=len(truth),
+                                threshold=th0, **_score(f"{code}: distance < {th0} (default)", chg, truth, n, tol, ctx.seed)))
+        cur = []
+        for th in SWEEP_T:
+            chg = detect(codes, criterion="distance", min_similarity=float(th))
+            p, r, _ = M.event_precision_recall(chg, truth, tol)
+            cur.append((float(th), len(chg), p, r))
+        census_curves[(set_name, code)] = cur
+    for r in rows:
+        r.update(code="hull", kind="hull")
+    sec.data.update(rows=rows, curves=curves, census_rows=census_rows, census_curves=census_curves)
 
     sec.text(f"""
 Detector: `hct.scene.SceneChangeDetector` with the library's default detector
@@ -89,6 +120,33 @@ is the mean over 200 draws of as many random positions (seed {ctx.seed}).
             "P every-N", "R every-N", "P random", "R random"]
     sec.table(head, [[r["set"], r["layers"], r["method"], r["n"], r["true"], r["nodes"], r["P"], r["R"],
                       r["P_every"], r["R_every"], r["P_rand"], r["R_rand"]] for r in rows], digits=2)
+
+    # census codes and the F1 summary
+    def f1(p, r):
+        return 0.0 if p + r == 0 else 2 * p * r / (p + r)
+
+    L0 = hct.DEFAULT_LAYERS
+    summ = []
+    for r in census_rows + [r for r in rows if r["layers"] == L0]:
+        summ.append([r["set"], r["code"], r["method"], r["nodes"], r["P"], r["R"], f1(r["P"], r["R"]),
+                     f1(r["P_every"], r["R_every"]), f1(r["P_rand"], r["R_rand"])])
+    demo_f1 = {r["code"]: f1(r["P"], r["R"]) for r in census_rows if r["set"] == sets[0][0]}
+    sec.text(f"""
+**Census codes** (the code kind of the camera: polar on the demo's mirror images, with the
+true and with the estimated ring; grid on Pepper), with the library's default map
+criterion for that kind (`distance`, `hct.scene.DEFAULT_MIN_SIMILARITY`, gap {DEFAULT_MIN_GAP}),
+next to HCT (hull, {L0} layers) with its default criterion and with Eq. 10. F1 = 2PR/(P+R) of the node starts.
+Issue target on the demo: F1 >= 0.6 -- """ + "; ".join(f"{k}: {v:.2f} ({'met' if v >= 0.6 else 'missed'})"
+                                                     for k, v in demo_f1.items()) + ".")
+    sec.table(["data", "code", "criterion", "nodes", "P", "R", "F1", "F1 every-N", "F1 random"], summ, digits=2,
+              title="Scene-change F1 per code kind, default criteria")
+    srows = []
+    for (set_name, code), cur in census_curves.items():
+        srows.append([set_name, code] + [f"{f1(p, r):.2f} ({k + 1})" for th, k, p, r in cur])
+    sec.table(["data", "code"] + [f"{t:.2f}" for t in SWEEP_T], srows,
+              title="Census codes: F1 (nodes) by min_similarity of the distance criterion, gap "
+                    f"{DEFAULT_MIN_GAP}")
+    sec.data["demo_f1"] = demo_f1
 
     # generated summary
     lines = []
