@@ -9,7 +9,10 @@ Experiments (one module each):
 
 - :mod:`hct.eval.recognition` -- the paper's recognition protocol (map from one run,
   every frame of another run labelled with its best node, area-level correctness), on
-  the demo tours and on Pepper, next to trivial baselines;
+  the demo tours (also with spins) and on Pepper, for the hull code and the census code
+  of the camera type (polar / grid), next to trivial baselines;
+- :mod:`hct.eval.hmm` -- the HMM sequence filter re-run on those scores over a grid of
+  its parameters (why the defaults hurt, which parameters help);
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
@@ -63,7 +66,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import conditions, recognition, recommend, report, retrieval, scene_change, storage
+    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage
     from .common import Context
     from .datasets import default_data_dir
 
@@ -80,8 +83,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
 
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
     sections = []
-    for name, mod in (("recognition", recognition), ("retrieval", retrieval), ("scene change", scene_change),
-                      ("conditions", conditions), ("storage", storage)):
+    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
+                      ("scene change", scene_change), ("conditions", conditions), ("storage", storage)):
         log(f"experiment: {name}")
         t = time.perf_counter()
         sections.append(mod.run(ctx))
@@ -116,8 +119,9 @@ def main(argv=None) -> int:
     import argparse
 
     p = argparse.ArgumentParser(prog="python -m hct.eval", description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", default=None, help="output folder (default: docs/ of the checkout)")
-    p.add_argument("--data", default=None, help="real data folder (default: $HCT_DATA_DIR or ../shared/data)")
+    p.add_argument("-o", "--out", default=None, help="output folder (default: docs/ of the checkout)")
+    p.add_argument("--data", "--data-dir", dest="data", default=None,
+                   help="real data folder (default: $HCT_DATA_DIR or ../shared/data)")
     p.add_argument("--quick", action="store_true", help="small run (< 2 min)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true")

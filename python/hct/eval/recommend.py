@@ -171,7 +171,140 @@ exactly the constant answer in the recognition test.
         best = max(sweep, key=lambda r: r["rate"])
         lines.append(f"- best single recognition result of the sweep: {best['protocol']}, {best['detector']} "
                      f"L={best['layers']} {best['strength']}: {pct(best['rate'])} (majority {pct(best['majority'])}).")
-    sec.text("Summary (generated):\n\n" + "\n".join(lines))
+    sec.text("Summary (generated), hull code:\n\n" + "\n".join(lines))
     sec.data["criterion"] = crit_rows
     sec.data["threshold"] = (thr_choice, thr_f1)
+    _per_camera(sec, rec, ret, scn, next((s for s in sections if s.title.startswith("Sequence filter")), None),
+                next((s for s in sections if s.title.startswith("Storage")), None))
     return sec
+
+
+#: Scene-change F1 a default threshold must reach (the issue's target).
+F1_FLOOR = 0.6
+CAMERAS = (("mirror-ring (catadioptric) camera", "mirror", "polar (estimated ring)", "polar"),
+           ("ordinary (perspective / fisheye) camera", "perspective", "grid", "grid"))
+
+
+def _per_camera(sec, rec, ret, scn, hmm_sec, sto) -> None:
+    """Defaults of build_map / hct map per camera type, from paired comparisons."""
+    from hct.pipeline import DEFAULT_CODE
+    from hct.scene import DEFAULT_MIN_GAP
+
+    if rec is None or not rec.data.get("census"):
+        return
+    census, main = rec.data["census"], rec.data["main"]
+    csweep = rec.data.get("census_sweep", [])
+    hull = [dict(protocol=r["protocol"], camera=None, code="hull", map="default" if r["criterion"] == "distance" else r["criterion"],
+                 filter=r["filter"], rate=r["rate"]) for r in main if r["rule"] == "hamming" and r["criterion"] != "paper"]
+    summary = hmm_sec.data.get("summary", {}) if hmm_sec else {}
+    rows, lines, chosen = [], [], {}
+    for cam_name, cam, code_default, kind in CAMERAS:
+        cr = [r for r in census if r["camera"] == cam]
+        if not cr:
+            continue
+        protos = {r["protocol"] for r in cr}
+        arms = [dict(r) for r in cr] + [dict(h) for h in hull if h["protocol"] in protos]
+        # 1) code kind: census (library-default form) vs hull, paired on test x map kind x filter
+        st = paired(arms, "code", "rate", "hull", ("protocol", "map", "filter"),
+                    where=lambda r: r["code"] in (code_default, "hull"))
+        choice, why = decide(st, "hull")
+        extra = ""
+        if cam == "perspective" and ret is not None and ret.data.get("grid_default"):
+            # Corridor frame retrieval, paired per query: did the code put a true match in its top 5?
+            g = ret.data["grid_default"]
+            hd = next((r for r in ret.data["rows"] if r["detector"] == hct.DEFAULT_DETECTOR and r["layers"] == hct.DEFAULT_LAYERS
+                       and r["strength"] == hct.DEFAULT_STRENGTH and r["mask"] == "none" and r["rule"] == "hamming"), None)
+            if hd is not None:
+                pos = ret.data["positives"]
+                hits = {}
+                for name, r in (("census", g), ("hull", hd)):
+                    top = np.argsort(-r["_S"], axis=1, kind="stable")[:, :5]
+                    hits[name] = np.array([bool(set(top[q].tolist()) & set(pos[q])) for q in range(len(pos))], float)
+                dq = hits["census"] - hits["hull"]
+                dm, dse = float(dq.mean()), float(dq.std(ddof=1) / np.sqrt(len(dq)))
+                extra = (f"Corridor R@5, paired per query: grid {g['R@5']:.3f}, hull {hd['R@5']:.3f} "
+                         f"({dm:+.3f} +/- {dse:.3f} over {len(dq)} queries)")
+                if choice == "hull" and dm > 2 * dse:
+                    choice = code_default
+                    why = (f"change: recognition inconclusive ({why.replace('keep: ', '')}), so the Corridor per-query "
+                           f"comparison decides: grid ahead by {dm:.3f} R@5, beyond 2 SE ({2 * dse:.3f})")
+        rows.append([cam_name, "code kind (`build_map(code=)`)", f"`{DEFAULT_CODE}` (all cameras)",
+                     f"**`{kind if choice != 'hull' else 'hull'}`**",
+                     _fmt_stats(st, "hull").replace("(current)", "(baseline)"), extra or "-", why])
+        chosen[cam] = dict(code=kind if choice != "hull" else "hull")
+        # 2) threshold of the distance criterion: paired recognition by threshold, F1 floor
+        th0 = _MIN_SIM[kind]
+        sw = [r for r in csweep if r["camera"] == cam]
+        f1_by = defaultdict(list)
+        if scn is not None:
+            for (set_name, code), cur in scn.data.get("census_curves", {}).items():
+                if code.startswith(kind):
+                    for th, k, p, r in cur:
+                        f1_by[round(th, 2)].append(f1(p, r))
+        f1m = {k: float(np.mean(v)) for k, v in f1_by.items()}
+        ok = {r["threshold"] for r in sw if f1m.get(round(r["threshold"], 2), 0.0) >= F1_FLOOR}
+        st_t = paired(sw, "threshold", "rate", th0, ("protocol", "code"), where=lambda r: r["threshold"] in ok or
+                      abs(r["threshold"] - th0) < 1e-9)
+        t_choice, t_why = decide(st_t, th0)
+        if not ok:
+            t_why = f"no threshold reaches mean scene-change F1 {F1_FLOOR}; " + t_why
+        elif th0 not in ok:
+            t_why = f"the current {th0} misses the F1 floor (mean F1 {f1m.get(round(th0, 2), float('nan')):.2f}); " + t_why
+        shown = {k: v for k, v in st_t.items()}
+        rows.append([cam_name, "threshold (`hct.scene.DEFAULT_MIN_SIMILARITY`)", f"`{th0}`", f"**`{t_choice}`**",
+                     _fmt_stats(shown, th0),
+                     "scene-change F1: " + ", ".join(f"{k:.2f}: {v:.2f}" for k, v in sorted(f1m.items())), 
+                     t_why + f" (only thresholds with mean scene-change F1 >= {F1_FLOOR} compete)"])
+        chosen[cam].update(threshold=t_choice)
+        rows.append([cam_name, "map criterion (`build_map(criterion=)`)", "`distance`", "**`distance`**", "-", "-",
+                     f"Eq. 10 (`criterion='paper'`) needs the hull code's rank products; min_gap stays {DEFAULT_MIN_GAP} (not swept here)"])
+        # 3) filter
+        s_ = summary.get(kind)
+        if s_:
+            b = s_["best"]
+            d, se = s_["d_loo"]
+            use = d > 2 * se
+            dd, sd = s_["d_default"]
+            rows.append([cam_name, "sequence filter (`Localizer(filter=)`)", "`none`",
+                         f"**`hmm` with beta {b['beta']:g}, p_stay {b['p_stay']:g}, p_jump {b['p_jump']:g}**" if use else "**`none`**",
+                         f"none: {pct(s_['raw'])}; hmm defaults: {pct(s_['default'])} ({100 * dd:+.1f} pts +/- {100 * sd:.1f}); "
+                         f"hmm, parameters chosen leave-one-test-out: {pct(s_['loo'])} ({100 * d:+.1f} pts +/- {100 * se:.1f})",
+                         "-", ("change: " if use else "keep: ") + f"LOO gain {100 * d:+.1f} pts, 2 SE = {200 * se:.1f} over "
+                         f"{s_['cases']} results ({s_['tests']} tests)"])
+            chosen[cam].update(filter=("hmm", b) if use else None)
+    if not rows:
+        return
+    sec.text("""
+### Per camera type: code kind, threshold, filter
+
+Same rule as above (paired results, change only beyond two standard errors). **Code kind**:
+the census code of the camera type in its library-default form (polar with the ring that
+`build_map` estimates from the first frame; grid) against the hull code, paired on the same
+test, the same kind of map (the kind's default map, or every frame a node) and the same
+filter. **Threshold**: the census default map's recognition rate by `min_similarity`
+(gap 5, no filter; recognition section), paired on test x code variant, among the
+thresholds whose mean scene-change F1 on that camera's runs (scene-change section) reaches
+the issue's 0.6 -- without that floor the most nodes would always win. **Filter**: the HMM
+section's leave-one-test-out result; when it wins, the recommended parameters are the best
+single set over all tests of the kind (its honest estimate is the LOO rate).
+""")
+    sec.table(["camera", "setting", "current default", "recommended", "evidence (recognition rate, paired difference)",
+               "second opinion", "decision"], rows)
+    sec.data["per_camera"] = chosen
+    lines = []
+    for cam_name, cam, _, kind in CAMERAS:
+        c = chosen.get(cam)
+        if not c:
+            continue
+        filt = c.get("filter")
+        fs = (f"`Localizer(filter='hmm', beta={filt[1]['beta']:g}, p_stay={filt[1]['p_stay']:g}, p_jump={filt[1]['p_jump']:g})`"
+              if filt else "no filter")
+        lines.append(f"- **{cam_name}**: `build_map(frames, code='{c['code']}')` with criterion `distance`, "
+                     f"min_similarity {c.get('threshold')}, min_gap {DEFAULT_MIN_GAP}; localise with rule `hamming` and {fs}.")
+    paper = [r for r in main if r["criterion"] == "paper" and r["rule"] == "paper" and r["filter"] == "none"]
+    lines.append("- **the paper's own pipeline** stays available and is measured in the recognition section: "
+                 "`build_map(frames, code='hull', criterion='paper')` (Eq. 10, eta1 0.75, eta2 0.25) and "
+                 "`Localizer(map, rule='paper')` (min Psi, Eq. 11), CLI `hct map --code hull --criterion paper` / "
+                 "`hct localize --rule paper`: " + "; ".join(f"{r['protocol']}: {r['nodes']} node(s), {pct(r['rate'])}"
+                                                            for r in paper) + ".")
+    sec.text("Recommended defaults per camera type (generated):\n\n" + "\n".join(lines))

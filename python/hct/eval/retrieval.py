@@ -157,7 +157,7 @@ def run(ctx: Context) -> Section:
                 {"R@1": float("nan"), "R@5": float("nan")})
     gdef = next(r for r in census if r["default"])
     sec.data.update(rows=rows, base=base, chance=chance, r1_hi=r1_hi, best=best, best5=best5,
-                    best_base=best_base, nq=nq, nr=nr, census=census, grid_default=gdef)
+                    best_base=best_base, nq=nq, nr=nr, census=census, grid_default=gdef, positives=pos)
 
     sec.text(f"""
 Data: `corridor/query` ({nq} images) against `corridor/ref` ({nr} images), 160x120 fisheye;

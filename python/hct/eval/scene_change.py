@@ -93,7 +93,7 @@ def run(ctx: Context) -> Section:
         th0 = _MIN_SIM[kind]
         chg = detect(codes, criterion="distance")
         census_rows.append(dict(set=set_name, code=code, kind=kind, layers="-", tol=tol, n=n, true=len(truth),
-                                threshold=th0, **_score(f"{code}: distance < {th0} (default)", chg, truth, n, tol, ctx.seed)))
+                                threshold=th0, **_score(f"distance < {th0} (default)", chg, truth, n, tol, ctx.seed)))
         cur = []
         for th in SWEEP_T:
             chg = detect(codes, criterion="distance", min_similarity=float(th))
