@@ -137,7 +137,8 @@ def test_quick_eval_writes_report(quick_report):
     md = (quick_report / "results.md").read_text()
     for heading in ("## Recommended defaults", "## Recognition with the paper's protocol",
                     "## Frame retrieval on Corridor", "## Scene-change detection",
-                    "## Same place under changed conditions", "## Storage: Table I analogue"):
+                    "## Same place under changed conditions", "## Storage: Table I analogue",
+                    "## Sequence filter (HMM) re-measured", "### Census codes", "### Per camera type"):
         assert heading in md, heading
     assert "Total runtime" in md and "hct " in md and "python -m hct.eval" in md
     assert "66.7 %" in md  # the paper's rate is shown next to ours
@@ -155,3 +156,50 @@ def test_quick_eval_has_real_data_sections(quick_report):
     assert "Pepper" in md and "Corridor" in md
     assert "chance (random ranking)" in md
     assert "majority" in md and "previous true label" in md
+
+
+# ------------------------------------------------------------------- HMM re-run
+def test_hmm_rerun_matches_localizer():
+    """The HMM study re-runs hct.localize.HMMFilter on stored scores; with the default
+    parameters it must give exactly Localizer(filter="hmm")'s answers."""
+    import hct
+    from hct.eval import hmm
+    from hct.localize import Localizer
+    from hct.pipeline import FrameCode, Settings
+    from hct.topomap import build_map
+
+    rng = np.random.default_rng(3)
+    bits = ["".join(rng.choice(["0", "1"], 32)) for _ in range(6)]
+    codes = [hct.Code.from_bits([b]) for b in bits]
+    s = Settings(code="hull")
+    m = build_map([FrameCode(i, c, label="ab"[i // 3]) for i, c in enumerate(codes)], settings=s,
+                  criterion="distance", min_similarity=2.0, min_gap=1)
+    queries = [FrameCode(i, codes[j], label="ab"[j // 3]) for i, j in enumerate([5, 4, 0, 1, 3, 2])]
+    recs = Localizer(m, filter="hmm").localize(queries, settings=s)
+    loc = Localizer(m)
+    case = dict(nodes=len(m), edges=list(m.edges), node_labels=[n.label for n in m.nodes],
+                truth=[q.label for q in queries], scores=np.stack([loc.scores(q.code)[1] for q in queries]))
+    want = float(np.mean([r.correct for r in recs]))
+    assert hmm.run_filter(case, **hmm.DEFAULT) == want
+    assert hmm.raw_rate(case) == 1.0
+
+
+def test_paired_and_decide():
+    from hct.eval.recommend import decide, paired
+
+    rows = [dict(t=t, o=o, v=v) for t, o, v in [(1, "a", 0.5), (1, "b", 0.9), (2, "a", 0.4), (2, "b", 0.8),
+                                               (3, "a", 0.6), (3, "b", 0.95)]]
+    st = paired(rows, "o", "v", "a", ("t",))
+    assert st["b"][0] == pytest.approx(0.3833, abs=1e-3) and st["b"][2] == 3
+    assert decide(st, "a")[0] == "b"
+
+
+def test_quick_eval_reports_census_kinds(quick_report):
+    md = (quick_report / "results.md").read_text()
+    for s in ("polar (true ring)", "polar (estimated ring)", "Issue targets", "spins", "x faster than SIFT",
+              "bytes per node (code)", "leave-one-test-out"):
+        assert s in md, s
+    from hct.eval.datasets import default_data_dir
+
+    if default_data_dir() is not None:
+        assert "grid 24x12 v opponent (default)" in md
