@@ -178,8 +178,7 @@ default parameters this re-run gives exactly the rate of `Localizer(filter="hmm"
     jumps = [c["diag"]["jump"] for c in cases if "jump" in c.get("diag", {}) and c["map"] == "every frame"]
     jumps_d = [c["diag"]["jump"] for c in cases if "jump" in c.get("diag", {}) and c["map"] != "every frame"]
     marg = {k: float(np.median([c["diag"]["margin"] for c in cases if c["kind"] == k])) for k in kinds}
-    hurt = [k for k in kinds if summary[k]["d_default"][0] < 0]
-    why = ((f"Why the defaults hurt ({', '.join(hurt)}): " if hurt else "With the defaults: ") + f"the transition model lets the belief move only to a map neighbour per frame "
+    why = (f"Why the defaults hurt: the transition model lets the belief move only to a map neighbour per frame "
            f"(p_stay {DEFAULT['p_stay']:g}; any other node gets p_jump / nodes). Where the poses are known (demo), the "
            f"test frame's true node (that of the nearest mapping frame) moves further than a neighbour in "
            + (f"{pct(float(np.mean(jumps)))} of the steps on the every-frame maps" if jumps else "an unknown share of the steps")
