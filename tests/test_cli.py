@@ -227,7 +227,7 @@ def test_map_localize_plot_synthetic_with_labels(capsys, tmp_path, synth_runs):
 @needs_data
 def test_show_catadioptric(capsys, tmp_path):
     out = tmp_path / "cata.png"
-    rc, _, err = run(capsys, "show", CATADIOPTRIC, "-o", out, "--detector", "orb", "--mask", "auto")
+    rc, _, err = run(capsys, "show", CATADIOPTRIC, "-o", out, "--code", "hull", "--detector", "orb", "--mask", "auto")
     assert rc == 0, err
     img = cv2.imread(str(out))
     assert img.shape[1] == 1920 and img.shape[0] > 1080
@@ -235,16 +235,18 @@ def test_show_catadioptric(capsys, tmp_path):
 
 @needs_data
 def test_show_pepper_and_corridor(capsys, tmp_path):
-    rc, _, _ = run(capsys, "show", pepper_images(n=1)[0], "-o", tmp_path / "p.png", "--detector", "orb",
+    rc, _, _ = run(capsys, "show", pepper_images(n=1)[0], "-o", tmp_path / "p.png", "--code", "hull", "--detector", "orb",
                    "--layers", "3", "--scale", "1", "--no-legend")
     assert rc == 0 and cv2.imread(str(tmp_path / "p.png")).shape == (240, 320, 3)
-    rc, _, _ = run(capsys, "show", CORRIDOR / "ref" / "0000000.jpg", "-o", tmp_path / "c.png", "--no-keypoints")
+    rc, _, _ = run(capsys, "show", CORRIDOR / "ref" / "0000000.jpg", "-o", tmp_path / "c.png", "--code", "hull",
+                   "--no-keypoints")
     assert rc == 0 and cv2.imread(str(tmp_path / "c.png")).shape[1] == 640
 
 
 def test_show_synthetic(capsys, tmp_path, synth_runs):
     f = sorted((synth_runs["test"] / "omni_cam").iterdir())[5]
-    rc, _, err = run(capsys, "show", f, "-o", tmp_path / "s.png", "--detector", "orb", "--mask", "128,96,20,90")
+    rc, _, err = run(capsys, "show", f, "-o", tmp_path / "s.png", "--code", "hull", "--detector", "orb",
+                     "--mask", "128,96,20,90")
     assert rc == 0, err
     assert (tmp_path / "s.png").read_bytes()[:8] == PNG_MAGIC
 

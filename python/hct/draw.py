@@ -1,4 +1,5 @@
-"""Hull layers drawn on an image, in the style of the paper's Fig. 1.
+"""Codes drawn on an image: hull layers in the style of the paper's Fig. 1
+(:func:`draw_hull`), and the cells of the census kinds (:func:`draw_cells`).
 
 Every detected keypoint is a small dark circle; each hull layer is a closed
 polyline in its own colour; each hull vertex carries its census bit ``0``/``1``
@@ -31,6 +32,7 @@ __all__ = [
     "LAYER_COLORS",
     "BitLabel",
     "bit_labels",
+    "draw_cells",
     "draw_hull",
     "layer_color",
     "save_png",
@@ -360,6 +362,184 @@ def draw_hull(
 
     if legend:
         band = _legend(code, len(pts), img.shape[1], font_scale, font_thick, cv2)
+        img = np.vstack([img, band])
+    return np.ascontiguousarray(img)
+
+
+#: Colour of census cell boundaries (BGR cyan) and of sector / column 0 (orange).
+_CELL_COLOUR = (255, 255, 0)
+_FIRST_COLOUR = (0, 140, 255)
+
+
+def _upscaled(base, scale, cv2):
+    s = _auto_scale(base.shape) if scale == "auto" else scale
+    if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 1:
+        raise ValueError(f"scale must be a positive integer or 'auto', got {scale!r}")
+    s = int(s)
+    h, w = base.shape[:2]
+    if max(h, w) * s > MAX_DRAW_SIDE:
+        raise ValueError(f"scale {s} would draw {w * s}x{h * s} pixels, more than {MAX_DRAW_SIDE} on a side")
+    return (cv2.resize(base, (w * s, h * s), interpolation=cv2.INTER_LINEAR) if s > 1 else base), s
+
+
+def _bit_raster(code, cols: int) -> tuple[np.ndarray, list[int]]:
+    """The code's bits as a 0/1 array: each bit row wrapped at ``cols`` bits (a polar
+    or panorama row is exactly ``cols`` long; the grid kind's single row wraps into
+    one raster row per cell row and channel). Also the raster row each bit row starts on."""
+    rows: list[np.ndarray] = []
+    starts: list[int] = []
+    for bits in code.bits:
+        starts.append(len(rows))
+        v = np.frombuffer(bits.encode("ascii"), np.uint8) == ord("1")
+        for i in range(0, max(1, len(v)), cols):
+            chunk = np.zeros(cols, bool)
+            part = v[i:i + cols]
+            chunk[:len(part)] = part
+            rows.append(chunk)
+    return (np.array(rows, np.uint8) if rows else np.zeros((0, cols), np.uint8)), starts
+
+
+def _cells_legend(code, title: str, width: int, font_scale, thickness, cv2) -> np.ndarray:
+    """A dark band: one text line, then the bits as a black (0) / white (1) raster,
+    one raster row per bit row (wrapped at the cell columns), bit rows separated by
+    a gray line."""
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    cols = int(code.params["cols"])
+    raster, starts = _bit_raster(code, cols)
+    (cw, ch), base = cv2.getTextSize("0", font, font_scale, thickness)
+    line_h = int(round(ch * 1.9)) + base
+    pad = max(6, cw)
+    px = int(max(1, min(16, (width - 2 * pad) // max(cols, 1))))
+    n = raster.shape[0]
+    # Room for one separator pixel row above every bit row but the first.
+    gap = 1 if px >= 3 else 0
+    grid_h = n * px + gap * max(0, len(starts) - 1)
+    band = np.full((line_h + pad + grid_h + 2 + pad, width, 3), 28, np.uint8)
+    cv2.putText(band, title, (pad, line_h - base), font, font_scale, (230, 230, 230), thickness, cv2.LINE_AA)
+    y = line_h + pad // 2 + 1
+    x0 = max(pad, (width - cols * px) // 2)
+    # A gray frame around the raster, so that a row of zeros is visible on the band.
+    cv2.rectangle(band, (x0 - 1, y - 1), (x0 + cols * px, y + grid_h), (110, 110, 110), 1)
+    start_set = set(starts[1:])
+    for r in range(n):
+        if r in start_set and gap:
+            band[y:y + gap, x0:x0 + cols * px] = 110
+            y += gap
+        row = np.repeat(raster[r] * 255, px).astype(np.uint8)
+        band[y:y + px, x0:x0 + cols * px] = row[None, :, None]
+        y += px
+    return band
+
+
+def draw_cells(image, code, *, ring=None, field=None, legend: bool = True, scale: int | str = "auto") -> np.ndarray:
+    """Draw the cells of a census code on its image, and its bits in a legend band.
+
+    Parameters
+    ----------
+    image : array (H, W) grey or (H, W, 3) BGR, uint8
+        The image the code was computed from.
+    code : hct.Code
+        A ``polar``, ``panorama`` or ``grid`` code (its ``params`` give the cells).
+    ring : hct.RingMask
+        ``polar`` only, required: the ring the code was computed with. The band
+        circles and the sector rays are drawn (sector 0, from the +x axis, in orange).
+    field : (x0, y0, x1, y1), optional
+        ``panorama`` and ``grid``: the pixels the cells cover (default: the whole
+        image). The cell rectangles are drawn (column 0's left edge in orange).
+    legend : bool
+        Append a band with the kind, cells and bit count, and the bits as a black (0)
+        / white (1) raster, one row per bit row.
+    scale : int or "auto"
+        As in :func:`draw_hull`.
+
+    Returns
+    -------
+    numpy.ndarray, uint8, (H * s + band, W * s, 3) BGR
+
+    Examples
+    --------
+    >>> import numpy as np, hct, hct.draw
+    >>> img = np.random.default_rng(0).integers(0, 255, (60, 80), dtype=np.uint8)
+    >>> c = hct.encode_image(img, kind="grid", cols=8, rows=4)
+    >>> hct.draw.draw_cells(img, c, scale=2, legend=False).shape
+    (120, 160, 3)
+    """
+    import cv2
+
+    kind = getattr(code, "kind", None)
+    if kind not in ("polar", "panorama", "grid"):
+        raise ValueError(f"draw_cells draws the census kinds (polar, panorama, grid), got a {kind!r} code"
+                         + ("; use draw_hull" if kind == "hull" else ""))
+    params = code.params
+    cols, rows = int(params["cols"]), int(params["rows"])
+    base = _as_bgr(image)
+    h, w = base.shape[:2]
+    if kind == "polar":
+        if field is not None:
+            raise ValueError("field is for the panorama and grid kinds; a polar code takes ring=")
+        if not (hasattr(ring, "center") and hasattr(ring, "inner") and hasattr(ring, "outer")):
+            raise ValueError("a polar code is drawn with the ring it was computed with (ring=hct.RingMask(...))")
+    else:
+        if ring is not None:
+            raise ValueError(f"ring is for the polar kind; a {kind} code takes field=")
+        if field is None:
+            field = (0, 0, w, h)
+        try:
+            fx0, fy0, fx1, fy1 = (int(v) for v in field)
+        except (TypeError, ValueError):
+            raise ValueError(f"field must be (x0, y0, x1, y1) in pixels, got {field!r}") from None
+        if not (0 <= fx0 < fx1 <= w and 0 <= fy0 < fy1 <= h):
+            raise ValueError(f"field {field!r} is empty or outside the {w}x{h} image")
+
+    img, s = _upscaled(base, scale, cv2)
+    short = min(img.shape[0], img.shape[1])
+    line = max(1, int(round(short / 500)))
+    font_scale = max(0.5, short / 1100)
+    font_thick = max(1, int(round(font_scale * 1.6)))
+    one = 1 << _SHIFT
+
+    def px(x, y):  # image pixel-centre coordinates -> fixed-point output coordinates
+        return _fixed(((x + 0.5) * s - 0.5, (y + 0.5) * s - 0.5))
+
+    if kind == "polar":
+        (cx, cy), r0, r1 = ring.center, float(ring.inner), float(ring.outer)
+        c = px(cx, cy)
+        band_w = (r1 - r0) / rows
+        for b in range(rows + 1):
+            r = r0 + b * band_w
+            if r > 0:
+                cv2.circle(img, c, int(round(r * s * one)), (0, 0, 0), line + 2, cv2.LINE_AA, _SHIFT)
+                cv2.circle(img, c, int(round(r * s * one)), _CELL_COLOUR, line, cv2.LINE_AA, _SHIFT)
+        for k in range(cols):
+            t = 2 * math.pi * k / cols
+            a = px(cx + r0 * math.cos(t), cy + r0 * math.sin(t))
+            e = px(cx + r1 * math.cos(t), cy + r1 * math.sin(t))
+            colour = _FIRST_COLOUR if k == 0 else _CELL_COLOUR
+            cv2.line(img, a, e, colour, line + (1 if k == 0 else 0), cv2.LINE_AA, _SHIFT)
+        title = (f"polar code: {cols} sectors x {rows} bands, {params['stat']}, "
+                 f"{len(code.bits)} bit rows, {code.total_bits} bits")
+    else:
+        fw, fh = fx1 - fx0, fy1 - fy0
+        # Column c starts at the first pixel x with (x - x0) * cols // fw == c; its
+        # edge is half a pixel before that pixel's centre (likewise for rows).
+        xs = [fx0 + -(-c * fw // cols) for c in range(cols)] + [fx1]
+        ys = [fy0 + -(-r * fh // rows) for r in range(rows)] + [fy1]
+        top, bottom = _fixed((0, ys[0] * s - 0.5)), _fixed((0, ys[-1] * s - 0.5))
+        left, right = _fixed((xs[0] * s - 0.5, 0)), _fixed((xs[-1] * s - 0.5, 0))
+        for y in ys:
+            yy = _fixed((0, y * s - 0.5))[1]
+            cv2.line(img, (left[0], yy), (right[0], yy), _CELL_COLOUR, line, cv2.LINE_AA, _SHIFT)
+        for i, x in enumerate(xs):
+            xx = _fixed((x * s - 0.5, 0))[0]
+            colour = _FIRST_COLOUR if i == 0 else _CELL_COLOUR
+            cv2.line(img, (xx, top[1]), (xx, bottom[1]), colour, line + (1 if i == 0 else 0), cv2.LINE_AA, _SHIFT)
+        what = "sectors x" if kind == "panorama" else "columns x"
+        unit = "bands" if kind == "panorama" else "rows"
+        title = (f"{kind} code: {cols} {what} {rows} {unit}, {params['stat']}, "
+                 f"{len(code.bits)} bit row(s), {code.total_bits} bits")
+
+    if legend:
+        band = _cells_legend(code, title, img.shape[1], font_scale, font_thick, cv2)
         img = np.vstack([img, band])
     return np.ascontiguousarray(img)
 
