@@ -20,7 +20,7 @@ import hct
 from hct import mapfile
 from hct.cli.results import format_records, read_records_text
 from hct.pipeline import Settings
-from hct.topomap import build_map
+from hct.topomap import Map, build_map
 
 SECONDS = float(os.environ.get("HCT_FUZZ_SECONDS", "2"))
 SEED = int(os.environ.get("HCT_FUZZ_SEED", "12"))
@@ -96,10 +96,10 @@ def test_fuzz_binary_map_files():
 
     def check(data):
         try:
-            m = mapfile.loads(data)
+            m = Map.from_bytes(data)
         except mapfile.MapFileError:
             return
-        assert mapfile.loads(mapfile.dumps(m)) == m
+        assert Map.from_bytes(mapfile.dumps(m)) == m
 
     assert fuzz(seeds, check) > 100
 
@@ -115,10 +115,10 @@ def test_fuzz_binary_map_files_with_a_valid_checksum():
     def check(body):
         data = body + struct.pack("<I", zlib.crc32(body))
         try:
-            m = mapfile.loads(data)
+            m = Map.from_bytes(data)
         except mapfile.MapFileError:
             return
-        assert mapfile.loads(mapfile.dumps(m)) == m
+        assert Map.from_bytes(mapfile.dumps(m)) == m
 
     assert fuzz(seeds, check) > 100
 
@@ -128,10 +128,10 @@ def test_fuzz_json_map_files():
 
     def check(data):
         try:
-            m = mapfile.from_json(data.decode("utf-8", "replace"))
+            m = Map.from_json(data.decode("utf-8", "replace"))
         except mapfile.MapFileError:
             return
-        assert mapfile.from_json(mapfile.to_json(m)) == m
+        assert Map.from_json(mapfile.to_json(m)) == m
 
     assert fuzz(seeds, check) > 50
 

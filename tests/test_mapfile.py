@@ -125,7 +125,7 @@ def write(tmp_path, name, data: bytes):
 
 def expect_error(path, *words):
     with pytest.raises(MapFileError) as err:
-        mapfile.load(path)
+        Map.load(path)
     msg = str(err.value)
     assert str(path) in msg
     for w in words:
@@ -193,7 +193,7 @@ def test_unknown_sections_are_skipped_but_duplicates_refused(tmp_path):
     m = small_map()
     body = m.to_bytes()[:-4]
     extra = b"Z" + bytes([3]) + b"abc"
-    assert mapfile.loads(with_crc(body + extra)) == m
+    assert Map.from_bytes(with_crc(body + extra)) == m
     dup = body + body[8:]  # every section twice
     expect_error(write(tmp_path, "d.hctmap", with_crc(dup)), "twice")
 
@@ -219,9 +219,9 @@ def test_valid_checksum_but_bad_content(tmp_path):
 
 def test_folder_and_missing_file(tmp_path):
     with pytest.raises(MapFileError, match="folder"):
-        mapfile.load(tmp_path)
+        Map.load(tmp_path)
     with pytest.raises(FileNotFoundError):
-        mapfile.load(tmp_path / "absent.hctmap")
+        Map.load(tmp_path / "absent.hctmap")
 
 
 def test_bad_json(tmp_path):

@@ -28,7 +28,7 @@ from hct.cli import main
 from hct.cli.results import format_records, read_records_text, read_results
 from hct.limits import MAX_FEATURES, MAX_LAYER_BITS
 from hct.pipeline import Settings
-from hct.topomap import build_map
+from hct.topomap import Map, build_map
 
 PY = [sys.executable, "-c"]
 
@@ -131,12 +131,12 @@ def test_a_map_with_an_over_long_node_code_is_refused(tmp_path, images):
     path = tmp_path / "long.hctmap"
     path.write_bytes(with_sections(N=nodes, F=mapfile._uvarint(0)))
     with pytest.raises(mapfile.MapFileError, match="limit"):
-        mapfile.load(path)
+        Map.load(path)
     assert main(["localize", str(path), str(images), "--rule", "paper", "-q"]) == 2
     doc = json.loads(mapfile.to_json(small_map()))
     doc["nodes"][0]["code"] = ["0" * 100_000]
     with pytest.raises(mapfile.MapFileError, match="limit"):
-        mapfile.from_json(json.dumps(doc))
+        Map.from_json(json.dumps(doc))
 
 
 # --------------------------------------------------------------------------- 3. outputs
@@ -242,7 +242,7 @@ BAD_HEADS = {
 def test_crafted_settings_are_map_file_errors(name, tmp_path, images):
     data = crafted(BAD_HEADS[name])
     with pytest.raises(mapfile.MapFileError):
-        mapfile.loads(data)
+        Map.from_bytes(data)
     path = tmp_path / "bad.hctmap"
     path.write_bytes(data)
     assert main(["localize", str(path), str(images), "-q"]) == 2
@@ -250,7 +250,7 @@ def test_crafted_settings_are_map_file_errors(name, tmp_path, images):
 
 
 def test_huge_layer_count_in_settings_means_all_layers():
-    m = mapfile.loads(crafted(b'{"settings":{"layers":100000000000000000000000}}'))
+    m = Map.from_bytes(crafted(b'{"settings":{"layers":100000000000000000000000}}'))
     pts = np.random.default_rng(0).uniform(size=(200, 2))
     s = np.arange(200.0)
     assert hct.encode(pts, strength=s, layers=m.settings.layers) == hct.encode(pts, strength=s, layers="all")
@@ -275,17 +275,17 @@ def test_crafted_json_maps_are_map_file_errors(name):
     doc = json.loads(mapfile.to_json(small_map()))
     JSON_EDITS[name](doc)
     with pytest.raises(mapfile.MapFileError):
-        mapfile.from_json(json.dumps(doc))
+        Map.from_json(json.dumps(doc))
 
 
 def test_deeply_nested_json_map_is_a_map_file_error():
     with pytest.raises(mapfile.MapFileError):
-        mapfile.from_json("[" * 100_000 + "]" * 100_000)
+        Map.from_json("[" * 100_000 + "]" * 100_000)
 
 
 def test_loads_refuses_a_number_instead_of_bytes():
     with pytest.raises(TypeError):
-        mapfile.loads(10**12)  # bytes(n) would allocate n bytes
+        Map.from_bytes(10**12)  # bytes(n) would allocate n bytes
 
 
 # --------------------------------------------------------------------------- 5. bad numbers
@@ -363,13 +363,13 @@ def test_device_map_and_results_files_are_refused_quickly(tmp_path, images, map_
     assert main(["localize", "/dev/zero", str(images / "0.png"), "-q"]) == 2
     assert main(["plot", "/dev/zero", "-o", str(tmp_path / "x.png"), "-q"]) == 2
     assert main(["plot", str(map_file), "/dev/zero", "-o", str(tmp_path / "x.png"), "-q"]) == 2
-    for load in (mapfile.load, mapfile.load_json, read_results):
+    for load in (Map.load, Map.load_json, read_results):
         with pytest.raises(ValueError, match="not a regular file"):
             load("/dev/zero")
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     with pytest.raises(mapfile.MapFileError):
-        mapfile.load(fifo)  # would block on open
+        Map.load(fifo)  # would block on open
     assert time.perf_counter() - t < 10
 
 
@@ -400,7 +400,7 @@ def test_a_big_foreign_file_is_refused_from_its_header(tmp_path, monkeypatch):
 
     monkeypatch.setattr("hct._read.open", lambda *a, **k: Spy(real_open(*a, **k)), raising=False)
     with pytest.raises(mapfile.MapFileError, match="PNG"):
-        mapfile.load(big)
+        Map.load(big)
     assert reads == [len(mapfile.MAGIC) + 1]
 
 

@@ -60,7 +60,7 @@ Example
 >>> m = build_map([hct.Code.from_bits(["0110", "101"])] * 3, settings=Settings(code="hull", version="0.1.0"))
 >>> path = os.path.join(tempfile.mkdtemp(), "map.hctmap")
 >>> size = save(m, path)
->>> load(path) == m
+>>> load(path, cls=hct.Map) == m
 True
 """
 
@@ -78,7 +78,10 @@ from . import _core
 from ._atomic import write_atomic as _atomic_write
 from ._read import open_regular
 from .pipeline import Settings
-from .topomap import FrameInfo, Map, Node
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # for annotations only: the map type is given to the readers (cls=)
+    from .topomap import Map
 
 __all__ = [
     "FORMAT_VERSION",
@@ -234,7 +237,7 @@ def _header_json(m: Map) -> bytes:
 
 def _encode_chunks(m: Map, frames: bool) -> Iterator[tuple[str, bytes]]:
     """The file's bytes as ``(kind, chunk)``: header, one per section, CRC."""
-    if not isinstance(m, Map):
+    if not all(hasattr(m, a) for a in ("nodes", "edges", "assignment", "frames", "settings")):
         raise TypeError(f"expected a hct.topomap.Map, got {type(m).__name__}")
     frames = frames and bool(m.frames)
     names, labels = _labels_table(m, frames)
@@ -334,7 +337,7 @@ def _describe_foreign(data: bytes) -> str:
     if head.startswith(b"\xff\xd8"):
         return "a JPEG image"
     if head.lstrip()[:1] in (b"{", b"["):
-        return "a JSON document (use Map.load_json / hct.mapfile.load_json)"
+        return "a JSON document (use Map.load_json)"
     if head.startswith(b"\x1f\x8b"):
         return "a gzip archive"
     if head.startswith(b"PK"):
@@ -449,7 +452,7 @@ def _json(text: str):
         raise _Corrupt("JSON nested too deeply") from None
 
 
-def _decode(data: bytes) -> Map:
+def _decode(data: bytes, cls) -> Map:
     _check_header(data)
     if len(data) < _HEADER + _CRC:
         raise _Corrupt(f"truncated: {len(data)} bytes, shorter than header and checksum")
@@ -493,7 +496,7 @@ def _decode(data: bytes) -> Map:
             r._fail(f"node {i}: bad code: {exc}")
         frame = r.uvarint()
         ts, pose, label = _read_meta(r, flags, labels)
-        nodes.append(Node(i, code, frame, ts, pose, label))
+        nodes.append(cls.Node(i, code, frame, ts, pose, label))
     r.done()
 
     edges = []
@@ -511,28 +514,28 @@ def _decode(data: bytes) -> Map:
             index = prev + _unzigzag(r.uvarint())
             node = r.uvarint()
             ts, pose, label = _read_meta(r, flags, labels)
-            infos.append(FrameInfo(index, ts, pose, label))
+            infos.append(cls.FrameInfo(index, ts, pose, label))
             assignment.append(node)
             prev = index
         r.done()
     try:
-        return Map(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read, frames_skipped, detection)
+        return cls(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read, frames_skipped, detection)
     except (ValueError, TypeError) as exc:
         raise _Corrupt(f"inconsistent content: {exc}") from None
 
 
-def loads(data: bytes, *, path=None) -> Map:
+def loads(data: bytes, *, cls, path=None) -> Map:
     """Parse a binary map file's bytes. ``path`` only names the source in errors."""
     # bytes(n) of an int would allocate n zero bytes.
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"expected bytes, got {type(data).__name__}")
     try:
-        return _decode(bytes(data))
+        return _decode(bytes(data), cls)
     except _Corrupt as exc:
         raise MapFileError(f"{path if path is not None else '<bytes>'}: {exc}") from None
 
 
-def load(path) -> Map:
+def load(path, *, cls) -> Map:
     """Read a map saved by :func:`save`.
 
     Raises
@@ -554,7 +557,7 @@ def load(path) -> Map:
         except _Corrupt as exc:
             raise MapFileError(f"{path}: {exc}") from None
         data += fh.read()
-    return loads(data, path=path)
+    return loads(data, cls=cls, path=path)
 
 
 # --------------------------------------------------------------------------- JSON
@@ -593,7 +596,7 @@ def _pose(p):
     return None if p is None else tuple(float(v) for v in p)
 
 
-def from_json(text: str, *, path=None) -> Map:
+def from_json(text: str, *, cls, path=None) -> Map:
     """Parse :func:`to_json` output; problems raise :class:`MapFileError`."""
     where = path if path is not None else "<json>"
     try:
@@ -608,7 +611,7 @@ def from_json(text: str, *, path=None) -> Map:
     if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
         raise MapFileError(f"{where}: unsupported map format version {version!r} (this library reads up to {FORMAT_VERSION})")
     try:
-        return _map_from_doc(doc)
+        return _map_from_doc(doc, cls)
     except _Corrupt as exc:
         raise MapFileError(f"{where}: bad map JSON: {exc}") from None
 
@@ -679,7 +682,7 @@ def _as_edge(v) -> tuple[int, int]:
     return _as_int(v[0]), _as_int(v[1])
 
 
-def _map_from_doc(doc: dict) -> Map:
+def _map_from_doc(doc: dict, cls) -> Map:
     settings, detection, frames_read, frames_skipped = _head_fields(doc)
     nodes_doc, edges_doc, frames_doc = doc.get("nodes"), doc.get("edges"), doc.get("frames") or []
     for key, v in (("nodes", nodes_doc), ("edges", edges_doc), ("frames", frames_doc)):
@@ -697,7 +700,7 @@ def _map_from_doc(doc: dict) -> Map:
                 raise _Corrupt(f"{what}: 'code' and 'code_bytes' disagree")
         else:
             code = _field(n, "code", what, _as_code, required=True)
-        nodes.append(Node(
+        nodes.append(cls.Node(
             _field(n, "id", what, _as_int, required=True), code,
             _field(n, "frame", what, _as_int, required=True), _field(n, "timestamp", what, _as_float),
             _field(n, "pose", what, _as_pose), _field(n, "label", what, _as_str),
@@ -706,13 +709,13 @@ def _map_from_doc(doc: dict) -> Map:
     infos, assignment = [], []
     for i, f in enumerate(frames_doc):
         what = f"frame {i}"
-        infos.append(FrameInfo(
+        infos.append(cls.FrameInfo(
             _field(f, "index", what, _as_int, required=True), _field(f, "timestamp", what, _as_float),
             _field(f, "pose", what, _as_pose), _field(f, "label", what, _as_str),
         ))
         assignment.append(_field(f, "node", what, _as_int, required=True))
     try:
-        return Map(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read,
+        return cls(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read,
                    frames_skipped, detection)
     except (ValueError, TypeError) as exc:
         raise _Corrupt(f"inconsistent content: {exc}") from None
@@ -723,7 +726,7 @@ def save_json(m: Map, path, *, frames: bool = True, indent: int | None = 1) -> i
     return _atomic_write(path, [to_json(m, frames=frames, indent=indent).encode("utf-8")])
 
 
-def load_json(path) -> Map:
+def load_json(path, *, cls) -> Map:
     """Read a map written by :func:`save_json`; problems raise :class:`MapFileError`."""
     path = os.fspath(path)
     fh, _ = open_regular(path, MapFileError)
@@ -736,4 +739,4 @@ def load_json(path) -> Map:
     except UnicodeDecodeError:
         what = _describe_foreign(raw) if not raw.startswith(MAGIC) else "a binary HCT map (use Map.load)"
         raise MapFileError(f"{path}: not a JSON map file: it looks like {what}") from None
-    return from_json(text, path=path)
+    return from_json(text, cls=cls, path=path)

@@ -24,9 +24,9 @@ import dataclasses
 from collections import Counter
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, ClassVar
 
-from . import _core
+from . import _core, mapfile
 from .pipeline import Settings, encode_frames
 from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
 
@@ -99,6 +99,11 @@ class Map:
     Maps compare equal field by field (codes by their bits). ``len(map)`` is the
     number of nodes.
     """
+
+    #: The node and frame types the map files build (hct.mapfile takes the map type as
+    #: ``cls=`` instead of importing it, so that the two modules do not import each other).
+    Node: ClassVar[type] = Node
+    FrameInfo: ClassVar[type] = FrameInfo
 
     nodes: tuple[Node, ...]
     edges: tuple[tuple[int, int], ...]
@@ -185,52 +190,36 @@ class Map:
     # -- files (see hct.mapfile for the formats) ---------------------------------
     def save(self, path, *, frames: bool = True):
         """Save in the compact binary format, atomically; see :func:`hct.mapfile.save`."""
-        from . import mapfile
-
         return mapfile.save(self, path, frames=frames)
 
     @classmethod
     def load(cls, path) -> "Map":
         """Load a binary map file; see :func:`hct.mapfile.load`."""
-        from . import mapfile
-
-        return mapfile.load(path)
+        return mapfile.load(path, cls=cls)
 
     def to_bytes(self, *, frames: bool = True) -> bytes:
         """The binary map file's content."""
-        from . import mapfile
-
         return mapfile.dumps(self, frames=frames)
 
     @classmethod
     def from_bytes(cls, data: bytes) -> "Map":
-        from . import mapfile
-
-        return mapfile.loads(data)
+        return mapfile.loads(data, cls=cls)
 
     def to_json(self, *, frames: bool = True, indent: int | None = None) -> str:
         """A JSON document of the map, for people and other tools; see :mod:`hct.mapfile`."""
-        from . import mapfile
-
         return mapfile.to_json(self, frames=frames, indent=indent)
 
     @classmethod
     def from_json(cls, text: str) -> "Map":
-        from . import mapfile
-
-        return mapfile.from_json(text)
+        return mapfile.from_json(text, cls=cls)
 
     def save_json(self, path, *, frames: bool = True, indent: int | None = 1) -> int:
         """Write :meth:`to_json` to ``path`` atomically; returns the bytes written."""
-        from . import mapfile
-
         return mapfile.save_json(self, path, frames=frames, indent=indent)
 
     @classmethod
     def load_json(cls, path) -> "Map":
-        from . import mapfile
-
-        return mapfile.load_json(path)
+        return mapfile.load_json(path, cls=cls)
 
     def to_networkx(self):
         """The map as a ``networkx.Graph`` (extra ``hull-census[graph]``); see :mod:`hct.graph`."""
