@@ -158,6 +158,21 @@ def test_quick_eval_has_real_data_sections(quick_report):
     assert "majority" in md and "previous true label" in md
 
 
+def test_quick_eval_has_a_tsunami_section(quick_report):
+    from hct.eval.datasets import default_data_dir
+
+    if default_data_dir() is None or not (default_data_dir() / "tsunami").is_dir():
+        pytest.skip("TSUNAMI data not found")
+    md = (quick_report / "results.md").read_text()
+    sec = md.split("## Panoramas after a disaster (TSUNAMI, random heading)")[1].split("\n## ")[0]
+    rows = {r.split("|")[1].strip(): r.split("|")[2:-1] for r in sec.splitlines() if r.startswith("| ") and "---" not in r}
+    for method in ("panorama code (default: 32x5 structure, lower field)", "hull census (SIFT keypoints, 2 layers)",
+                   "pHash 64 bit, cyclic shift", "SIFT ratio-test matching (0.8)"):
+        r1, r5, auc = (float(v) for v in rows[method][:3])
+        assert 0.0 <= r1 <= r5 <= 1.0 and 0.0 <= auc <= 1.0, (method, rows[method])
+    assert int(rows["panorama code (default: 32x5 structure, lower field)"][3]) <= 128
+
+
 # ------------------------------------------------------------------- HMM re-run
 def test_hmm_rerun_matches_localizer():
     """The HMM study re-runs hct.localize.HMMFilter on stored scores; with the default

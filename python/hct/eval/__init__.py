@@ -14,6 +14,7 @@ Experiments (one module each):
 - :mod:`hct.eval.hmm` -- the HMM sequence filter re-run on those scores over a grid of
   its parameters (why the defaults hurt, which parameters help);
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
+- :mod:`hct.eval.tsunami` -- TSUNAMI panoramas under a random heading (R@1, R@5, AUC);
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
@@ -66,7 +67,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage
+    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage, tsunami
     from .common import Context
     from .datasets import default_data_dir
 
@@ -84,7 +85,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
     sections = []
     for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
-                      ("scene change", scene_change), ("conditions", conditions), ("storage", storage)):
+                      ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
+                      ("storage", storage)):
         log(f"experiment: {name}")
         t = time.perf_counter()
         sections.append(mod.run(ctx))
