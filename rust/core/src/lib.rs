@@ -14,6 +14,7 @@ pub mod census;
 pub mod cpu;
 pub mod error;
 pub mod hull;
+mod topk;
 
 pub use error::{DecodeError, HctError, Result};
 pub use hull::code::{Code, Layer};

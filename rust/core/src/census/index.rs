@@ -5,9 +5,9 @@ use super::distance::{Rotations, best_shift_dispatch, rank_bound, row_ranks};
 use super::spec::Spec;
 use crate::error::Result;
 use crate::hull::index::Hit;
+use crate::topk::TopK;
 use rayon::prelude::*;
-use std::collections::BinaryHeap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 
 /// Codes of one spec in flat arrays: `words()` words and `bit_rows()` ranks each.
 #[derive(Clone, Debug, Default)]
@@ -108,38 +108,21 @@ impl CensusIndex {
         queries.par_iter().map(|q| self.search_serial(q, k)).collect()
     }
 
-    /// See `hull::index::Index::scan_generic` for the shared cutoff: `(k-th distance
-    /// << 32) | chunk` of the best full heap of any thread.
+    /// See `crate::topk::TopK` for how `shared` keeps the chunks exact together.
     fn scan(&self, q: &Rotations, chunk: usize, ids: std::ops::Range<usize>, k: usize, shared: &AtomicU64) -> Vec<Hit> {
         let spec = self.spec.as_ref().expect("a non-empty index has a spec");
         let (w, r) = (spec.words(), spec.bit_rows());
         let mut acc = vec![0u32; q.shifts];
-        let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
+        let mut top = TopK::new(k, chunk, shared);
         for id in ids {
-            let local = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
-            let packed = shared.load(Ordering::Relaxed);
-            let global = if packed == u64::MAX {
-                usize::MAX
-            } else if ((packed & 0xffff_ffff) as usize) < chunk {
-                (packed >> 32) as usize
-            } else {
-                (packed >> 32) as usize + 1
-            };
-            let cutoff = local.min(global);
+            let cutoff = top.cutoff();
             if rank_bound(&q.ranks, &self.ranks[id * r..(id + 1) * r]) >= cutoff {
                 continue;
             }
             if let Some((distance, _)) = best_shift_dispatch(q, &self.words[id * w..(id + 1) * w], cutoff, &mut acc) {
-                heap.push(Hit { distance, id });
-                if heap.len() > k {
-                    heap.pop();
-                }
-                if heap.len() == k {
-                    let kth = heap.peek().map_or(u32::MAX as usize, |h| h.distance).min(u32::MAX as usize - 1);
-                    shared.fetch_min(((kth as u64) << 32) | chunk as u64, Ordering::Relaxed);
-                }
+                top.offer(Hit { distance, id });
             }
         }
-        heap.into_sorted_vec()
+        top.into_sorted()
     }
 }

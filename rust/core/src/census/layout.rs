@@ -375,62 +375,56 @@ fn check_grid(width: usize, height: usize, rows: usize, cols: usize) -> Result<(
     Ok(())
 }
 
-/// Collects pixels row by row into runs of one cell.
-struct Builder {
-    width: usize,
-    height: usize,
-    rows: usize,
-    cols: usize,
-    row_start: Vec<u32>,
-    runs: Vec<Run>,
-    counts: Vec<u64>,
-}
+/// Collects pixels row by row into runs of one cell: a layout under construction.
+struct Builder(Layout);
 
 impl Builder {
     fn new(width: usize, height: usize, rows: usize, cols: usize) -> Builder {
-        Builder { width, height, rows, cols, row_start: vec![0], runs: Vec::new(), counts: vec![0; rows * cols] }
+        Builder(Layout {
+            width,
+            height,
+            rows,
+            cols,
+            row_start: vec![0],
+            runs: Vec::new(),
+            counts: vec![0; rows * cols],
+            wrap_x: false,
+        })
     }
 
     #[inline]
     fn pixel(&mut self, x: usize, cell: usize) {
-        let row_begin = *self.row_start.last().expect("starts with 0") as usize;
-        self.counts[cell] += 1;
-        if let Some(last) = self.runs[row_begin..].last_mut()
+        let l = &mut self.0;
+        let row_begin = *l.row_start.last().expect("starts with 0") as usize;
+        l.counts[cell] += 1;
+        if let Some(last) = l.runs[row_begin..].last_mut()
             && last.cell as usize == cell
             && last.x1 as usize == x
         {
             last.x1 += 1;
             return;
         }
-        self.runs.push(Run { x0: x as u32, x1: x as u32 + 1, cell: cell as u32 });
+        l.runs.push(Run { x0: x as u32, x1: x as u32 + 1, cell: cell as u32 });
     }
 
     fn end_row(&mut self) {
-        self.row_start.push(self.runs.len() as u32);
+        self.0.row_start.push(self.0.runs.len() as u32);
     }
 
     fn finish(self) -> Result<Layout> {
-        if let Some(empty) = self.counts.iter().position(|&c| c == 0) {
+        let l = self.0;
+        if let Some(empty) = l.counts.iter().position(|&c| c == 0) {
             return Err(HctError::InvalidArgument(format!(
                 "cell (row {}, column {}) of the {}x{} cells covers no pixel of the {}x{} image: \
                  the image or the ring is too small for this grid, or lies outside the image",
-                empty / self.cols,
-                empty % self.cols,
-                self.cols,
-                self.rows,
-                self.width,
-                self.height
+                empty / l.cols,
+                empty % l.cols,
+                l.cols,
+                l.rows,
+                l.width,
+                l.height
             )));
         }
-        Ok(Layout {
-            width: self.width,
-            height: self.height,
-            rows: self.rows,
-            cols: self.cols,
-            row_start: self.row_start,
-            runs: self.runs,
-            counts: self.counts,
-            wrap_x: false,
-        })
+        Ok(l)
     }
 }

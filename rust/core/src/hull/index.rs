@@ -2,9 +2,9 @@
 
 use crate::hull::code::{Code, Layer};
 use crate::hull::distance::{doubled, layer_distance, lower_bound, min_popcount, window, windows};
+use crate::topk::TopK;
 use rayon::prelude::*;
-use std::collections::BinaryHeap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 
 /// Layers of at most 64 bits are stored inline; longer ones by reference.
 #[derive(Clone, Copy)]
@@ -160,9 +160,7 @@ impl Index {
         self.scan_generic(q, chunk, ids, k, shared)
     }
 
-    /// `shared` packs `(k-th distance << 32) | chunk` of the best full heap any thread
-    /// has seen: a code farther than that distance cannot make the global top k, and
-    /// one at that distance cannot either when that heap's chunk holds smaller ids.
+    /// See `crate::topk::TopK` for how `shared` keeps the chunks exact together.
     #[inline(always)]
     fn scan_generic(
         &self,
@@ -172,31 +170,13 @@ impl Index {
         k: usize,
         shared: &AtomicU64,
     ) -> Vec<Hit> {
-        let mut heap: BinaryHeap<Hit> = BinaryHeap::with_capacity(k + 1);
+        let mut top = TopK::new(k, chunk, shared);
         for id in ids {
-            // Ids ascend, so a later code that only ties the local k-th best loses the tie.
-            let local = if heap.len() == k { heap.peek().map_or(usize::MAX, |h| h.distance) } else { usize::MAX };
-            let packed = shared.load(Ordering::Relaxed);
-            let (best, from) = ((packed >> 32) as usize, (packed & 0xffff_ffff) as usize);
-            let global = if packed == u64::MAX {
-                usize::MAX
-            } else if from < chunk {
-                best
-            } else {
-                best + 1
-            };
-            if let Some(distance) = self.distance_to(q, id, local.min(global)) {
-                heap.push(Hit { distance, id });
-                if heap.len() > k {
-                    heap.pop();
-                }
-                if heap.len() == k {
-                    let kth = heap.peek().map_or(u32::MAX as usize, |h| h.distance).min(u32::MAX as usize - 1);
-                    shared.fetch_min(((kth as u64) << 32) | chunk as u64, Ordering::Relaxed);
-                }
+            if let Some(distance) = self.distance_to(q, id, top.cutoff()) {
+                top.offer(Hit { distance, id });
             }
         }
-        heap.into_sorted_vec()
+        top.into_sorted()
     }
 
     /// The `k` nearest stored codes, sorted by (distance, id): `min(k, len)` hits.
