@@ -6,6 +6,7 @@ another scene, not a shifted one).
 
 from __future__ import annotations
 
+from .. import _core
 from . import census
 from .polar import _count
 
@@ -49,7 +50,7 @@ def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], 
     h, w = img.shape[:2]
     fx = field_of(field, w, h)
     key = ("grid", w, h, fx, rows, cols)
-    lay = census.layout(key, lambda: census._core.grid_layout(w, h, fx, rows, cols))
+    lay = census.layout(key, lambda: _core.grid_layout(w, h, fx, rows, cols))
     return census.encode_with(lay, img, "grid", planes, stat)
 
 

@@ -15,6 +15,7 @@ wrap across the seam, so a turn by whole sectors is still exact.
 
 from __future__ import annotations
 
+from .. import _core
 from . import census
 from .polar import _count
 
@@ -66,7 +67,7 @@ def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["
     h, w = img.shape[:2]
     y0, y1 = field_rows(rows, h)
     key = ("panorama", w, h, y0, y1, bands, sectors)
-    lay = census.layout(key, lambda: census._core.grid_layout(w, h, (0, y0, w, y1), bands, sectors, wrap=True))
+    lay = census.layout(key, lambda: _core.grid_layout(w, h, (0, y0, w, y1), bands, sectors, wrap=True))
     return census.encode_with(lay, img, "panorama", planes, stat)
 
 

@@ -7,6 +7,7 @@ joint cyclic shift, so a turn by whole sectors leaves it at 0.
 
 from __future__ import annotations
 
+from .. import _core
 from . import census
 
 __all__ = ["DEFAULTS", "encode"]
@@ -61,7 +62,7 @@ def encode(image, *, mask=None, sectors: int = 64, bands: int = 4, planes=DEFAUL
     h, w = img.shape[:2]
     (cx, cy), r0, r1 = mask.center, mask.inner, mask.outer
     key = ("polar", w, h, float(cx), float(cy), float(r0), float(r1), bands, sectors)
-    lay = census.layout(key, lambda: census._core.polar_layout(w, h, (cx, cy), r0, r1, bands, sectors))
+    lay = census.layout(key, lambda: _core.polar_layout(w, h, (cx, cy), r0, r1, bands, sectors))
     return census.encode_with(lay, img, "polar", planes, stat)
 
 
