@@ -440,3 +440,56 @@ def test_index_rejects_non_codes():
         hct.Index(["0101"])
     with pytest.raises(TypeError):
         hct.Index([C(["1"])]).search("0101", 1)
+
+
+def _packed(codes):
+    blobs = [bytes(c) for c in codes]
+    return np.frombuffer(b"".join(blobs), np.uint8), np.cumsum([0] + [len(b) for b in blobs]).astype(np.int64)
+
+
+@pytest.mark.parametrize("kind", ["hull", "polar", "grid"])
+def test_index_from_packed_equals_index_of_codes(kind):
+    rng = np.random.default_rng(5)
+    if kind == "hull":
+        codes = [C(["".join(rng.choice(["0", "1"], int(rng.integers(3, 30)))) for _ in range(2)]) for _ in range(300)]
+    else:
+        ring = hct.RingMask(center=(80.0, 60.0), inner=10.0, outer=55.0)
+        imgs = [rng.integers(0, 256, (120, 160, 3), dtype=np.uint8) for _ in range(40)]
+        codes = [hct.encode_image(im, kind=kind, **({"mask": ring} if kind == "polar" else {})) for im in imgs]
+    codes += codes[:7]  # duplicates, so that ties are broken by id
+    data, offsets = _packed(codes)
+    a, b = hct.Index(codes), hct.Index.from_packed(data, offsets)
+    assert len(b) == len(codes) and b.kind == a.kind and all(b[i] == codes[i] for i in (0, 5, len(codes) - 1))
+    for q in codes[::17]:
+        ia, da = a.search(q, 9)
+        ib, db = b.search(q, 9)
+        assert ia.tolist() == ib.tolist() and da.tolist() == db.tolist()
+    # Arrow slices start at a nonzero offset, and Arrow's small binary type has int32 offsets.
+    sub = hct.Index.from_packed(data, offsets[3:10].astype(np.int32))
+    assert [sub[i] for i in range(len(sub))] == codes[3:9]
+
+
+def test_index_from_packed_refuses_bad_buffers_naming_the_code():
+    codes = [C(["0011"]), C(["0111", "01"]), C(["1"])]
+    data, offsets = _packed(codes)
+    with pytest.raises(ValueError, match=r"offsets\[2:4\]"):
+        hct.Index.from_packed(data[:-1], offsets)
+    with pytest.raises(ValueError, match="not a range"):
+        hct.Index.from_packed(data, offsets[::-1].copy())
+    with pytest.raises(ValueError, match="one entry more"):
+        hct.Index.from_packed(data, np.array([], np.int64))
+    with pytest.raises(TypeError, match="int64 or int32"):
+        hct.Index.from_packed(data, offsets.astype(np.float64))
+    bad = data.copy()
+    bad[offsets[1]] = 0x55
+    with pytest.raises(hct.CodeDecodeError, match="code 1 of the packed buffer"):
+        hct.Index.from_packed(bad, offsets)
+    cut = offsets.copy()
+    cut[2] -= 1  # code 1 loses its last byte, code 2 starts one byte early
+    with pytest.raises(hct.CodeDecodeError, match="code 1 of the packed buffer"):
+        hct.Index.from_packed(data, cut)
+    census = hct.encode_image(np.zeros((60, 80), np.uint8), kind="grid")
+    mixed, moffs = _packed([codes[0], census])
+    with pytest.raises(hct.IncompatibleCodesError, match="code 1 of the packed buffer"):
+        hct.Index.from_packed(mixed, moffs)
+    assert len(hct.Index.from_packed(np.zeros(0, np.uint8), np.array([0]))) == 0

@@ -26,10 +26,16 @@ create_exception!(
 
 /// The one place where core errors become Python exceptions.
 fn to_py(e: core::HctError) -> PyErr {
+    to_py_in("", e)
+}
+
+/// `to_py`, with `context` put before the message.
+fn to_py_in(context: &str, e: core::HctError) -> PyErr {
+    let msg = format!("{context}{e}");
     match e {
-        core::HctError::Decode(_) => CodeDecodeError::new_err(e.to_string()),
-        core::HctError::Incompatible { .. } => IncompatibleCodesError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        core::HctError::Decode(_) => CodeDecodeError::new_err(msg),
+        core::HctError::Incompatible { .. } => IncompatibleCodesError::new_err(msg),
+        _ => PyValueError::new_err(msg),
     }
 }
 
@@ -584,6 +590,51 @@ impl PyIndex {
             index.add_all(py, &codes_of(c)?)?;
         }
         Ok(index)
+    }
+
+    /// An index over codes packed back to back in one buffer, the layout of an Arrow
+    /// binary column: code `i` is `data[offsets[i]:offsets[i + 1]]` (each the bytes of
+    /// `bytes(code)`). No Python object is made per code.
+    ///
+    /// >>> codes = [hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"])]
+    /// >>> data = np.frombuffer(b"".join(map(bytes, codes)), np.uint8)
+    /// >>> offsets = np.cumsum([0] + [len(bytes(c)) for c in codes])
+    /// >>> len(hct.Index.from_packed(data, offsets))
+    /// 2
+    #[staticmethod]
+    fn from_packed(py: Python<'_>, data: PyReadonlyArray1<'_, u8>, offsets: &Bound<'_, PyAny>) -> PyResult<PyIndex> {
+        let offsets: Vec<i64> = if let Ok(a) = offsets.extract::<PyReadonlyArray1<'_, i64>>() {
+            a.as_array().to_vec()
+        } else if let Ok(a) = offsets.extract::<PyReadonlyArray1<'_, i32>>() {
+            a.as_array().iter().map(|&o| o as i64).collect()
+        } else {
+            return Err(PyTypeError::new_err("offsets must be a 1-D int64 or int32 array"));
+        };
+        let data = data.as_slice().map_err(|_| PyValueError::new_err("data must be a contiguous uint8 array"))?;
+        if offsets.is_empty() {
+            return Err(PyValueError::new_err("offsets must have one entry more than there are codes"));
+        }
+        for (i, w) in offsets.windows(2).enumerate() {
+            if w[0] < 0 || w[1] < w[0] || w[1] as u64 > data.len() as u64 {
+                return Err(PyValueError::new_err(format!(
+                    "offsets[{i}:{}] = {}..{} is not a range within the {} bytes of data",
+                    i + 2,
+                    w[0],
+                    w[1],
+                    data.len()
+                )));
+            }
+        }
+        let backend = py.detach(|| {
+            let mut b = Backend::Empty;
+            for (i, w) in offsets.windows(2).enumerate() {
+                let code = AnyCode::from_bytes(&data[w[0] as usize..w[1] as usize]).map_err(|e| (i, e))?;
+                b.push(&code).map_err(|e| (i, e))?;
+            }
+            Ok(b)
+        });
+        let backend = backend.map_err(|(i, e)| to_py_in(&format!("code {i} of the packed buffer: "), e))?;
+        Ok(PyIndex { inner: Arc::new(RwLock::new(backend)) })
     }
 
     fn __len__(&self) -> usize {
