@@ -281,33 +281,57 @@ fn on_boundary(p: [f64; 2], set: &[[f64; 2]]) -> bool {
         .any(|&q| set.iter().all(|&r| orient(p, q, r) >= 0.0) || set.iter().all(|&r| orient(p, q, r) <= 0.0))
 }
 
+/// Every layer of `pts` is the brute-force boundary of what the layers before it left,
+/// in clockwise order from the top, and what is left at the end is degenerate.
+fn check_layers_by_brute_force(pts: &[[f64; 2]]) -> std::result::Result<(), TestCaseError> {
+    let p = peel(pts, Depth::All).unwrap();
+    let mut alive: Vec<[f64; 2]> = Vec::new();
+    for &q in pts {
+        if !alive.contains(&q) {
+            alive.push(q);
+        }
+    }
+    prop_assert_eq!(p.num_sites(), p.layers.iter().map(Vec::len).sum::<usize>());
+    for layer in &p.layers {
+        let on: Vec<[f64; 2]> = layer.iter().map(|&s| p.positions[s]).collect();
+        for &q in &alive {
+            prop_assert_eq!(on.contains(&q), on_boundary(q, &alive), "{:?}", q);
+        }
+        // Positive orientation in pixel coordinates (clockwise on screen), convex,
+        // one full turn, starting at the topmost-leftmost site.
+        let k = on.len();
+        for i in 0..k {
+            prop_assert!(orient(on[i], on[(i + 1) % k], on[(i + 2) % k]) >= 0.0);
+        }
+        let area2: f64 = (0..k).map(|i| on[i][0] * on[(i + 1) % k][1] - on[(i + 1) % k][0] * on[i][1]).sum();
+        prop_assert!(area2 > 0.0);
+        let top = on.iter().copied().fold(on[0], |a, b| if (b[1], b[0]) < (a[1], a[0]) { b } else { a });
+        prop_assert_eq!(on[0], top);
+        alive.retain(|q| !on.contains(q));
+    }
+    // What is left is degenerate.
+    let collinear = alive.len() < 3 || alive.iter().all(|&r| orient(alive[0], alive[alive.len() - 1], r) == 0.0);
+    prop_assert!(collinear);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 
     #[test]
     fn layers_match_brute_force(pts in points_strategy(40, 6)) {
-        let p = peel(&pts, Depth::All).unwrap();
-        let mut alive: Vec<[f64; 2]> = p.positions.clone();
-        for layer in &p.layers {
-            let on: Vec<[f64; 2]> = layer.iter().map(|&s| p.positions[s]).collect();
-            for &q in &alive {
-                prop_assert_eq!(on.contains(&q), on_boundary(q, &alive), "{:?}", q);
-            }
-            // Positive orientation in pixel coordinates (clockwise on screen), convex,
-            // one full turn, starting at the topmost-leftmost site.
-            let k = on.len();
-            for i in 0..k {
-                prop_assert!(orient(on[i], on[(i + 1) % k], on[(i + 2) % k]) >= 0.0);
-            }
-            let area2: f64 = (0..k).map(|i| on[i][0] * on[(i + 1) % k][1] - on[(i + 1) % k][0] * on[i][1]).sum();
-            prop_assert!(area2 > 0.0);
-            let top = on.iter().copied().fold(on[0], |a, b| if (b[1], b[0]) < (a[1], a[0]) { b } else { a });
-            prop_assert_eq!(on[0], top);
-            alive.retain(|q| !on.contains(q));
-        }
-        // What is left is degenerate.
-        let collinear = alive.len() < 3 || alive.iter().all(|&r| orient(alive[0], alive[alive.len() - 1], r) == 0.0);
-        prop_assert!(collinear);
+        check_layers_by_brute_force(&pts)?;
+    }
+
+    // Enough points for the interior filter to act on many layers: an integer grid
+    // (collinear and coincident points) and arbitrary floats.
+    #[test]
+    fn many_points_match_brute_force(
+        grid in points_strategy(160, 20),
+        floats in prop::collection::vec((-1e3f64..1e3, -1e3f64..1e3), 0..160),
+    ) {
+        check_layers_by_brute_force(&grid)?;
+        check_layers_by_brute_force(&floats.iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>())?;
     }
 
     #[test]
