@@ -73,24 +73,45 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
     Ok(out)
 }
 
-/// (x, y) order as one integer; `+ 0.0` turns -0.0 into 0.0: one position, one site.
-#[inline]
-fn xy_key(p: [f64; 2]) -> u128 {
-    ((order_key(p[0] + 0.0) as u128) << 64) | order_key(p[1] + 0.0) as u128
+/// Sorts point ids by (x, y, id). Sorting on x alone is cheaper; equal x are rare.
+/// `+ 0.0` turns -0.0 into 0.0: one position, one site.
+fn sort_xy(pos: &[[f64; 2]], ids: &mut [u32], scratch: &mut Vec<(u64, u32)>) {
+    scratch.clear();
+    scratch.extend(ids.iter().map(|&m| (order_key(pos[m as usize][0] + 0.0), m)));
+    scratch.sort_unstable();
+    let mut j = 0;
+    while j < scratch.len() {
+        let mut end = j + 1;
+        while end < scratch.len() && scratch[end].0 == scratch[j].0 {
+            end += 1;
+        }
+        if end - j > 1 {
+            scratch[j..end].sort_unstable_by_key(|&(_, m)| (order_key(pos[m as usize][1] + 0.0), m));
+        }
+        j = end;
+    }
+    for (id, &(_, m)) in ids.iter_mut().zip(scratch.iter()) {
+        *id = m;
+    }
 }
 
 /// The state between layers: the points not yet on a layer.
 struct Peeler<'a, O> {
     pos: &'a [[f64; 2]],
     orient: O,
+    /// Points not on the layers found so far, plus those of the last layer until the
+    /// next `candidates` drops them.
     alive: Vec<u32>,
     /// `alive` is in (x, y) order. It starts in input order: while the filter leaves
     /// few points, sorting those few per layer is cheaper than sorting everything.
     sorted: bool,
     kept: Vec<u32>,
-    /// The candidates of this layer with their keys, in (x, y, index) order.
-    near: Vec<(u128, u32)>,
+    /// The candidates of this layer, in (x, y, id) order.
+    near: Vec<u32>,
+    scratch: Vec<(u64, u32)>,
     on_layer: Vec<bool>,
+    /// Four alive points far out in the diagonal directions, for the next box.
+    corners: Option<[u32; 4]>,
 }
 
 impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
@@ -102,27 +123,32 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
             sorted: false,
             kept: Vec::new(),
             near: Vec::new(),
+            scratch: Vec::new(),
             on_layer: vec![false; pos.len()],
+            corners: None,
         }
     }
 
     fn run(mut self, depth: Depth, points: &[[f64; 2]], out: &mut Peeling) {
         // Sites of the candidates: (first, end) in `near`, in (x, y) order.
         let mut sites: Vec<(u32, u32)> = Vec::new();
-        while depth.allows(out.layers.len()) && self.alive.len() >= 3 {
+        while depth.allows(out.layers.len()) {
             self.candidates();
+            if self.alive.len() < 3 {
+                break;
+            }
             sites.clear();
             let near = &self.near;
             let mut j = 0;
             while j < near.len() {
                 let mut end = j + 1;
-                while end < near.len() && near[end].0 == near[j].0 {
+                while end < near.len() && self.pos[near[end] as usize] == self.pos[near[j] as usize] {
                     end += 1;
                 }
                 sites.push((j as u32, end as u32));
                 j = end;
             }
-            let at = |site: &(u32, u32)| self.pos[near[site.0 as usize].1 as usize];
+            let at = |site: &(u32, u32)| self.pos[near[site.0 as usize] as usize];
             if is_degenerate(&sites, at, self.orient) {
                 break;
             }
@@ -131,85 +157,97 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
             for &i in &layer {
                 let (a, b) = sites[i];
                 let group = &near[a as usize..b as usize];
-                let p = points[group[0].1 as usize];
+                let p = points[group[0] as usize];
                 out.positions.push([p[0] + 0.0, p[1] + 0.0]);
-                for &(_, m) in group {
+                for &m in group {
                     self.on_layer[m as usize] = true;
                     out.members.push(m as usize);
                 }
                 out.starts.push(out.members.len());
             }
             out.layers.push((base..base + layer.len()).collect());
-            let on_layer = &self.on_layer;
-            self.alive.retain(|&m| !on_layer[m as usize]);
+            // The next layer's outermost points are among the candidates left over.
+            let left = near.iter().copied().filter(|&m| !self.on_layer[m as usize]);
+            self.corners = diagonal_extremes(self.pos, left);
         }
     }
 
-    /// Fills `near` with the alive points that may be on this layer.
+    /// Drops the last layer's points from `alive` and fills `near` with the alive
+    /// points that may be on the next layer.
     fn candidates(&mut self) {
-        if self.alive.len() >= THROW_AWAY_MIN {
-            throw_away(self.pos, &self.alive, &mut self.kept);
+        let pos = self.pos;
+        let on_layer = &self.on_layer;
+        let inner = if self.alive.len() >= THROW_AWAY_MIN {
+            let corners = self.corners.or_else(|| {
+                diagonal_extremes(pos, self.alive.iter().copied().filter(|&m| !on_layer[m as usize]))
+            });
+            corners.and_then(|c| inner_box(c.map(|m| pos[m as usize])))
         } else {
-            self.kept.clone_from(&self.alive);
+            None
+        };
+        // One pass: compact `alive` and keep the points outside the box.
+        let (x1, x2, y1, y2) = inner.unwrap_or((0.0, 0.0, 0.0, 0.0));
+        self.kept.resize(self.alive.len(), 0);
+        let (mut w, mut k) = (0, 0);
+        for r in 0..self.alive.len() {
+            let m = self.alive[r];
+            let [x, y] = pos[m as usize];
+            let live = !on_layer[m as usize];
+            self.alive[w] = m;
+            self.kept[k] = m;
+            w += live as usize;
+            // `&`, not `&&`: a branch here would be mispredicted half the time.
+            let inside = (x1 < x) & (x < x2) & (y1 < y) & (y < y2);
+            k += (live & !inside) as usize;
         }
+        self.alive.truncate(w);
+        self.kept.truncate(k);
         if !self.sorted && self.kept.len() * 2 > self.alive.len() {
-            let mut all: Vec<(u128, u32)> = self.alive.iter().map(|&m| (xy_key(self.pos[m as usize]), m)).collect();
-            all.sort_unstable();
-            self.alive = all.into_iter().map(|(_, m)| m).collect();
+            sort_xy(pos, &mut self.alive, &mut self.scratch);
             self.sorted = true;
             self.kept.clone_from(&self.alive);
+        } else if !self.sorted {
+            sort_xy(pos, &mut self.kept, &mut self.scratch);
         }
-        let pos = self.pos;
-        self.near.clear();
-        self.near.extend(self.kept.iter().map(|&m| (xy_key(pos[m as usize]), m)));
-        if !self.sorted {
-            self.near.sort_unstable();
-        }
+        std::mem::swap(&mut self.near, &mut self.kept);
     }
 }
 
 /// Below this many points the chain alone is cheaper than the filter.
 const THROW_AWAY_MIN: usize = 32;
 
-/// Keeps in `near` (in `alive`'s order) the points not strictly inside an axis-aligned
-/// box that lies inside the hull of `alive`: those inside are strictly inside the
-/// hull, so on no layer boundary. Four compares per point, exact, and no branch to
-/// mispredict, instead of the chain's orientation tests.
-///
-/// The box comes from the points extreme in the four diagonal directions, NE, NW, SW
-/// and SE (names for y up). With x1 = max(NW.x, SW.x), x2 = min(NE.x, SE.x),
-/// y1 = max(SW.y, SE.y), y2 = min(NE.y, NW.y), the vertical line at any x in [x1, x2]
-/// meets segment NW-NE at a height >= y2 and segment SW-SE at a height <= y1, so the
-/// box lies in the hull of those four points. This holds for any four points, so
-/// rounding in the diagonal sums only makes the box smaller, never wrong.
-fn throw_away(pos: &[[f64; 2]], alive: &[u32], near: &mut Vec<u32>) {
+/// The points of `points` with the largest x + y, y - x, -x - y and x - y (NE, NW, SW
+/// and SE for y up), or None when there are none.
+fn diagonal_extremes(pos: &[[f64; 2]], points: impl Iterator<Item = u32>) -> Option<[u32; 4]> {
     let mut best = [f64::NEG_INFINITY; 4];
-    let mut ext = [alive[0]; 4];
-    for &m in alive {
+    let mut ext: Option<[u32; 4]> = None;
+    for m in points {
         let [x, y] = pos[m as usize];
         let v = [x + y, y - x, -x - y, x - y];
+        let e = ext.get_or_insert([m; 4]);
         for d in 0..4 {
             let gt = v[d] > best[d];
             best[d] = if gt { v[d] } else { best[d] };
-            ext[d] = if gt { m } else { ext[d] };
+            e[d] = if gt { m } else { e[d] };
         }
     }
-    let [ne, nw, sw, se] = ext.map(|m| pos[m as usize]);
+    ext
+}
+
+/// An open axis-aligned box (x1, x2, y1, y2) inside the hull of the four points NE,
+/// NW, SW, SE, or None when it is empty. Points strictly inside it are strictly inside
+/// the hull of the alive points, so on no layer boundary: four exact compares per
+/// point throw them away before the chain's orientation tests.
+///
+/// With x1 = max(NW.x, SW.x), x2 = min(NE.x, SE.x), y1 = max(SW.y, SE.y),
+/// y2 = min(NE.y, NW.y), the vertical line at any x in [x1, x2] meets segment NW-NE at
+/// a height >= y2 and segment SW-SE at a height <= y1. That holds for any four points:
+/// points that are not quite extreme (rounded sums, or the last layer's leftovers)
+/// only make the box smaller, never wrong.
+fn inner_box([ne, nw, sw, se]: [[f64; 2]; 4]) -> Option<(f64, f64, f64, f64)> {
     let (x1, x2) = (nw[0].max(sw[0]), ne[0].min(se[0]));
     let (y1, y2) = (sw[1].max(se[1]), ne[1].min(nw[1]));
-    near.clear();
-    if !(x1 < x2 && y1 < y2) {
-        near.extend_from_slice(alive);
-        return;
-    }
-    near.resize(alive.len(), 0);
-    let mut n = 0;
-    for &m in alive {
-        let [x, y] = pos[m as usize];
-        near[n] = m;
-        n += !(x1 < x && x < x2 && y1 < y && y < y2) as usize;
-    }
-    near.truncate(n);
+    (x1 < x2 && y1 < y2).then_some((x1, x2, y1, y2))
 }
 
 /// Positions scaled by one power of two (exact, orientation-preserving) so that the
