@@ -57,12 +57,12 @@ def resolve_target(path) -> str:
     return real
 
 
-def _clean_stale(folder: str, name: str) -> None:
+def _clean_stale(folder: str, name: str, older_than: float = STALE_SECONDS) -> None:
     """Remove our own temporary files for ``name`` whose writer is gone (killed).
 
-    A temporary file is stale when it is older than :data:`STALE_SECONDS` and, where
-    ``flock`` exists, nobody holds its lock (a live writer does; the kernel drops
-    the lock when a process dies, even by SIGKILL)."""
+    A temporary file is stale when it is older than ``older_than`` seconds (default
+    :data:`STALE_SECONDS`) and, where ``flock`` exists, nobody holds its lock (a live
+    writer does; the kernel drops the lock when a process dies, even by SIGKILL)."""
     pattern = re.compile(rf"\.{re.escape(name)}\.[0-9a-f]{{8}}\.tmp")
     try:
         entries = [e for e in os.scandir(folder) if pattern.fullmatch(e.name)]
@@ -70,7 +70,7 @@ def _clean_stale(folder: str, name: str) -> None:
         return
     for entry in entries:
         with suppress(OSError):
-            if time.time() - entry.stat(follow_symlinks=False).st_mtime < STALE_SECONDS:
+            if time.time() - entry.stat(follow_symlinks=False).st_mtime < older_than:
                 continue
             fd = os.open(entry.path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
             try:
@@ -79,6 +79,20 @@ def _clean_stale(folder: str, name: str) -> None:
                 os.unlink(entry.path)
             finally:
                 os.close(fd)
+
+
+def remove_stale_temporaries(path, *, older_than: float = 1.0) -> None:
+    """Remove temporaries of ``path`` left by dead writers, sooner than the next write would.
+
+    For a caller that knows no other writer of ``path`` can start any more (an archive
+    whose partitions are all written): a temporary whose ``flock`` is free and that is
+    older than ``older_than`` seconds belonged to a killed writer.
+
+    >>> import tempfile, os
+    >>> remove_stale_temporaries(os.path.join(tempfile.mkdtemp(), "x.bin"))
+    """
+    folder, name = os.path.split(os.path.realpath(os.fspath(path)))
+    _clean_stale(folder, name, older_than)
 
 
 def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
