@@ -85,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
               hct localize run1.hctmap run2/ -o run2.csv
               hct plot run1.hctmap run2.csv -o map.png
               hct demo -o demo/                         # everything on synthetic data
+              hct archive run1/ run2/ -o archive/       # many runs -> a Parquet archive of codes (Dask)
+              hct search archive/ query.jpg -k 5        # the archive's frames nearest to a query
 
             INPUT (map, localize) is a video file, a folder of images, a COLD sequence
             folder (<seq>/omni_cam + localization/places.lst), a ROS 1/ROS 2 bag or MCAP file

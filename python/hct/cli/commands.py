@@ -760,7 +760,8 @@ def run_eval(args) -> int:
     return 0
 
 
-from .export import add_export  # noqa: E402  (new verbs live in their own modules)
+from .archive import add_archive, add_search  # noqa: E402  (new verbs live in their own modules)
+from .export import add_export  # noqa: E402
 from .info import add_info  # noqa: E402
 
 COMMANDS = (
@@ -771,6 +772,8 @@ COMMANDS = (
     ("plot", add_plot),
     ("info", add_info),
     ("export", add_export),
+    ("archive", add_archive),
+    ("search", add_search),
     ("demo", add_demo),
     ("eval", add_eval),
 )

@@ -50,6 +50,8 @@ class ArchiveSummary:
         Partitions encoded by this call, and those found finished already.
     frames : int
         Rows (encoded frames) in the whole archive.
+    frames_written : int
+        Rows written by this call.
     frames_skipped : int
         Frames that could not be read (in the whole archive).
     seconds : float
@@ -61,6 +63,7 @@ class ArchiveSummary:
     written: int
     skipped: int
     frames: int
+    frames_written: int
     frames_skipped: int
     seconds: float
 
@@ -261,6 +264,7 @@ def encode_archive(sources, out, *, settings: Settings | None = None, client=Non
         written=sum(1 for r in results if r["written"]),
         skipped=len(manifest.partitions) - sum(1 for r in results if r["written"]),
         frames=sum(r["rows"] for r in counts),
+        frames_written=sum(r["rows"] for r in results if r["written"]),
         frames_skipped=sum(r["skipped"] for r in counts),
         seconds=time.perf_counter() - t0,
     )
