@@ -81,12 +81,14 @@ def _clean_stale(folder: str, name: str, older_than: float = STALE_SECONDS) -> N
                 os.close(fd)
 
 
-def remove_stale_temporaries(path, *, older_than: float = 1.0) -> None:
+def remove_stale_temporaries(path, *, older_than: float = 0.0) -> None:
     """Remove temporaries of ``path`` left by dead writers, sooner than the next write would.
 
-    For a caller that knows no other writer of ``path`` can start any more (an archive
-    whose partitions are all written): a temporary whose ``flock`` is free and that is
-    older than ``older_than`` seconds belonged to a killed writer.
+    For a caller that knows ``path`` is written already, so that no writer of it is
+    needed any more (an archive whose partitions are all written): a temporary whose
+    ``flock`` is free (and older than ``older_than`` seconds) belonged to a killed
+    writer. A live writer holds its lock from just after creating the file; one caught
+    in between loses its temporary and fails at the rename, leaving ``path`` as it was.
 
     >>> import tempfile, os
     >>> remove_stale_temporaries(os.path.join(tempfile.mkdtemp(), "x.bin"))

@@ -86,6 +86,8 @@ def _sources(sources) -> list[str]:
         path = os.path.abspath(os.fspath(s))
         if not os.path.exists(path):
             raise FileNotFoundError(f"{os.fspath(s)}: no such file or folder")
+        if path in out:
+            raise ValueError(f"{os.fspath(s)}: source given twice (its rows could not be told apart)")
         out.append(path)
     return out
 
