@@ -354,7 +354,7 @@ def test_undecodable_code_is_refused_naming_file_and_row(serial_archive, queries
     codes[3] = codes[3][:-5]  # a code cut short
     pq.write_table(table.set_column(0, hd.SCHEMA.field("code"), pa.array(codes, pa.binary())), bad)
     for c in (None, client):
-        with pytest.raises(hd.ArchiveError, match=f"{bad}: corrupt code column.*row 3"):
+        with pytest.raises(hd.ArchiveError, match=f"{bad}: corrupt code column.*code 3 of the packed buffer"):
             hd.search(copy, queries, 3, client=c)
 
 
@@ -466,7 +466,7 @@ def test_index_from_column_slices_chunks_and_bad_rows(serial_archive):
     assert len(hd.index_from_column(pa.array([], pa.binary()))) == 0
     with pytest.raises(ValueError, match="row 2"):
         hd.index_from_column(pa.array(codes[:2] + [None] + codes[3:5], pa.binary()))
-    with pytest.raises(ValueError, match="row 1"):
+    with pytest.raises(hct.CodeDecodeError, match="code 1 of the packed buffer"):
         hd.index_from_column(pa.array([codes[0], codes[1], b"\x00\x01junk", codes[2]], pa.binary()).slice(1))
     with pytest.raises(TypeError, match="binary column"):
         hd.index_from_column(pa.array([1, 2, 3]))

@@ -192,17 +192,19 @@ def read_partition(path: str, columns: list[str] | None = None) -> pa.Table:
 
 
 def _packed(array: pa.Array) -> tuple[np.ndarray, np.ndarray]:
-    """(data, offsets) of a (Large)BinaryArray: offsets rebased to 0, slices honoured."""
+    """(data, offsets) views of a (Large)BinaryArray's buffers: no copy, slices honoured
+    (``array.offset`` selects the offsets; they need not start at 0)."""
     if array.null_count:
         row = next(i for i, v in enumerate(array.is_null().to_pylist()) if v)
         raise ValueError(f"row {row}: null code")
     width = np.int64 if pa.types.is_large_binary(array.type) else np.int32
     _, off_buf, data_buf = array.buffers()
     n = len(array)
+    if off_buf is None:  # an empty array may have no buffers at all
+        return np.zeros(0, np.uint8), np.zeros(1, width)
     offsets = np.frombuffer(off_buf, dtype=width, count=n + 1, offset=array.offset * np.dtype(width).itemsize)
-    lo, hi = int(offsets[0]), int(offsets[-1])
-    data = np.frombuffer(data_buf, dtype=np.uint8, count=hi - lo, offset=lo) if hi > lo else np.zeros(0, np.uint8)
-    return data, (offsets - offsets[0]).astype(width, copy=False)
+    data = np.zeros(0, np.uint8) if data_buf is None else np.frombuffer(data_buf, dtype=np.uint8)
+    return data, offsets
 
 
 def index_from_column(column) -> hct.Index:
@@ -222,7 +224,8 @@ def index_from_column(column) -> hct.Index:
     Raises
     ------
     ValueError, hct.CodeDecodeError
-        A null or undecodable row (the message names the row), or a column of another type.
+        A null row ("row N") or an undecodable one ("code N of the packed buffer": N
+        counts from the start of ``column``); TypeError for a column of another type.
 
     Example
     -------
@@ -243,19 +246,4 @@ def index_from_column(column) -> hct.Index:
     if not isinstance(column, pa.Array) or not (pa.types.is_binary(column.type) or pa.types.is_large_binary(column.type)):
         raise TypeError(f"expected a pyarrow binary column of code bytes, got {getattr(column, 'type', type(column).__name__)}")
     data, offsets = _packed(column)
-    from_packed = getattr(hct.Index, "from_packed", None)
-    if from_packed is not None:
-        return from_packed(data, offsets)
-    return _index_by_codes(data, offsets)
-
-
-def _index_by_codes(data: np.ndarray, offsets: np.ndarray) -> hct.Index:
-    """Fallback until ``hct.Index.from_packed`` exists: one Code per row."""
-    codes = []
-    raw = data.tobytes()
-    for row in range(len(offsets) - 1):
-        try:
-            codes.append(hct.Code.from_bytes(raw[offsets[row]:offsets[row + 1]]))
-        except ValueError as exc:
-            raise type(exc)(f"row {row}: {exc}") from None
-    return hct.Index(codes)
+    return hct.Index.from_packed(data, offsets)
