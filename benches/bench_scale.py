@@ -77,8 +77,11 @@ def stages(n: int) -> dict:
         feats = [hct.extract(im, detector="sift") for im in images]
         out["sift_extract_ms"] = per(median(lambda: [hct.extract(im, detector="sift") for im in images], 1))
         out["hull_encode_ms"] = per(median(lambda: [hct.encode(k, d) for k, d in feats], 3))
-        polar = [bytes(hct.encode_image(im, kind="polar", mask=mask)) for im in images]
-        rows = (polar * (1000 // n + 1))[:1000]
+        # 1000 distinct codes (repeated ones would let Parquet's dictionary encoding cheat).
+        proto = bytes(hct.encode_image(images[0], kind="polar", mask=mask))
+        payload = hct.Code.from_bytes(proto).total_bits // 8
+        body = np.random.default_rng(2).integers(0, 256, (1000, payload), dtype=np.uint8)
+        rows = [proto[: len(proto) - payload] + r.tobytes() for r in body]
 
         def write():
             table = pa.Table.from_pydict({

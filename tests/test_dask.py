@@ -545,3 +545,23 @@ def test_cli_bad_input_exits_2(sources, serial_archive, tmp_path, capsys):
     assert_one_line_error(rc, err, "img12.jpg", "not a readable image")
     rc, _, err = run(capsys, "search", out, sources[1] + "/img00.jpg", "-k", "-3")
     assert_one_line_error(rc, err, "-k")
+
+
+# --------------------------------------------------------------------------- docstrings
+
+
+@pytest.mark.parametrize("name", ["hct.dask.partition", "hct.dask.manifest", "hct.dask.archive",
+                                  "hct.dask.reader", "hct.dask.search", "hct.dask"])
+def test_docstring_examples(name, tmp_path, monkeypatch):
+    import doctest
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    module = importlib.import_module(name)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    tests = doctest.DocTestFinder(exclude_empty=True).find(module, name, extraglobs={"hct": hct, "np": np})
+    for t in tests:
+        runner.run(t)
+    result = runner.summarize(verbose=False)
+    assert result.failed == 0, f"{result.failed} of {result.attempted} docstring examples failed in {name}"
+    assert sum(len(t.examples) for t in tests) > 0

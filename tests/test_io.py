@@ -645,3 +645,39 @@ def test_frame_type():
         Frame(0, np.zeros((4, 6, 2), np.uint8), None, None, None, None)
     with pytest.raises(ValueError, match=">= 0"):
         Frame(-1, img, None, None, None, None)
+
+
+# --------------------------------------------------------------------------- #
+# folder listings: cached per process, never stale
+
+
+def test_folder_listing_is_reused_and_sees_every_change(tmp_path, monkeypatch):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i in range(6):
+        _write(folder / f"img{i}.png", 10 * i)
+    calls = []
+    real = hsources._list_images
+    monkeypatch.setattr(hsources, "_list_images", lambda p: calls.append(p) or real(p))
+    assert [f.index for f in read_sequence(folder, start=0, stop=3)] == [0, 1, 2]
+    assert [f.index for f in read_sequence(folder, start=3)] == [3, 4, 5]
+    assert len(calls) == 1  # the second range reused the listing
+    _write(folder / "img10.png", 200)
+    assert len(read_sequence(folder)) == 7 and len(calls) == 2
+    os.rename(folder / "img0.png", folder / "img99.png")
+    seq = read_sequence(folder)
+    assert [Path(f.path).name for f in seq][-1] == "img99.png" and len(calls) == 3
+    (folder / "img3.png").unlink()
+    assert len(read_sequence(folder)) == 6
+
+
+def test_cold_listing_sees_a_new_places_file(tmp_path):
+    seq = make_cold(tmp_path, corrupt=None, std_cam=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        before = [f.label for f in read_sequence(seq)]
+        places = seq / "localization" / "places.lst"
+        lines = places.read_text().splitlines()
+        places.write_text("".join(f"{ln.split()[0]} ROOM{i}\n" for i, ln in enumerate(lines)))
+        after = [f.label for f in read_sequence(seq)]
+    assert after == [f"ROOM{i}" for i in range(len(lines))] != before

@@ -7,6 +7,7 @@ import numbers
 import os
 import re
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
@@ -265,7 +266,50 @@ def _plain_entries(paths: list[str]) -> list[_Entry]:
     return out
 
 
-def _cold_entries(seq_dir: str, camera: str) -> tuple[list[_Entry], str]:
+#: Recent folder listings (sorted entries), keyed by the folder and its modification
+#: stamps: reading many ranges of one big folder (the partitions of an hct.dask
+#: archive) lists and parses it once per process instead of once per range. Adding,
+#: removing or renaming a file changes the folder's stamp, and so the key.
+_LISTINGS: OrderedDict = OrderedDict()
+_LISTINGS_MAX = 4
+
+
+def _stamp(path: str):
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_ino, st.st_mtime_ns, st.st_size)
+
+
+def _cached(key, make):
+    hit = _LISTINGS.get(key)
+    if hit is not None:
+        _LISTINGS.move_to_end(key)
+        return hit
+    value = make()
+    _LISTINGS[key] = value
+    while len(_LISTINGS) > _LISTINGS_MAX:
+        _LISTINGS.popitem(last=False)
+    return value
+
+
+def _folder_entries(path: str) -> tuple[_Entry, ...]:
+    def make():
+        names = sorted(_list_images(path), key=natural_key)
+        return tuple(_plain_entries([os.path.join(path, n) for n in names]))
+
+    return _cached(("folder", os.path.realpath(path), _stamp(path)), make)
+
+
+def _cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], str]:
+    cam_dir = os.path.join(seq_dir, camera)
+    places = os.path.join(seq_dir, cold.PLACES_FILE)
+    key = ("cold", os.path.realpath(seq_dir), camera, _stamp(cam_dir), _stamp(places))
+    return _cached(key, lambda: _read_cold_entries(seq_dir, camera))
+
+
+def _read_cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], str]:
     cam_dir = os.path.join(seq_dir, camera)
     if not os.path.isdir(cam_dir):
         others = [c for c in cold.CAMERAS if c != camera and os.path.isdir(os.path.join(seq_dir, c))]
@@ -311,7 +355,7 @@ def _cold_entries(seq_dir: str, camera: str) -> tuple[list[_Entry], str]:
         t, pose = meta[name]
         missing = None if name in files else f"listed in {cold.PLACES_FILE} but missing from {camera}/"
         entries.append(_Entry(i, os.path.join(cam_dir, name), t, pose, labels.get(name), missing))
-    return entries, camera
+    return tuple(entries), camera
 
 
 def _select_entries(entries, start, stop, t_start, t_stop, stride, what):
@@ -606,15 +650,14 @@ def read_sequence(
                     f"{path}: COLD sequence folder without an omni_cam/ or std_cam/ image "
                     "folder (the labels alone come without images)"
                 )
-            names = sorted(_list_images(path), key=natural_key)
-            if not names:
+            entries = _folder_entries(path)
+            if not entries:
                 hint = ros.folder_hint(path)
                 raise ValueError(
                     f"{path}: no images found (expected files ending in "
                     f"{', '.join(IMAGE_EXTENSIONS)}, any case"
                     + (f"); {hint}" if hint else ", or a ROS 2 bag with metadata.yaml)")
                 )
-            entries = _plain_entries([os.path.join(path, n) for n in names])
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, path)
             return Sequence("folder", path, _file_frames(sel, grayscale), len(sel))
         if _is_image_name(path):
