@@ -10,7 +10,8 @@
    serial) per frame for both kinds.
 2. Memory per stored code of each kind: the resident set size of a fresh process
    before and after adding ``--codes`` codes (default 1,000,000) to one ``hct.Index``,
-   10,000 at a time (so that the Python objects in flight stay small).
+   10,000 at a time (so that the Python objects in flight stay small); and around one
+   ``hct.Index.from_packed`` of the same codes (as hct.dask builds its indexes).
 3. Search: ``Index.search`` (k=10) over those polar codes, one query and a batch of
    16; and ``hct.dask.search`` over an archive of ``--archive-codes`` polar codes in
    partitions of 1,000 (read, index build, scan), serial.
@@ -137,6 +138,14 @@ for i in range(10000, n, 10000):
 after = rss()
 res = {"kind": kind, "codes": len(index), "code_bytes": code_bytes,
        "rss_bytes_per_code": (after - before) / (len(index) - 10000)}
+# The same codes packed (Arrow's layout), then one Index.from_packed: what hct.dask builds.
+packed = b"".join(bytes(index[i]) for i in range(len(index)))
+offsets = np.cumsum([0] + [len(bytes(index[i])) for i in range(len(index))]).astype(np.int64)
+data = np.frombuffer(packed, np.uint8)
+del index
+start = rss()
+index = hct.Index.from_packed(data, offsets)
+res["packed_rss_bytes_per_code"] = (rss() - start) / len(index)
 if kind == "polar":
     import time, statistics
     q = index[12345]
@@ -230,7 +239,8 @@ def main(argv=None) -> int:
     search = None
     for kind in ("polar", "panorama", "grid", "hull"):
         m = memory(kind, n_codes)
-        print(f"  {kind:<9} code {m['code_bytes']:6.1f} B   RSS {m['rss_bytes_per_code']:6.1f} B/code")
+        print(f"  {kind:<9} code {m['code_bytes']:6.1f} B   RSS {m['rss_bytes_per_code']:6.1f} B/code (Index.extend), "
+              f"{m['packed_rss_bytes_per_code']:6.1f} B/code (Index.from_packed)")
         if kind == "polar":
             search = m
     print(f"Index.search over {n_codes} polar codes: k=10 one query {search['search_1_ms']:.1f} ms, "

@@ -83,7 +83,9 @@ def plan_source(number: int, path: str, *, partition_frames: int, stride: int = 
     for p in range(-(-selected // partition_frames)):
         lo = first + p * step
         final = (p + 1) * partition_frames >= selected
-        hi = (last if stop is not None else None) if final else lo + step
+        # The last range ends where asked (a video's length may be an underestimate), or is open.
+        end = None if stop is None else (stop if stop >= 0 else last)
+        hi = end if final else lo + step
         parts.append(Partition(number, path, lo, hi, stride))
     return parts
 
