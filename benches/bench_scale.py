@@ -12,7 +12,8 @@
    before and after adding ``--codes`` codes (default 1,000,000) to one ``hct.Index``,
    10,000 at a time (so that the Python objects in flight stay small); and around one
    ``hct.Index.from_packed`` of the same codes (as hct.dask builds its indexes).
-3. Search: ``Index.search`` (k=10) over those polar codes, one query and a batch of
+3. Index building: ``Index.from_packed`` against one ``Code.from_bytes`` per code.
+4. Search: ``Index.search`` (k=10) over those polar codes, one query and a batch of
    16; and ``hct.dask.search`` over an archive of ``--archive-codes`` polar codes in
    partitions of 1,000 (read, index build, scan), serial.
 Times are medians of repeats (time.perf_counter).
@@ -220,6 +221,22 @@ def archive_search(n: int) -> dict:
                 "partition_scan16_ms": 1e3 * scan, "search_1_s": one, "search_16_s": sixteen}
 
 
+def build_cost(n: int) -> dict:
+    """Microseconds per code to build an Index of n polar codes: from_packed vs one Code each."""
+    import hct
+
+    rng = np.random.default_rng(3)
+    proto = bytes(hct.encode_image(rng.integers(0, 255, (480, 640, 3), dtype=np.uint8), kind="polar",
+                                   mask=hct.RingMask(center=(320, 240), inner=40, outer=200)))
+    head, payload = proto[:11], len(proto) - 11
+    blobs = [head + r.tobytes() for r in rng.integers(0, 256, (n, payload), dtype=np.uint8)]
+    data = np.frombuffer(b"".join(blobs), np.uint8)
+    offsets = np.arange(n + 1, dtype=np.int64) * len(proto)
+    packed = median(lambda: hct.Index.from_packed(data, offsets), 3)
+    objects = median(lambda: hct.Index([hct.Code.from_bytes(b) for b in blobs]), 3)
+    return {"from_packed_us": 1e6 * packed / n, "codes_us": 1e6 * objects / n}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer frames and codes")
@@ -245,6 +262,10 @@ def main(argv=None) -> int:
             search = m
     print(f"Index.search over {n_codes} polar codes: k=10 one query {search['search_1_ms']:.1f} ms, "
           f"16 queries {search['search_batch16_ms']:.1f} ms")
+    for n in (1000, 100_000):
+        b = build_cost(n)
+        print(f"Index build, {n} polar codes: from_packed {b['from_packed_us']:.2f} us/code, "
+              f"Index([Code.from_bytes(b) ...]) {b['codes_us']:.2f} us/code")
     a = archive_search(n_arch)
     print(f"hct.dask.search over {a['archive_codes']} polar codes in {a['partitions']} partitions "
           f"(from_packed: {a['from_packed']}):")
