@@ -388,6 +388,10 @@ class KillOnFirstEncode(WorkerPlugin):
 
 
 def test_killed_worker_loses_and_duplicates_nothing(sources, client, tmp_path):
+    import cloudpickle
+
+    # The plugin travels by value, so that the workers need not import this test module.
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
     marker = tmp_path / "killed"
     out = tmp_path / "arch"
     client.register_plugin(KillOnFirstEncode(str(marker)), name="kill-once")
@@ -400,6 +404,7 @@ def test_killed_worker_loses_and_duplicates_nothing(sources, client, tmp_path):
         summary = hd.encode_archive(sources, out, client=client, partition_frames=3, progress=False)
     finally:
         client.unregister_worker_plugin("kill-once")
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     want = expected_frames(sources)
     table = hd.read_archive(out)
     assert frame_set(table) == want and table.num_rows == len(want)   # every frame exactly once
