@@ -56,15 +56,19 @@ def archive_index(archive) -> hct.Index:
         raise ArchiveError(f"{os.fspath(archive)}: {exc}") from None
 
 
-def rows(archive, ids, columns: list[str] | None = None, *, _files: list[str] | None = None) -> pa.Table:
+def rows(archive, ids, columns: list[str] | None = None, *, _files: list[str] | None = None,
+         _starts: np.ndarray | None = None) -> pa.Table:
     """The rows with global ``ids`` (archive order), in the order of ``ids``.
 
-    Only the partitions holding them are read.
+    Only the partitions holding them are read (and every partition's footer, for the
+    row counts, unless a search already knows them).
     """
     files = _files if _files is not None else partition_files(archive)
     ids = np.asarray(ids, dtype=np.int64).ravel()
-    counts = np.array([_metadata(f).num_rows for f in files], dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(counts)])
+    if _starts is None:
+        counts = np.array([_metadata(f).num_rows for f in files], dtype=np.int64)
+        _starts = np.concatenate([[0], np.cumsum(counts)])
+    starts = _starts
     total = int(starts[-1])
     if ids.size and (ids.min() < 0 or ids.max() >= total):
         bad = ids[(ids < 0) | (ids >= total)][0]

@@ -57,6 +57,7 @@ class SearchResult:
     distances: np.ndarray
     archive: str
     _files: tuple[str, ...]
+    _starts: np.ndarray  # first global id of each partition, and the total
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -64,7 +65,7 @@ class SearchResult:
     def table(self) -> pa.Table:
         """Every hit as a row: query, rank, id, distance and the archive row's columns."""
         nq, k = self.ids.shape
-        meta = rows(self.archive, self.ids, [c for c in _META], _files=list(self._files))
+        meta = rows(self.archive, self.ids, list(_META), _files=list(self._files), _starts=self._starts)
         head = pa.table({
             "query": np.repeat(np.arange(nq, dtype=np.int64), k),
             "rank": np.tile(np.arange(k, dtype=np.int64), nq),
@@ -80,7 +81,7 @@ class SearchResult:
         if not -len(self) <= query < len(self):
             raise IndexError(f"query {query} out of range for {len(self)} queries")
         ids, dists = self.ids[query], self.distances[query]
-        meta = rows(self.archive, ids, list(_META), _files=list(self._files)).to_pylist()
+        meta = rows(self.archive, ids, list(_META), _files=list(self._files), _starts=self._starts).to_pylist()
         out = []
         for i, d, m in zip(ids, dists, meta):
             pose = None if m["pose_x"] is None else (m["pose_x"], m["pose_y"], m["pose_theta"])
@@ -186,11 +187,11 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
     for p, (n, ids, dists) in results:
         counts[p] = n
         best = _merge(best, p, ids, dists, k)
-    if best is None:
-        return SearchResult(empty, empty, archive, tuple(files))
-    dists, parts, ids = best
     starts = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)])
-    return SearchResult(starts[parts] + ids, dists, archive, tuple(files))
+    if best is None:
+        return SearchResult(empty, empty, archive, tuple(files), starts)
+    dists, parts, ids = best
+    return SearchResult(starts[parts] + ids, dists, archive, tuple(files), starts)
 
 
 def _client_results(client, files, queries, k):
