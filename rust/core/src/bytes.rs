@@ -56,9 +56,27 @@ pub(crate) fn pack_bits(out: &mut Vec<u8>, bits: impl IntoIterator<Item = bool>)
 
 /// `n` bits packed by `pack_bits` at the start of `payload` (which must hold them),
 /// refusing padding that is not zero.
+/// Bits `start .. start + len` (len <= 64) of a most-significant-bit-first stream, as
+/// `pack_bits` writes it: stream bit `start + c` is bit `c` of the result.
+pub(crate) fn read_bits(payload: &[u8], start: usize, len: usize) -> u64 {
+    debug_assert!(len <= 64 && start + len <= payload.len() * 8);
+    let first = start / 8;
+    let mut buf = [0u8; 16];
+    let end = payload.len().min(first + 9);
+    for (d, s) in buf.iter_mut().zip(&payload[first..end]) {
+        *d = s.reverse_bits();
+    }
+    let v = (u128::from_le_bytes(buf) >> (start % 8)) as u64;
+    if len == 64 { v } else { v & ((1u64 << len) - 1) }
+}
+
+/// The padding after `n` bits of a packed stream is zero (the canonical form).
+pub(crate) fn padding_is_zero(payload: &[u8], n: usize) -> bool {
+    n % 8 == 0 || payload[n.div_ceil(8) - 1] & ((1u8 << (8 - n % 8)) - 1) == 0
+}
+
 pub(crate) fn unpack_bits(payload: &[u8], n: usize) -> Result<Vec<bool>> {
-    let used = n.div_ceil(8);
-    if n % 8 != 0 && payload[used - 1] & ((1u8 << (8 - n % 8)) - 1) != 0 {
+    if !padding_is_zero(payload, n) {
         return Err(DecodeError::NonZeroPadding.into());
     }
     Ok((0..n).map(|i| (payload[i / 8] >> (7 - i % 8)) & 1 == 1).collect())

@@ -2,7 +2,7 @@
 
 use super::layout::{Layout, StructureSums};
 use super::spec::{Kind, MAX_BITS, Plane, Spec, Stat};
-use crate::bytes::{pack_bits, read_varint, unpack_bits, write_varint};
+use crate::bytes::{pack_bits, padding_is_zero, read_bits, read_varint, write_varint};
 use crate::error::{DecodeError, HctError, Result};
 
 /// Bits as rows of `spec.row_bits()`, row `r` bit `c` at
@@ -269,8 +269,20 @@ impl CensusCode {
         if data.len() - pos < used {
             return Err(DecodeError::Truncated { needed: pos + used, got: data.len() }.into());
         }
-        let bits = unpack_bits(&data[pos..pos + used], total)?;
-        Ok((CensusCode::from_bools(spec, &bits), pos + used))
+        let payload = &data[pos..pos + used];
+        if !padding_is_zero(payload, total) {
+            return Err(DecodeError::NonZeroPadding.into());
+        }
+        // Word by word, straight from the packed rows: this is the hot path of an
+        // index loaded from an archive.
+        let (rb, wpr) = (spec.row_bits(), spec.words_per_row());
+        let mut words = Vec::with_capacity(spec.words());
+        for r in 0..spec.bit_rows() {
+            for w in 0..wpr {
+                words.push(read_bits(payload, r * rb + w * 64, (rb - w * 64).min(64)));
+            }
+        }
+        Ok((CensusCode { spec, words }, pos + used))
     }
 }
 
