@@ -65,7 +65,17 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
     if points.len() > u32::MAX as usize {
         return Err(HctError::InvalidArgument(format!("{} points: at most 2^32 - 1 are supported", points.len())));
     }
-    let mut out = Peeling { positions: Vec::new(), members: Vec::new(), starts: vec![0], layers: Vec::new() };
+    // Room for a few layers of a typical frame up front: growing by doubling is
+    // most of the cost of a small input.
+    let room = points.len().min(256);
+    let mut starts = Vec::with_capacity(room + 1);
+    starts.push(0);
+    let mut out = Peeling {
+        positions: Vec::with_capacity(room),
+        members: Vec::with_capacity(room),
+        starts,
+        layers: Vec::with_capacity(4),
+    };
     match predicate_frame(points) {
         Some(pos) => Peeler::new(&pos, orient).run(depth, points, &mut out),
         None => Peeler::new(points, orient_exact).run(depth, points, &mut out),
@@ -121,17 +131,18 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
             orient,
             alive: (0..pos.len() as u32).collect(),
             sorted: false,
-            kept: Vec::new(),
-            near: Vec::new(),
-            scratch: Vec::new(),
+            kept: Vec::with_capacity(pos.len()),
+            near: Vec::with_capacity(pos.len()),
+            scratch: Vec::with_capacity(pos.len()),
             on_layer: vec![false; pos.len()],
             corners: None,
         }
     }
 
     fn run(mut self, depth: Depth, points: &[[f64; 2]], out: &mut Peeling) {
-        // Sites of the candidates: (first, end) in `near`, in (x, y) order.
-        let mut sites: Vec<(u32, u32)> = Vec::new();
+        // Sites of the candidates: (position, first, end) in `near`, in (x, y) order;
+        // the position beside them saves the chain two dependent loads per test.
+        let mut sites: Vec<([f64; 2], u32, u32)> = Vec::with_capacity(self.pos.len());
         while depth.allows(out.layers.len()) {
             self.candidates();
             if self.alive.len() < 3 {
@@ -141,21 +152,22 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
             let near = &self.near;
             let mut j = 0;
             while j < near.len() {
+                let p = self.pos[near[j] as usize];
                 let mut end = j + 1;
-                while end < near.len() && self.pos[near[end] as usize] == self.pos[near[j] as usize] {
+                while end < near.len() && self.pos[near[end] as usize] == p {
                     end += 1;
                 }
-                sites.push((j as u32, end as u32));
+                sites.push((p, j as u32, end as u32));
                 j = end;
             }
-            let at = |site: &(u32, u32)| self.pos[near[site.0 as usize] as usize];
+            let at = |site: &([f64; 2], u32, u32)| site.0;
             if is_degenerate(&sites, at, self.orient) {
                 break;
             }
             let layer = start_at_top(boundary(&sites, at, self.orient), |i| at(&sites[i]));
             let base = out.positions.len();
             for &i in &layer {
-                let (a, b) = sites[i];
+                let (_, a, b) = sites[i];
                 let group = &near[a as usize..b as usize];
                 let p = points[group[0] as usize];
                 out.positions.push([p[0] + 0.0, p[1] + 0.0]);
@@ -167,8 +179,12 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
             }
             out.layers.push((base..base + layer.len()).collect());
             // The next layer's outermost points are among the candidates left over.
-            let left = near.iter().copied().filter(|&m| !self.on_layer[m as usize]);
-            self.corners = diagonal_extremes(self.pos, left);
+            self.corners = if self.alive.len() - self.near.len() >= THROW_AWAY_MIN {
+                let left = near.iter().copied().filter(|&m| !self.on_layer[m as usize]);
+                diagonal_extremes(self.pos, left)
+            } else {
+                None
+            };
         }
     }
 
@@ -214,7 +230,7 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
 }
 
 /// Below this many points the chain alone is cheaper than the filter.
-const THROW_AWAY_MIN: usize = 32;
+const THROW_AWAY_MIN: usize = 64;
 
 /// The points of `points` with the largest x + y, y - x, -x - y and x - y (NE, NW, SW
 /// and SE for y up), or None when there are none.
