@@ -51,7 +51,8 @@ fn fixed_code(r: &mut Rng, lens: &[usize]) -> Code {
 
 fn bench_encode(c: &mut Criterion) {
     let mut g = c.benchmark_group("encode");
-    for n in [100, 400, 2000] {
+    // 4 points: the fixed cost of a call, which the Python overhead is measured against.
+    for n in [4, 100, 400, 2000] {
         let (pts, s) = keypoints(n, 7 + n as u64);
         for (name, depth) in [("2", Depth::Layers(2)), ("3", Depth::Layers(3)), ("all", Depth::All)] {
             g.bench_with_input(BenchmarkId::new(format!("layers={name}"), n), &n, |b, _| {

@@ -17,6 +17,8 @@ Layers = Union[int, Literal["all"]]
 DEFAULT_STRENGTH = "response"
 #: Default number of hull layers (the paper recommends 2-3).
 DEFAULT_LAYERS = 2
+# More layers than this many points could make is "all", and fits a machine word.
+_ALL_LAYERS = 1 << 62
 
 
 class FlatStrengthWarning(UserWarning):
@@ -149,13 +151,18 @@ def encode(keypoints, descriptors=None, *, layers: Layers = DEFAULT_LAYERS, stre
     >>> hct.encode(pts, strength=[1, 3, 2, 4, 0], layers=1)
     hct.Code(['0101'])
     """
-    depth = _depth(layers)
-    pos, s = strengths_of(keypoints, descriptors, strength=strength)
-    if depth is not None:
-        # Every layer takes at least 3 points, so more layers than points is "all";
-        # clamping keeps any Python int valid (the core takes a machine word).
-        depth = min(depth, len(pos) + 1)
-    code, flat = _core.encode_arrays(pos, s, depth)
+    depth = layers if type(layers) is int and layers >= 1 else _depth(layers)
+    if depth is not None and depth > _ALL_LAYERS:
+        depth = None  # every layer takes at least 3 points: that many is "all"
+    fast = None
+    if descriptors is None or (hasattr(keypoints, "__len__") and len(descriptors) == len(keypoints)):
+        # KeyPoint lists and float64 arrays are read in Rust; the rest is checked here.
+        fast = _core.encode_fast(keypoints, strength, depth)
+    if fast is None:
+        pos, s = strengths_of(keypoints, descriptors, strength=strength)
+        code, flat = _core.encode_arrays(pos, s, depth)
+    else:
+        code, flat = fast
     if flat:
         what = "descriptor norms" if isinstance(strength, str) and strength == "norm" else "strengths"
         warnings.warn(

@@ -10,7 +10,8 @@ use numpy::{
 use pyo3::create_exception;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyTuple};
+use pyo3::intern;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, RwLock};
@@ -287,13 +288,76 @@ fn encode_arrays(
     }
     let points: Vec<[f64; 2]> = pos.rows().into_iter().map(|r| [r[0], r[1]]).collect();
     let s: Vec<f64> = strengths.as_array().iter().copied().collect();
+    encode_points(py, points, s, layers)
+}
+
+/// The fast path of `hct.encode`, for the two common inputs: a list of cv2.KeyPoint
+/// with strength "response" or "size" (read here, without a NumPy round trip), or a
+/// C-contiguous float64 array (N, 2) with a float64 array (N,) of strengths. Anything
+/// else returns None, and `hct.encode` validates and converts it in Python.
+#[pyfunction]
+#[pyo3(signature = (keypoints, strength, layers))]
+fn encode_fast(
+    py: Python<'_>,
+    keypoints: &Bound<'_, PyAny>,
+    strength: &Bound<'_, PyAny>,
+    layers: Option<usize>,
+) -> PyResult<Option<(PyCode, Vec<usize>)>> {
+    let items = match (keypoints.cast::<PyList>(), keypoints.cast::<PyTuple>()) {
+        (Ok(list), _) => Some(list.as_sequence().clone()),
+        (_, Ok(tuple)) => Some(tuple.as_sequence().clone()),
+        _ => None,
+    };
+    let (points, s) = if let Some(list) = items {
+        let attr = match strength.cast::<PyString>().ok().map(|v| v.to_cow()) {
+            Some(Ok(name)) if name == "response" => intern!(py, "response"),
+            Some(Ok(name)) if name == "size" => intern!(py, "size"),
+            _ => return Ok(None),
+        };
+        let pt = intern!(py, "pt");
+        let n = list.len()?;
+        let mut points = Vec::with_capacity(n);
+        let mut s = Vec::with_capacity(n);
+        for item in list.try_iter()? {
+            let item = item?;
+            let Ok(p) = item.getattr(pt) else { return Ok(None) };
+            let (Ok((x, y)), Ok(v)) = (p.extract::<(f64, f64)>(), item.getattr(attr).and_then(|v| v.extract::<f64>()))
+            else {
+                return Ok(None);
+            };
+            points.push([x, y]);
+            s.push(v);
+        }
+        (points, s)
+    } else if let (Ok(p), Ok(st)) = (keypoints.cast::<PyArray2<f64>>(), strength.cast::<PyArray1<f64>>()) {
+        if p.shape()[1] != 2 || st.len() != p.shape()[0] {
+            return Ok(None);
+        }
+        // SAFETY: both are read and copied while this thread holds the GIL, so no
+        // Python code can write to them in between.
+        let (Ok(pv), Ok(sv)) = (unsafe { p.as_slice() }, unsafe { st.as_slice() }) else { return Ok(None) };
+        (pv.chunks_exact(2).map(|c| [c[0], c[1]]).collect(), sv.to_vec())
+    } else {
+        return Ok(None);
+    };
+    encode_points(py, points, s, layers).map(Some)
+}
+
+/// Work below this many points runs with the GIL held: releasing and taking it back
+/// costs more than peeling a few hundred points.
+const GIL_FREE_POINTS: usize = 512;
+
+fn encode_points(py: Python<'_>, points: Vec<[f64; 2]>, s: Vec<f64>, layers: Option<usize>) -> PyResult<(PyCode, Vec<usize>)> {
     let depth = match layers {
         Some(0) => return Err(PyValueError::new_err("layers must be at least 1 (or 'all')")),
         Some(n) => core::Depth::Layers(n),
         None => core::Depth::All,
     };
     // Peeling costs about points x layers; all layers of many points take long.
-    let encoded = if points.len() * if matches!(depth, core::Depth::All) { 64 } else { 1 } < INLINE_WORK {
+    let work = points.len() * if matches!(depth, core::Depth::All) { 64 } else { 1 };
+    let encoded = if points.len() < GIL_FREE_POINTS && work < INLINE_WORK {
+        core::encode(&points, &s, depth)
+    } else if work < INLINE_WORK {
         py.detach(|| core::encode(&points, &s, depth))
     } else {
         interruptible(py, move || core::encode(&points, &s, depth))?
@@ -944,6 +1008,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(census_from_bits, m)?)?;
     m.add("FLAT_TOLERANCE", core::hull::encode::FLAT_TOLERANCE)?;
     m.add_function(wrap_pyfunction!(encode_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(encode_fast, m)?)?;
     m.add_function(wrap_pyfunction!(distance, m)?)?;
     m.add_function(wrap_pyfunction!(align, m)?)?;
     m.add_function(wrap_pyfunction!(similarity, m)?)?;
