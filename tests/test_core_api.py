@@ -493,3 +493,33 @@ def test_index_from_packed_refuses_bad_buffers_naming_the_code():
     with pytest.raises(hct.IncompatibleCodesError, match="code 1 of the packed buffer"):
         hct.Index.from_packed(mixed, moffs)
     assert len(hct.Index.from_packed(np.zeros(0, np.uint8), np.array([0]))) == 0
+
+
+def test_encode_reads_keypoints_the_same_on_every_path():
+    """KeyPoint lists and tuples and float64 arrays are read in Rust; other inputs in
+    Python. Every path must give the same code and the same keypoint indices."""
+    import cv2
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 640, (300, 2)).astype(np.float32).astype(np.float64)
+    resp = rng.uniform(0, 0.05, 300).astype(np.float32).astype(np.float64)
+    size = rng.uniform(1, 9, 300).astype(np.float32).astype(np.float64)
+    kps = [cv2.KeyPoint(float(x), float(y), float(sz), -1, float(r)) for (x, y), r, sz in zip(pos, resp, size)]
+    for strength, values in (("response", resp), ("size", size)):
+        want = hct.encode(pos.tolist(), strength=values.tolist(), layers=3)  # plain lists: the Python path
+        for got in (
+            hct.encode(kps, strength=strength, layers=3),
+            hct.encode(tuple(kps), strength=strength, layers=3),
+            hct.encode(iter(kps), strength=strength, layers=3),
+            hct.encode(pos, strength=values, layers=3),
+            hct.encode(pos.astype(np.float32), strength=values, layers=3),
+        ):
+            assert got == want and [list(i) for i in got.indices] == [list(i) for i in want.indices]
+    descriptors = np.ones((300, 8), np.float32)
+    assert hct.encode(kps, descriptors, layers=3) == hct.encode(kps, layers=3)
+    with pytest.raises(ValueError, match="descriptors has 299 rows"):
+        hct.encode(kps, descriptors[:-1])
+    with pytest.raises(TypeError, match="mixes"):
+        hct.encode(kps[:5] + [(1.0, 2.0)])
+    assert hct.encode([], layers=2).num_layers == 0 and hct.encode((), layers="all").num_layers == 0
+    assert hct.encode(kps, layers=10**30) == hct.encode(kps, layers="all")
