@@ -4,7 +4,8 @@ same run, and check that both agree on every input.
     python benches/bench_python.py [--quick]
 
 Rows: ``hct.encode`` on random point sets (100 / 400 / 2000 points, layers 2 / 3 /
-"all") and on SIFT keypoints of real frames (Pepper, Corridor); ``hct.distance`` on
+"all"), against the SciPy/Qhull onion peel of benches/qhull_peel.py, on 4 points (the
+cost of a call), and on SIFT keypoints of real frames (Pepper, Corridor); ``hct.distance`` on
 realistic codes (2 layers of 10-40 bits, and 3 layers of 60-100 bits: the multi-word
 path); ``Index.search`` / ``search_batch`` against a vectorised NumPy brute force.
 Times are medians over repeats (time.perf_counter); a fast call is looped so that one
@@ -25,6 +26,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "benches"))
 
 import hct  # noqa: E402
 import reference as R  # noqa: E402
@@ -34,6 +36,8 @@ PEPPER = DATA / "pepper" / "offlinetest" / "imgs" / "img00000.png"
 CORRIDOR = DATA / "corridor" / "query" / "0000010.jpg"
 
 ROWS: list[tuple[str, str, float, float, bool]] = []
+QHULL: list[tuple[int, int, float]] = []
+CALLS: list[tuple[str, float]] = []
 FAILURES: list[str] = []
 
 
@@ -127,6 +131,35 @@ def bench_real(quick: bool) -> None:
         for layers in (2, "all"):
             encode_row(f"{name} {len(kps)} kp/{ndist} sites", kps, pos, resp, layers, 7 if quick else 15,
                        1 if quick else 3)
+
+
+def bench_qhull(quick: bool) -> None:
+    """hct.encode against the afternoon's SciPy version (benches/qhull_peel.py)."""
+    import qhull_peel as Q
+
+    rng = np.random.default_rng(99)
+    for n, layers in ((400, 3),) if quick else ((100, 2), (400, 2), (400, 3), (2000, 3)):
+        pos = rng.uniform(0, 640, (n, 2))
+        pos[:, 1] *= 0.75
+        s = rng.uniform(0, 0.05, n)
+        code = hct.encode(pos, strength=s, layers=layers)
+        want_bits, want_idx = Q.encode(pos, s, layers)
+        ok = code.bits == want_bits and tuple(tuple(int(i) for i in ix) for ix in code.indices) == want_idx
+        t_hct = per_call(lambda: hct.encode(pos, strength=s, layers=layers), 15)
+        t_ref = per_call(lambda: Q.encode(pos, s, layers), 5 if quick else 9)
+        record("encode/Qhull", f"{n} random pts, layers={layers}", t_hct, t_ref, ok, "bits differ from SciPy's peel")
+        QHULL.append((n, layers, t_ref / t_hct))
+
+
+def bench_call() -> None:
+    """The fixed cost of one call: 4 points, as an array and as cv2.KeyPoint objects."""
+    import cv2
+
+    pos = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    s = np.array([1.0, 3.0, 2.0, 4.0])
+    kps = [cv2.KeyPoint(float(x), float(y), 3.0, -1, float(r)) for (x, y), r in zip(pos, s)]
+    for what, run in (("array", lambda: hct.encode(pos, strength=s)), ("cv2.KeyPoint list", lambda: hct.encode(kps))):
+        CALLS.append((what, per_call(run, 15, 20e-3)))
 
 
 # --------------------------------------------------------------------------- distance
@@ -234,6 +267,8 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     print("running (progress on stderr)...", file=sys.stderr)
     bench_encode(args.quick)
+    bench_qhull(args.quick)
+    bench_call()
     bench_real(args.quick)
     bench_distance(args.quick)
     bench_index(args.quick)
@@ -244,6 +279,13 @@ def main(argv=None) -> int:
     print("|---|---|---:|---:|---:|:---:|")
     for op, what, th, tr, ok in ROWS:
         print(f"| {op} | {what} | {fmt(th)} | {fmt(tr)} | {tr / th:,.0f}x | {'yes' if ok else 'NO'} |")
+    print()
+    for n, layers, ratio in QHULL:
+        print(f"hct.encode vs SciPy/Qhull onion peel, {n} points, {layers} layers: {ratio:.0f}x "
+              f"({'meets' if ratio >= 40 else 'misses'} the 40x target)")
+    for what, t in CALLS:
+        print(f"hct.encode on 4 points ({what}): {fmt(t)} per call, all of it but the core's "
+              "own time (cargo bench -- encode/layers=2/4) is call overhead")
     print()
     print(f"total wall time {time.perf_counter() - t0:.1f} s")
     if FAILURES:
