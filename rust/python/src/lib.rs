@@ -694,6 +694,9 @@ impl PyIndex {
             for (i, w) in offsets.windows(2).enumerate() {
                 let code = AnyCode::from_bytes(&data[w[0] as usize..w[1] as usize]).map_err(|e| (i, e))?;
                 b.push(&code).map_err(|e| (i, e))?;
+                if let (0, Backend::Census(ix)) = (i, &mut b) {
+                    ix.reserve(offsets.len() - 2); // sized once: no spare capacity
+                }
             }
             Ok(b)
         });

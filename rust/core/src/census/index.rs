@@ -38,6 +38,14 @@ impl CensusIndex {
         self.len == 0
     }
 
+    /// Room for `additional` more codes like the stored ones (none while empty).
+    pub fn reserve(&mut self, additional: usize) {
+        if let Some(s) = &self.spec {
+            self.words.reserve(additional * s.words());
+            self.ranks.reserve(additional * (s.words() / s.words_per_row()));
+        }
+    }
+
     pub fn push(&mut self, code: &CensusCode) -> Result<()> {
         match &self.spec {
             Some(s) => s.check_same(code.spec())?,
