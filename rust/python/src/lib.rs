@@ -9,8 +9,8 @@ use numpy::{
 };
 use pyo3::create_exception;
 use pyo3::exceptions::{PyTypeError, PyValueError};
-use pyo3::prelude::*;
 use pyo3::intern;
+use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::sync::mpsc::{RecvTimeoutError, channel};
@@ -347,7 +347,12 @@ fn encode_fast(
 /// costs more than peeling a few hundred points.
 const GIL_FREE_POINTS: usize = 512;
 
-fn encode_points(py: Python<'_>, points: Vec<[f64; 2]>, s: Vec<f64>, layers: Option<usize>) -> PyResult<(PyCode, Vec<usize>)> {
+fn encode_points(
+    py: Python<'_>,
+    points: Vec<[f64; 2]>,
+    s: Vec<f64>,
+    layers: Option<usize>,
+) -> PyResult<(PyCode, Vec<usize>)> {
     let depth = match layers {
         Some(0) => return Err(PyValueError::new_err("layers must be at least 1 (or 'all')")),
         Some(n) => core::Depth::Layers(n),

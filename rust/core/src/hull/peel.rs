@@ -194,9 +194,9 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
         let pos = self.pos;
         let on_layer = &self.on_layer;
         let inner = if self.alive.len() >= THROW_AWAY_MIN {
-            let corners = self.corners.or_else(|| {
-                diagonal_extremes(pos, self.alive.iter().copied().filter(|&m| !on_layer[m as usize]))
-            });
+            let corners = self
+                .corners
+                .or_else(|| diagonal_extremes(pos, self.alive.iter().copied().filter(|&m| !on_layer[m as usize])));
             corners.and_then(|c| inner_box(c.map(|m| pos[m as usize])))
         } else {
             None
