@@ -88,7 +88,7 @@ pub fn peel(points: &[[f64; 2]], depth: Depth) -> Result<Peeling> {
 fn sort_xy(pos: &[[f64; 2]], ids: &mut [u32], scratch: &mut Vec<(u64, u32)>) {
     scratch.clear();
     scratch.extend(ids.iter().map(|&m| (order_key(pos[m as usize][0] + 0.0), m)));
-    scratch.sort_unstable();
+    scratch.sort_unstable_by_key(|&(x, _)| x); // equal x are put in (y, id) order below
     let mut j = 0;
     while j < scratch.len() {
         let mut end = j + 1;
