@@ -362,14 +362,30 @@ fn boundary<S>(
         }
         chain.push((i, p));
     };
-    for i in 0..sites.len() {
-        push(&mut chain, i, 0);
+    // A site strictly left of the line from the first site to the last is never on the
+    // first (right-hand) chain, nor one strictly right of it on the second: each pass
+    // gets only its side. A site on the line is on the boundary only when one side is
+    // empty, so it goes to both passes; the non-empty side's pass drops it.
+    let n = sites.len();
+    let (a, b) = (at(&sites[0]), at(&sites[n - 1]));
+    let mut left = Vec::with_capacity(n);
+    push(&mut chain, 0, 0);
+    for i in 1..n - 1 {
+        let side = orient(a, b, at(&sites[i]));
+        if side >= 0.0 {
+            left.push(i);
+        }
+        if side <= 0.0 {
+            push(&mut chain, i, 0);
+        }
     }
-    chain.pop();
-    let floor = chain.len();
-    for i in (0..sites.len()).rev() {
+    push(&mut chain, n - 1, 0);
+    // The second pass may pop back to, but not past, the last site.
+    let floor = chain.len() - 1;
+    for &i in left.iter().rev() {
         push(&mut chain, i, floor);
     }
+    push(&mut chain, 0, floor);
     chain.pop();
     chain.into_iter().map(|(i, _)| i).collect()
 }
