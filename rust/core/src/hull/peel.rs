@@ -105,19 +105,18 @@ fn sort_xy(pos: &[[f64; 2]], ids: &mut [u32], scratch: &mut Vec<(u64, u32)>) {
     }
 }
 
-/// The state between layers: the points not yet on a layer.
+/// The state between layers: the points not yet on a layer, in two parts.
 struct Peeler<'a, O> {
     pos: &'a [[f64; 2]],
     orient: O,
-    /// Points not on the layers found so far, plus those of the last layer until the
-    /// next `candidates` drops them.
-    alive: Vec<u32>,
-    /// `alive` is in (x, y) order. It starts in input order: while the filter leaves
-    /// few points, sorting those few per layer is cheaper than sorting everything.
-    sorted: bool,
-    kept: Vec<u32>,
-    /// The candidates of this layer, in (x, y, id) order.
+    /// Points inside the last box (so on no layer yet), in input order.
+    inner: Vec<u32>,
+    /// Every other point not on a layer: the candidates, in (x, y, id) order. A point
+    /// enters once, when a box first leaves it out, so it is sorted once; a layer
+    /// removes its points and keeps the order.
     near: Vec<u32>,
+    fresh: Vec<u32>,
+    merged: Vec<u32>,
     scratch: Vec<(u64, u32)>,
     on_layer: Vec<bool>,
     /// Four alive points far out in the diagonal directions, for the next box.
@@ -129,14 +128,18 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
         Peeler {
             pos,
             orient,
-            alive: (0..pos.len() as u32).collect(),
-            sorted: false,
-            kept: Vec::with_capacity(pos.len()),
+            inner: (0..pos.len() as u32).collect(),
             near: Vec::with_capacity(pos.len()),
+            fresh: Vec::with_capacity(pos.len()),
+            merged: Vec::new(),
             scratch: Vec::with_capacity(pos.len()),
             on_layer: vec![false; pos.len()],
             corners: None,
         }
+    }
+
+    fn alive(&self) -> usize {
+        self.inner.len() + self.near.len()
     }
 
     fn run(mut self, depth: Depth, points: &[[f64; 2]], out: &mut Peeling) {
@@ -145,7 +148,7 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
         let mut sites: Vec<([f64; 2], u32, u32)> = Vec::with_capacity(self.pos.len());
         while depth.allows(out.layers.len()) {
             self.candidates();
-            if self.alive.len() < 3 {
+            if self.alive() < 3 {
                 break;
             }
             sites.clear();
@@ -178,54 +181,74 @@ impl<'a, O: Fn([f64; 2], [f64; 2], [f64; 2]) -> f64 + Copy> Peeler<'a, O> {
                 out.starts.push(out.members.len());
             }
             out.layers.push((base..base + layer.len()).collect());
+            let on_layer = &self.on_layer;
+            self.near.retain(|&m| !on_layer[m as usize]);
             // The next layer's outermost points are among the candidates left over.
-            self.corners = if self.alive.len() - self.near.len() >= THROW_AWAY_MIN {
-                let left = near.iter().copied().filter(|&m| !self.on_layer[m as usize]);
-                diagonal_extremes(self.pos, left)
+            self.corners = if self.alive() >= THROW_AWAY_MIN {
+                diagonal_extremes(self.pos, self.near.iter().copied())
             } else {
                 None
             };
         }
     }
 
-    /// Drops the last layer's points from `alive` and fills `near` with the alive
-    /// points that may be on the next layer.
+    /// Moves the inner points that the next box leaves out (all of them when there
+    /// is no box) into `near`.
     fn candidates(&mut self) {
         let pos = self.pos;
-        let on_layer = &self.on_layer;
-        let inner = if self.alive.len() >= THROW_AWAY_MIN {
-            let corners = self
-                .corners
-                .or_else(|| diagonal_extremes(pos, self.alive.iter().copied().filter(|&m| !on_layer[m as usize])));
-            corners.and_then(|c| inner_box(c.map(|m| pos[m as usize])))
-        } else {
+        let bx = if self.inner.is_empty() || self.alive() < THROW_AWAY_MIN {
             None
+        } else {
+            let corners = self.corners.or_else(|| diagonal_extremes(pos, self.inner.iter().chain(&self.near).copied()));
+            corners.and_then(|c| inner_box(c.map(|m| pos[m as usize])))
         };
-        // One pass: compact `alive` and keep the points outside the box.
-        let (x1, x2, y1, y2) = inner.unwrap_or((0.0, 0.0, 0.0, 0.0));
-        self.kept.resize(self.alive.len(), 0);
-        let (mut w, mut k) = (0, 0);
-        for r in 0..self.alive.len() {
-            let m = self.alive[r];
+        self.fresh.clear();
+        match bx {
+            None => self.fresh.append(&mut self.inner),
+            Some((x1, x2, y1, y2)) => {
+                // One branch-free pass: keep the points inside, move the rest out.
+                self.fresh.resize(self.inner.len(), 0);
+                let (mut w, mut k) = (0, 0);
+                for r in 0..self.inner.len() {
+                    let m = self.inner[r];
+                    let [x, y] = pos[m as usize];
+                    let inside = (x1 < x) & (x < x2) & (y1 < y) & (y < y2);
+                    self.inner[w] = m;
+                    self.fresh[k] = m;
+                    w += inside as usize;
+                    k += !inside as usize;
+                }
+                self.inner.truncate(w);
+                self.fresh.truncate(k);
+            }
+        }
+        if self.fresh.is_empty() {
+            return;
+        }
+        sort_xy(pos, &mut self.fresh, &mut self.scratch);
+        if self.near.is_empty() {
+            std::mem::swap(&mut self.near, &mut self.fresh);
+            return;
+        }
+        let key = |m: u32| {
             let [x, y] = pos[m as usize];
-            let live = !on_layer[m as usize];
-            self.alive[w] = m;
-            self.kept[k] = m;
-            w += live as usize;
-            // `&`, not `&&`: a branch here would be mispredicted half the time.
-            let inside = (x1 < x) & (x < x2) & (y1 < y) & (y < y2);
-            k += (live & !inside) as usize;
+            (order_key(x + 0.0), order_key(y + 0.0), m)
+        };
+        self.merged.clear();
+        self.merged.reserve(self.near.len() + self.fresh.len());
+        let (mut i, mut j) = (0, 0);
+        while i < self.near.len() && j < self.fresh.len() {
+            if key(self.near[i]) < key(self.fresh[j]) {
+                self.merged.push(self.near[i]);
+                i += 1;
+            } else {
+                self.merged.push(self.fresh[j]);
+                j += 1;
+            }
         }
-        self.alive.truncate(w);
-        self.kept.truncate(k);
-        if !self.sorted && self.kept.len() * 2 > self.alive.len() {
-            sort_xy(pos, &mut self.alive, &mut self.scratch);
-            self.sorted = true;
-            self.kept.clone_from(&self.alive);
-        } else if !self.sorted {
-            sort_xy(pos, &mut self.kept, &mut self.scratch);
-        }
-        std::mem::swap(&mut self.near, &mut self.kept);
+        self.merged.extend_from_slice(&self.near[i..]);
+        self.merged.extend_from_slice(&self.fresh[j..]);
+        std::mem::swap(&mut self.near, &mut self.merged);
     }
 }
 
