@@ -15,6 +15,7 @@ import pytest
 
 import hct
 from hct.cli import main
+from cli_run import run
 from hct.cli.results import format_records, read_records_text, read_results
 from hct.topomap import Map
 
@@ -25,13 +26,6 @@ CORRIDOR = DATA / "corridor"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 needs_data = pytest.mark.skipif(not DATA.exists(), reason="real data not available")
-
-
-def run(capsys, *argv):
-    """Run the CLI in-process; returns (exit status, stdout, stderr)."""
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def assert_input_error(rc, err, argv=()):

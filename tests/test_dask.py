@@ -28,7 +28,7 @@ from distributed.diagnostics.plugin import WorkerPlugin  # noqa: E402
 
 import hct  # noqa: E402
 import hct.dask as hd  # noqa: E402
-from hct.cli import main  # noqa: E402
+from cli_run import run  # noqa: E402
 from hct.pipeline import Settings, encode_frames  # noqa: E402
 from hct.synth import FloorPlan, Lighting, Tour, render_tour, write_sequence  # noqa: E402
 
@@ -478,12 +478,6 @@ def test_index_from_column_slices_chunks_and_bad_rows(serial_archive):
 
 
 # --------------------------------------------------------------------------- CLI
-
-
-def run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def assert_one_line_error(rc, err, *words):

@@ -11,15 +11,10 @@ import pytest
 import hct
 from hct import draw
 from hct.cli import main
+from cli_run import run
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 CYAN, ORANGE = (255, 255, 0), (0, 140, 255)
-
-
-def run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 @pytest.fixture(scope="module")

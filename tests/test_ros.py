@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("rosbags")
 
 import hct  # noqa: E402
-from hct.cli import main  # noqa: E402
+from cli_run import run  # noqa: E402
 from hct.io import FrameSkippedWarning, read_sequence  # noqa: E402
 from hct.io.ros import BagError, bag_info  # noqa: E402
 from hct.synth import FloorPlan, Lighting, Tour, render_tour  # noqa: E402
@@ -24,12 +24,6 @@ from hct.synth.bag import DEFAULT_T0, write_bag  # noqa: E402
 from hct.topomap import Map  # noqa: E402
 
 STORAGES = {"ros1": "run.bag", "sqlite3": "run_db", "mcap": "run_mcap", "mcap-file": "run.mcap"}
-
-
-def run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def assert_one_line_error(rc, err, *words):

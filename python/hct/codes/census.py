@@ -10,11 +10,11 @@ neighbour, so ties give 1: an all-black (or any constant) frame has every bit 1.
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 
 import numpy as np
 
 from .. import _core
+from .._lru import LRU
 
 __all__ = ["STATS", "as_image", "check_planes", "check_stat", "encode_with", "layout"]
 
@@ -26,8 +26,7 @@ __all__ = ["STATS", "as_image", "check_planes", "check_stat", "encode_with", "la
 STATS = ("mean", "mean+rg", "opponent", "structure")
 
 #: Layouts kept per process (one per image size and geometry).
-_CACHE_SIZE = 16
-_layouts: OrderedDict[tuple, object] = OrderedDict()
+_layouts = LRU(16)
 
 
 def as_image(image) -> np.ndarray:
@@ -84,15 +83,7 @@ def check_stat(stat) -> str:
 
 def layout(key: tuple, make):
     """The layout for ``key`` (kind, image size, geometry, cells), built once."""
-    found = _layouts.get(key)
-    if found is not None:
-        _layouts.move_to_end(key)
-        return found
-    made = make()
-    _layouts[key] = made
-    if len(_layouts) > _CACHE_SIZE:
-        _layouts.popitem(last=False)
-    return made
+    return _layouts.get(key, make)
 
 
 def encode_with(lay, image: np.ndarray, kind: str, planes, stat: str) -> _core.Code:

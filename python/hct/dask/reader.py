@@ -25,10 +25,13 @@ from .partition import CODE_COLUMN, SCHEMA, ArchiveError, _metadata, index_from_
 __all__ = ["archive_index", "partition_files", "read_archive", "rows"]
 
 
-def partition_files(archive) -> list[str]:
-    """Paths of the archive's partition files in archive order; refuses an unfinished archive."""
+def partition_files(archive, *, manifest=None) -> list[str]:
+    """Paths of the archive's partition files in archive order; refuses an unfinished archive.
+
+    ``manifest``: the archive's manifest, when the caller has read it already.
+    """
     archive = os.fspath(archive)
-    manifest = load_manifest(archive)
+    manifest = manifest if manifest is not None else load_manifest(archive)
     files = [os.path.join(archive, p.file) for p in manifest.partitions]
     missing = [f for f in files if not os.path.isfile(f)]
     if missing:

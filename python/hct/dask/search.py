@@ -175,7 +175,7 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
     k = int(k)
     archive = os.path.abspath(os.fspath(archive))
     manifest = load_manifest(archive)
-    files = partition_files(archive)
+    files = partition_files(archive, manifest=manifest)
     qbytes = _check_queries(queries, manifest.settings.code)
     counts = [0] * len(files)
     best = None

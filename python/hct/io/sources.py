@@ -7,13 +7,13 @@ import numbers
 import os
 import re
 import warnings
-from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from .._lru import LRU
 from . import cold
 from .frames import Frame, FrameSkippedWarning
 
@@ -270,8 +270,7 @@ def _plain_entries(paths: list[str]) -> list[_Entry]:
 #: stamps: reading many ranges of one big folder (the partitions of an hct.dask
 #: archive) lists and parses it once per process instead of once per range. Adding,
 #: removing or renaming a file changes the folder's stamp, and so the key.
-_LISTINGS: OrderedDict = OrderedDict()
-_LISTINGS_MAX = 4
+_LISTINGS = LRU(4)
 
 
 def _stamp(path: str):
@@ -282,31 +281,19 @@ def _stamp(path: str):
     return (st.st_ino, st.st_mtime_ns, st.st_size)
 
 
-def _cached(key, make):
-    hit = _LISTINGS.get(key)
-    if hit is not None:
-        _LISTINGS.move_to_end(key)
-        return hit
-    value = make()
-    _LISTINGS[key] = value
-    while len(_LISTINGS) > _LISTINGS_MAX:
-        _LISTINGS.popitem(last=False)
-    return value
-
-
 def _folder_entries(path: str) -> tuple[_Entry, ...]:
     def make():
         names = sorted(_list_images(path), key=natural_key)
         return tuple(_plain_entries([os.path.join(path, n) for n in names]))
 
-    return _cached(("folder", os.path.realpath(path), _stamp(path)), make)
+    return _LISTINGS.get(("folder", os.path.realpath(path), _stamp(path)), make)
 
 
 def _cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], str]:
     cam_dir = os.path.join(seq_dir, camera)
     places = os.path.join(seq_dir, cold.PLACES_FILE)
     key = ("cold", os.path.realpath(seq_dir), camera, _stamp(cam_dir), _stamp(places))
-    return _cached(key, lambda: _read_cold_entries(seq_dir, camera))
+    return _LISTINGS.get(key, lambda: _read_cold_entries(seq_dir, camera))
 
 
 def _read_cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], str]:
