@@ -19,6 +19,8 @@ __all__ = [
     "default_data_dir",
     "load_corridor",
     "Corridor",
+    "Nordland",
+    "load_nordland",
     "PepperConf",
     "read_pepper_conf",
     "load_pepper_route",
@@ -92,6 +94,52 @@ def load_corridor(data_dir: Path, *, limit: int | None = None) -> Corridor:
     queries = [Item(f"query/{i:07d}.jpg", _read(root / "query" / f"{i:07d}.jpg"), index=i) for i in range(n)]
     pos = [{r for r in positives[i] if r < n} for i in range(n)]
     return Corridor(refs, queries, pos)
+
+
+# ------------------------------------------------------------------------------ Nordland
+@dataclass
+class Nordland:
+    """Frame-aligned summer/winter thumbnails (64x32 BGR): ``summer[i]`` and ``winter[i]``
+    show the same place. ``blank[i]`` marks frames that are blank or in a tunnel (summer
+    gray mean < 40 or std < 15, as PROVENANCE.txt says): leave them out of scores."""
+
+    names: list[str]
+    summer: list[np.ndarray] = field(repr=False)
+    winter: list[np.ndarray] = field(repr=False)
+    blank: np.ndarray = field(repr=False)
+    tolerance: int = 2  # frames either side that count as the same place
+
+    def positives(self, i: int) -> set[int]:
+        """Summer frames that are right for winter query ``i``."""
+        n = len(self.names)
+        return set(range(max(0, i - self.tolerance), min(n, i + self.tolerance + 1)))
+
+
+def load_nordland(data_dir: Path, *, limit: int | None = None, step: int = 1) -> Nordland:
+    """The Nordland dev slice under ``data_dir/nordland`` (see its PROVENANCE.txt).
+
+    ``limit`` keeps the first ``limit`` pairs; ``step`` keeps every ``step``-th pair of
+    those (the +-2 tolerance stays in kept frames, so use ``step=1`` for the real score).
+
+    Examples
+    --------
+    >>> from hct.eval.datasets import default_data_dir, load_nordland
+    >>> nl = load_nordland(default_data_dir(), limit=20)   # doctest: +SKIP
+    >>> nl.summer[0].shape, sorted(nl.positives(0))        # doctest: +SKIP
+    ((32, 64, 3), [0, 1, 2])
+    """
+    root = Path(data_dir) / "nordland"
+    if not (root / "summer").is_dir() or not (root / "winter").is_dir():
+        raise FileNotFoundError(f"no Nordland slice under {root} (expected summer/ and winter/)")
+    names = sorted(p.name for p in (root / "summer").glob("images-*.png"))
+    names = [n for n in names if (root / "winter" / n).is_file()][:limit][::max(1, int(step))]
+    if not names:
+        raise FileNotFoundError(f"no summer/winter image pairs under {root}")
+    summer = [_read(root / "summer" / n) for n in names]
+    winter = [_read(root / "winter" / n) for n in names]
+    gray = [cv2.cvtColor(im, cv2.COLOR_BGR2GRAY) for im in summer]
+    blank = np.array([g.mean() < 40 or g.std() < 15 for g in gray])
+    return Nordland(names, summer, winter, blank)
 
 
 # -------------------------------------------------------------------------------- Pepper
