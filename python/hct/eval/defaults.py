@@ -1,0 +1,317 @@
+"""Census defaults chosen across data sets (issue 16): every candidate of the list fixed
+in docs/design.md ("Defaults across data sets") scored on every dev set
+(:mod:`hct.eval.devsets`), and the selection rule (:func:`select`) applied to the
+per-set recall@1. The section keeps the per-set tables, so ``hct eval`` regenerates them.
+
+Candidates marked *P* are prototypes at the matching level (a pre-filter, several
+fields of the query, or two codes side by side); they are ranked but not adoptable.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import hct
+from hct.codes import grid
+
+from . import devsets
+from . import metrics as M
+from .report import Section
+
+__all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "score", "select", "run"]
+
+V, H = (1, 0), (0, 1)
+PLANES = {"V": (V,), "VH": (V, H), "VH2": (V, H, (2, 0), (0, 2))}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A code to score: the kind's options, and a prototype tag (None: adoptable)."""
+
+    name: str
+    kind: str
+    opts: dict = field(hash=False, compare=False)
+    proto: str | None = None  # "colour", "patch", "shift", "windows"
+
+
+# -------------------------------------------------------------------------- candidates
+def _bytes_of(kind: str, opts: dict, image: np.ndarray) -> int:
+    return len(bytes(hct.encode_image(image, kind=kind, **opts)))
+
+
+def grid_candidates(*, budget: int = 256, quick: bool = False) -> list[Candidate]:
+    """The first-pass grid list of docs/design.md, within ``budget`` bytes per code."""
+    probe = np.zeros((240, 320, 3), np.uint8)
+    stats = ("mean", "opponent", "structure")
+    sizes = ((24, 12), (16, 8)) if quick else ((16, 8), (24, 12), (32, 16), (16, 12), (24, 18))
+    out = []
+    for stat in stats + ("structure+colour",):
+        for cols, rows in sizes:
+            for pn, planes in PLANES.items():
+                if quick and pn == "VH2":
+                    continue
+                if stat == "structure+colour":
+                    o = {"cols": cols, "rows": rows, "planes": planes, "stat": "structure"}
+                    n = _bytes_of("grid", o, probe) + _colour_bits(o, probe) // 8
+                    proto = "colour"
+                else:
+                    o = {"cols": cols, "rows": rows, "planes": planes, "stat": stat}
+                    n, proto = _bytes_of("grid", o, probe), None
+                if n <= budget:
+                    out.append(Candidate(f"{stat} {cols}x{rows} {pn}", "grid", o, proto))
+    return out
+
+
+def prototypes(base: Candidate) -> list[Candidate]:
+    """The P variants of an adoptable grid candidate: patch normalisation, +-1 cell
+    horizontal shift tolerance, three query sub-windows."""
+    return [Candidate(f"{base.name} + {p}", "grid", base.opts, p) for p in ("patch", "shift", "windows")]
+
+
+def panorama_candidates(*, budget: int = 256, quick: bool = False) -> list[Candidate]:
+    """The panorama list of docs/design.md, within ``budget`` bytes per code."""
+    probe = np.zeros((224, 1024, 3), np.uint8)
+    fields = {"lower 5/7": (64 / 224, 1.0), "full": (0.0, 1.0), "middle": (0.15, 0.85)}
+    out = []
+    for stat in ("structure", "mean", "opponent"):
+        for sectors in (32,) if quick else (32, 64):
+            for bands in (5,) if quick else (4, 5, 6, 8):
+                for fname, rows in fields.items():
+                    if quick and fname == "middle":
+                        continue
+                    o = {"sectors": sectors, "bands": bands, "planes": (H, V), "stat": stat, "rows": rows}
+                    if _bytes_of("panorama", o, probe) <= budget:
+                        out.append(Candidate(f"{stat} {sectors}x{bands} {fname}", "panorama", o))
+    return out
+
+
+# ----------------------------------------------------------------------------- encoding
+def _bits(code) -> np.ndarray:
+    return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
+
+
+def _colour_bits(opts: dict, image: np.ndarray) -> int:
+    return len(_colour(hct.encode_image(image, kind="grid", **{**opts, "stat": "opponent"})))
+
+
+def _colour(code) -> np.ndarray:
+    # opponent bits are channel-major (gray, R-G, B-Y): keep the two colour thirds
+    b = _bits(code)
+    return b[len(b) // 3:]
+
+
+def patch_normalise(image: np.ndarray, cols: int, rows: int) -> np.ndarray:
+    """Each channel minus its local mean over a window of 2 x 2 cells, divided by the
+    local standard deviation, clipped to +-3 and scaled to uint16 (a P pre-filter)."""
+    import cv2
+
+    img = image.astype(np.float32)
+    h, w = img.shape[:2]
+    k = (max(3, 2 * w // cols) | 1, max(3, 2 * h // rows) | 1)
+    mu = cv2.blur(img, k)
+    sd = np.sqrt(np.maximum(cv2.blur(img * img, k) - mu * mu, 0.0))
+    z = np.clip((img - mu) / (sd + 2.0), -3.0, 3.0)
+    return np.round((z + 3.0) * (65535.0 / 6.0)).astype(np.uint16)
+
+
+def _fields(proto: str | None, role: str, w: int, h: int, cols: int):
+    if proto == "shift":
+        m = max(1, w // cols)
+        if role == "db":
+            return [(m, 0, w - m, h)]
+        return [(m + s, 0, w - m + s, h) for s in (-m, 0, m)]
+    if proto == "windows" and role == "query":
+        return [None] + [(round(w * f), round(h * f), w - round(w * f), h - round(h * f)) for f in (0.05, 0.10)]
+    return [None]
+
+
+def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[np.ndarray], float, float]:
+    """Per field variant, the (n, bits) matrix of the set's images; mean bytes; seconds per image."""
+    key = ("defaults", ds.name, role, cand.kind, repr(sorted(cand.opts.items())), cand.proto)
+
+    def make():
+        images = ds.db if role == "db" else ds.queries
+        rolls = ds.rolls if role == "query" and ds.rolls is not None else [0] * len(images)
+        t0 = time.perf_counter()
+        if cand.proto == "colour":
+            s, _, _ = _encode(ctx, ds, role, Candidate("", "grid", cand.opts))
+            c, nb, _ = _encode(ctx, ds, role, Candidate("", "grid", {**cand.opts, "stat": "opponent"}))
+            cb = c[0][:, c[0].shape[1] // 3:]
+            return [np.hstack([s[0], cb])], None, 0.0
+        if cand.kind == "panorama":
+            codes = [hct.encode_image(np.ascontiguousarray(np.roll(im, r, axis=1)) if r else im, kind="panorama",
+                                      **cand.opts) for im, r in zip(images, rolls)]
+            return codes, float(np.mean([len(bytes(c)) for c in codes])), (time.perf_counter() - t0) / len(images)
+        out = []
+        for im in images:
+            if cand.proto == "patch":
+                im = patch_normalise(im, cand.opts["cols"], cand.opts["rows"])
+            h, w = im.shape[:2]
+            out.append([_bits(grid.encode(im, **cand.opts, field=f))
+                        for f in _fields(cand.proto, role, w, h, cand.opts["cols"])])
+        mats = [np.array([o[k] for o in out]) for k in range(len(out[0]))]
+        nbytes = len(bytes(hct.encode_image(images[0], kind="grid", **cand.opts)))
+        return mats, float(nbytes), (time.perf_counter() - t0) / len(images)
+
+    return ctx.memo(key, make)
+
+
+def _hamming(q: np.ndarray, d: np.ndarray) -> np.ndarray:
+    qf, df = q.astype(np.float32), d.astype(np.float32)
+    return qf @ (1 - df).T + (1 - qf) @ df.T
+
+
+def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
+    """``(queries, db)`` distances of the candidate on the set (min over query fields)."""
+    dq, _, _ = _encode(ctx, ds, "query", cand)
+    dd, _, _ = _encode(ctx, ds, "db", cand)
+    if cand.kind == "panorama":
+        idx = hct.Index(dd)
+        ids, dist = idx.search_batch(dq, k=len(dd))
+        out = np.empty((len(dq), len(dd)), np.float64)
+        np.put_along_axis(out, np.asarray(ids), np.asarray(dist, np.float64), axis=1)
+        return out
+    return np.min([_hamming(q, dd[0]) for q in dq], axis=0)
+
+
+def code_bytes(ctx, ds: devsets.DevSet, cand: Candidate) -> float:
+    if cand.proto == "colour":
+        s = code_bytes(ctx, ds, Candidate("", "grid", cand.opts))
+        c, _, _ = _encode(ctx, ds, "db", cand)
+        return s + (c[0].shape[1] - _encode(ctx, ds, "db", Candidate("", "grid", cand.opts))[0][0].shape[1]) / 8
+    return _encode(ctx, ds, "db", cand)[1]
+
+
+def score(ctx, ds: devsets.DevSet, cand: Candidate) -> dict:
+    """R@1, R@5 and top-1 PR-AUC of the candidate on the set."""
+    S = -distances(ctx, ds, cand)
+    return {"R@1": M.recall_at_k(S, ds.positives, 1), "R@5": M.recall_at_k(S, ds.positives, 5),
+            "PR-AUC": M.top1_pr_auc(S, ds.positives)}
+
+
+# ---------------------------------------------------------------------------- the rule
+def select(r1: dict[str, dict[str, float]], nbytes: dict[str, float], order: list[str],
+           adoptable: set[str] | None = None) -> tuple[str, dict]:
+    """The selection rule of docs/design.md: per set, rank by R@1 rounded to 2 decimals
+    (equal scores share the best rank); choose the best worst rank, then the best mean
+    rank, then fewer bytes, then list order; only among ``adoptable`` names if given.
+
+    Returns the winner and, per candidate, ``{"ranks": {...}, "worst": w, "mean": m}``.
+
+    >>> r1 = {"a": {"s": 0.50, "t": 0.90}, "b": {"s": 0.70, "t": 0.80}, "c": {"s": 0.90, "t": 0.10}}
+    >>> select(r1, {"a": 10, "b": 20, "c": 5}, ["a", "b", "c"])[0]   # c is best on s but last on t
+    'b'
+    """
+    sets = sorted({s for v in r1.values() for s in v})
+    info = {n: {"ranks": {}} for n in r1}
+    for s in sets:
+        vals = {n: round(r1[n][s], 2) for n in r1}
+        for n in r1:
+            info[n]["ranks"][s] = 1 + sum(v > vals[n] for v in vals.values())
+    for n in r1:
+        rk = list(info[n]["ranks"].values())
+        info[n]["worst"], info[n]["mean"] = max(rk), float(np.mean(rk))
+    pool = [n for n in order if n in r1 and (adoptable is None or n in adoptable)]
+    best = min(pool, key=lambda n: (info[n]["worst"], info[n]["mean"], nbytes[n], order.index(n)))
+    return best, info
+
+
+# -------------------------------------------------------------------------- the section
+def sweep(ctx, sets, cands) -> tuple[dict, dict]:
+    """Scores ``{candidate: {set: metrics}}`` and mean bytes per code."""
+    res, nb = {}, {}
+    for c in cands:
+        t = time.perf_counter()
+        res[c.name] = {ds.name: score(ctx, ds, c) for ds in sets}
+        nb[c.name] = code_bytes(ctx, sets[0], c)
+        ctx.log(f"  {c.name:<34} " + " ".join(f"{v['R@1']:.3f}" for v in res[c.name].values())
+                + f"  {nb[c.name]:.0f} B  {time.perf_counter() - t:.1f} s")
+    return res, nb
+
+
+def _table(sec, sets, cands, res, nb, info, chosen, current):
+    head = ["candidate", "bytes"] + [f"{s.name} R@1 / R@5 (rank)" for s in sets] + ["worst rank", "mean rank"]
+    rows = []
+    for c in sorted(cands, key=lambda c: (info[c.name]["worst"], info[c.name]["mean"], nb[c.name])):
+        mark = (" **(chosen)**" if c.name == chosen else "") + (" (current default)" if c.name == current else "")
+        rows.append([f"{c.name}{' *P*' if c.proto else ''}{mark}", f"{nb[c.name]:.0f}"]
+                    + [f"{res[c.name][s.name]['R@1']:.3f} / {res[c.name][s.name]['R@5']:.3f} "
+                       f"({info[c.name]['ranks'][s.name]})" for s in sets]
+                    + [str(info[c.name]["worst"]), f"{info[c.name]['mean']:.1f}"])
+    sec.table(head, rows)
+
+
+def choose(ctx, kind: str) -> dict | None:
+    """Run the sweep and the rule for ``kind`` ("grid" or "panorama"); memoised.
+
+    Returns the sets, candidates, scores, bytes, rank info, the chosen and the current
+    default's names, or None when no dev set is present."""
+
+    def make():
+        from hct.codes import IMAGE_KINDS
+
+        sets = devsets.grid_sets(ctx) if kind == "grid" else devsets.panorama_sets(ctx)
+        if not sets:
+            return None
+        cands = grid_candidates(quick=ctx.quick) if kind == "grid" else panorama_candidates(quick=ctx.quick)
+        cur = dict(IMAGE_KINDS[kind].DEFAULTS)
+        current = next((c.name for c in cands if not c.proto and _same(c.opts, cur)), None)
+        if current is None:
+            current = f"current default ({kind})"
+            cands.insert(0, Candidate(current, kind, cur))
+        res, nb = sweep(ctx, sets, cands)
+        if kind == "grid" and not ctx.quick:
+            r1 = {n: {s: v["R@1"] for s, v in d.items()} for n, d in res.items()}
+            adopt = {c.name for c in cands if not c.proto}
+            top, pool = [], dict(r1)
+            for _ in range(3):  # the three best adoptable of the first pass get the P variants
+                w, _ = select(pool, nb, [c.name for c in cands], adopt - set(top))
+                top.append(w)
+            extra = [p for w in top for p in prototypes(next(c for c in cands if c.name == w))]
+            r2, n2 = sweep(ctx, sets, extra)
+            res.update(r2)
+            nb.update(n2)
+            cands = cands + extra
+        r1 = {n: {s: v["R@1"] for s, v in d.items()} for n, d in res.items()}
+        order = [c.name for c in cands]
+        chosen, info = select(r1, nb, order, {c.name for c in cands if not c.proto})
+        best_any, _ = select(r1, nb, order)
+        return {"sets": sets, "cands": cands, "res": res, "nb": nb, "info": info, "chosen": chosen,
+                "best_any": best_any, "current": current,
+                "opts": next(c.opts for c in cands if c.name == chosen)}
+
+    return ctx.memo(("defaults", kind), make)
+
+
+def _same(a: dict, b: dict) -> bool:
+    norm = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in a.items()}
+    normb = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in b.items()}
+    return norm == normb
+
+
+def run(ctx) -> Section:
+    sec = Section("Census defaults chosen across data sets")
+    sec.text(
+        "Every candidate of the list fixed in docs/design.md (\"Defaults across data sets\", written before "
+        "the results) is scored on every dev set. The rule: per set, rank by R@1 (rounded to 2 decimals; equal "
+        "scores share a rank); choose the best worst rank over the sets, then the best mean rank, then fewer "
+        "bytes. *P* marks prototypes (a pre-filter, several query fields, or two codes side by side): ranked, "
+        "not adoptable. Bytes: `len(bytes(code))` (for *P* colour: the two codes' bits)."
+        + (" **Quick run**: small subsets and candidate lists; the choice here is not the real one." if ctx.quick
+           else "")
+    )
+    for kind, title in (("grid", "Ordinary cameras (grid kind)"), ("panorama", "Panoramas (panorama kind)")):
+        out = choose(ctx, kind)
+        if out is None:
+            sec.text(f"**{title}**: skipped, no dev set found.")
+            continue
+        sec.text(f"**{title}.** Sets: " + "; ".join(f"{s.name}: {s.note}" for s in out["sets"]) + ".")
+        _table(sec, out["sets"], out["cands"], out["res"], out["nb"], out["info"], out["chosen"], out["current"])
+        line = f"Chosen by the rule: **{out['chosen']}**; the current default is {out['current']}."
+        if out["best_any"] != out["chosen"]:
+            line += f" Best including prototypes: {out['best_any']} (not adoptable yet)."
+        sec.text(line)
+    return sec
