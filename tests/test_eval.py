@@ -166,11 +166,12 @@ def test_quick_eval_has_a_tsunami_section(quick_report):
     md = (quick_report / "results.md").read_text()
     sec = md.split("## Panoramas after a disaster (TSUNAMI, random heading)")[1].split("\n## ")[0]
     rows = {r.split("|")[1].strip(): r.split("|")[2:-1] for r in sec.splitlines() if r.startswith("| ") and "---" not in r}
-    for method in ("panorama code (default: 32x5 structure, lower field)", "hull census (SIFT keypoints, 2 layers)",
+    default = next(m for m in rows if m.startswith("panorama code (default:"))
+    for method in (default, "hull census (SIFT keypoints, 2 layers)",
                    "pHash 64 bit, cyclic shift", "SIFT ratio-test matching (0.8)"):
         r1, r5, auc = (float(v) for v in rows[method][:3])
         assert 0.0 <= r1 <= r5 <= 1.0 and 0.0 <= auc <= 1.0, (method, rows[method])
-    assert int(rows["panorama code (default: 32x5 structure, lower field)"][3]) <= 128
+    assert int(rows[default][3].replace(",", "")) <= 256
 
 
 # ------------------------------------------------------------------- HMM re-run
@@ -217,4 +218,6 @@ def test_quick_eval_reports_census_kinds(quick_report):
     from hct.eval.datasets import default_data_dir
 
     if default_data_dir() is not None:
-        assert "grid 24x12 v opponent (default)" in md
+        from hct.eval.common import census_name
+
+        assert census_name("grid", None, {}) + " (default)" in md

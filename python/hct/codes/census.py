@@ -23,7 +23,10 @@ __all__ = ["STATS", "as_image", "check_planes", "check_stat", "encode_with", "la
 #: ``"structure"`` (panorama and grid kinds, the panorama default): gray mean and
 #: mean gradient magnitude census, band-normalised across bands, plus two
 #: orientation bits per cell (docs/design.md, "Panorama code (issue 10)").
-STATS = ("mean", "mean+rg", "opponent", "structure")
+#: ``"structure+colour"`` (panorama and grid kinds): ``"structure"`` with the red minus
+#: green and blue minus yellow census bits of ``"opponent"`` added (docs/design.md,
+#: "Defaults across data sets (issue 16)").
+STATS = ("mean", "mean+rg", "opponent", "structure", "structure+colour")
 
 #: Layouts kept per process (one per image size and geometry).
 _layouts = LRU(16)

@@ -15,6 +15,10 @@ Experiments (one module each):
   its parameters (why the defaults hurt, which parameters help);
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
 - :mod:`hct.eval.tsunami` -- TSUNAMI panoramas under a random heading (R@1, R@5, AUC);
+- :mod:`hct.eval.nordland` -- Nordland winter against summer, single frames (R@1, R@5,
+  PR-AUC), next to SeqSLAM's patch-normalised SAD;
+- :mod:`hct.eval.defaults` -- the census defaults chosen across the dev sets
+  (:mod:`hct.eval.devsets`) by the rule of docs/design.md, with the per-set tables;
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
@@ -67,7 +71,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage, tsunami
+    from . import (conditions, defaults, hmm, nordland, recognition, recommend, report, retrieval, scene_change,
+                   storage, tsunami)
     from .common import Context
     from .datasets import default_data_dir
 
@@ -86,7 +91,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     sections = []
     for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
                       ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
-                      ("storage", storage)):
+                      ("Nordland", nordland), ("defaults", defaults), ("storage", storage)):
         log(f"experiment: {name}")
         t = time.perf_counter()
         sections.append(mod.run(ctx))

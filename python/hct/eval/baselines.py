@@ -117,3 +117,32 @@ def match_matrix(qdesc, rdesc, ratio: float = RATIO) -> tuple[np.ndarray, float]
             m[i, j] = ratio_matches(dq, dr, ratio)
     n = max(1, len(qdesc) * len(rdesc))
     return m, (time.perf_counter() - t0) / n
+
+
+def patch_normalised(image: np.ndarray, *, size: tuple[int, int] = (64, 32), patch: int = 8) -> np.ndarray:
+    """SeqSLAM's image: gray, resized to ``size`` (area average), each ``patch x patch``
+    block shifted to mean 0 and scaled to standard deviation 1 (flat blocks give 0).
+
+    >>> p = patch_normalised(np.arange(64 * 32, dtype=np.uint8).reshape(32, 64))
+    >>> p.shape, abs(float(p[:8, :8].mean())) < 1e-6, round(float(p[:8, :8].std()), 3)
+    ((32, 64), True, 1.0)
+    """
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    g = cv2.resize(gray, size, interpolation=cv2.INTER_AREA).astype(np.float64)
+    h, w = g.shape
+    blocks = g[: h - h % patch, : w - w % patch].reshape(h // patch, patch, w // patch, patch)
+    mu = blocks.mean(axis=(1, 3), keepdims=True)
+    sd = blocks.std(axis=(1, 3), keepdims=True)
+    out = np.where(sd > 0, (blocks - mu) / np.where(sd > 0, sd, 1.0), 0.0)
+    return out.reshape(h - h % patch, w - w % patch)
+
+
+def sad_matrix(queries: np.ndarray, refs: np.ndarray) -> np.ndarray:
+    """Mean absolute difference between every query and reference (rows of flattened
+    images): SeqSLAM's single-image difference."""
+    q = np.asarray(queries, np.float32).reshape(len(queries), -1)
+    r = np.asarray(refs, np.float32).reshape(len(refs), -1)
+    out = np.empty((len(q), len(r)), np.float64)
+    for i in range(0, len(q), 64):
+        out[i:i + 64] = np.abs(q[i:i + 64, None, :] - r[None, :, :]).mean(axis=2)
+    return out

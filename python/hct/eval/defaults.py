@@ -3,8 +3,8 @@ in docs/design.md ("Defaults across data sets") scored on every dev set
 (:mod:`hct.eval.devsets`), and the selection rule (:func:`select`) applied to the
 per-set recall@1. The section keeps the per-set tables, so ``hct eval`` regenerates them.
 
-Candidates marked *P* are prototypes at the matching level (a pre-filter, several
-fields of the query, or two codes side by side); they are ranked but not adoptable.
+Candidates marked *P* are prototypes at the matching level (a pre-filter, or several
+fields of the query); they are ranked but not adoptable.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ class Candidate:
     name: str
     kind: str
     opts: dict = field(hash=False, compare=False)
-    proto: str | None = None  # "colour", "patch", "shift", "windows"
+    proto: str | None = None  # "patch", "shift", "windows"
 
 
 # -------------------------------------------------------------------------- candidates
@@ -53,15 +53,9 @@ def grid_candidates(*, budget: int = 256, quick: bool = False) -> list[Candidate
             for pn, planes in PLANES.items():
                 if quick and pn == "VH2":
                     continue
-                if stat == "structure+colour":
-                    o = {"cols": cols, "rows": rows, "planes": planes, "stat": "structure"}
-                    n = _bytes_of("grid", o, probe) + _colour_bits(o, probe) // 8
-                    proto = "colour"
-                else:
-                    o = {"cols": cols, "rows": rows, "planes": planes, "stat": stat}
-                    n, proto = _bytes_of("grid", o, probe), None
-                if n <= budget:
-                    out.append(Candidate(f"{stat} {cols}x{rows} {pn}", "grid", o, proto))
+                o = {"cols": cols, "rows": rows, "planes": planes, "stat": stat}
+                if _bytes_of("grid", o, probe) <= budget:
+                    out.append(Candidate(f"{stat} {cols}x{rows} {pn}", "grid", o))
     return out
 
 
@@ -91,16 +85,6 @@ def panorama_candidates(*, budget: int = 256, quick: bool = False) -> list[Candi
 # ----------------------------------------------------------------------------- encoding
 def _bits(code) -> np.ndarray:
     return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
-
-
-def _colour_bits(opts: dict, image: np.ndarray) -> int:
-    return len(_colour(hct.encode_image(image, kind="grid", **{**opts, "stat": "opponent"})))
-
-
-def _colour(code) -> np.ndarray:
-    # opponent bits are channel-major (gray, R-G, B-Y): keep the two colour thirds
-    b = _bits(code)
-    return b[len(b) // 3:]
 
 
 def patch_normalise(image: np.ndarray, cols: int, rows: int) -> np.ndarray:
@@ -136,11 +120,6 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
         images = ds.db if role == "db" else ds.queries
         rolls = ds.rolls if role == "query" and ds.rolls is not None else [0] * len(images)
         t0 = time.perf_counter()
-        if cand.proto == "colour":
-            s, _, _ = _encode(ctx, ds, role, Candidate("", "grid", cand.opts))
-            c, nb, _ = _encode(ctx, ds, role, Candidate("", "grid", {**cand.opts, "stat": "opponent"}))
-            cb = c[0][:, c[0].shape[1] // 3:]
-            return [np.hstack([s[0], cb])], None, 0.0
         if cand.kind == "panorama":
             codes = [hct.encode_image(np.ascontiguousarray(np.roll(im, r, axis=1)) if r else im, kind="panorama",
                                       **cand.opts) for im, r in zip(images, rolls)]
@@ -178,10 +157,6 @@ def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
 
 
 def code_bytes(ctx, ds: devsets.DevSet, cand: Candidate) -> float:
-    if cand.proto == "colour":
-        s = code_bytes(ctx, ds, Candidate("", "grid", cand.opts))
-        c, _, _ = _encode(ctx, ds, "db", cand)
-        return s + (c[0].shape[1] - _encode(ctx, ds, "db", Candidate("", "grid", cand.opts))[0][0].shape[1]) / 8
     return _encode(ctx, ds, "db", cand)[1]
 
 
@@ -298,8 +273,8 @@ def run(ctx) -> Section:
         "Every candidate of the list fixed in docs/design.md (\"Defaults across data sets\", written before "
         "the results) is scored on every dev set. The rule: per set, rank by R@1 (rounded to 2 decimals; equal "
         "scores share a rank); choose the best worst rank over the sets, then the best mean rank, then fewer "
-        "bytes. *P* marks prototypes (a pre-filter, several query fields, or two codes side by side): ranked, "
-        "not adoptable. Bytes: `len(bytes(code))` (for *P* colour: the two codes' bits)."
+        "bytes. *P* marks prototypes (a pre-filter, or several query fields): ranked, not adoptable. "
+        "Bytes: `len(bytes(code))`."
         + (" **Quick run**: small subsets and candidate lists; the choice here is not the real one." if ctx.quick
            else "")
     )

@@ -21,8 +21,8 @@ KS = (1, 5, 10)
 #: issue's starting recipe (64x16 gray, both planes), gray-only and smaller forms.
 GRID_VARIANTS = ({}, dict(cols=64, rows=16, planes=((0, 1), (1, 0)), stat="mean"), dict(stat="mean"),
                  dict(cols=40, rows=20, stat="mean"), dict(cols=16, rows=8))
-#: Issue targets for the grid census on Corridor.
-TARGET_R1, TARGET_R5 = 0.60, 0.90
+#: Issue targets for the grid census on Corridor (issue 16: above CoHOG).
+TARGET_R1, TARGET_R5 = 0.62, 0.90
 
 
 def _paper_score(a, b) -> float:
@@ -40,6 +40,24 @@ def _scores_row(name, S, pos, extra):
     row.update(extra)
     row["_S"] = S
     return row
+
+
+def _peers(sec, ctx, gdef, sift) -> None:
+    """Published methods on this pair (corridor/PEERS.md) beside our default grid code."""
+    from .peers import corridor_peers
+
+    peers = corridor_peers(ctx.data_dir)
+    if peers is None or ctx.quick:
+        return
+    source, rows = peers
+    ours = [(f"**hct {gdef['method']}** (this run)", gdef["R@1"], gdef["R@5"])]
+    if sift:
+        ours.append((f"{sift['method']} (this run)", sift["R@1"], sift["R@5"]))
+    table = sorted(rows + ours, key=lambda r: -r[1])
+    sec.table(["method", "R@1", "R@5"], [[m, f"{a:.3f}", f"{b:.3f}"] for m, a, b in table],
+              title="Peers on this Corridor pair")
+    sec.text(f"Peer rows from {source}; they are not re-run here. Ours are this run's numbers on the same "
+             "111 + 111 images and +-2 ground truth.")
 
 
 def run(ctx: Context) -> Section:
@@ -212,6 +230,7 @@ alongside (the issue's 64x16 gray starting recipe with both planes; gray only; s
               + [trow(r) for r in base]
               + [trow(r) for r in sorted(hct_rows, key=lambda r: -r["R@1"])[:12]],
               title="Grid census codes, baselines and the 12 best HCT (hull) variants by R@1", digits=3)
+    _peers(sec, ctx, gdef, sift)
     sec.text("All HCT variants (detector, mask, layers, strength; similarity rule 'hamming' unless marked):")
     sec.table(head, [trow(r) for r in hct_rows], digits=3)
     sec.text("`ms/img` is detection + description (+ encoding or hashing) per image on one core; "

@@ -54,7 +54,14 @@ def run(ctx: Context) -> Section:
         S = np.array([[hct.similarity(a, b) for b in cd] for a in cq])
         rows.append(_scores_row(label, S, np.mean([len(bytes(c)) for c in cd]), t.seconds / (2 * n)))
 
-    census("panorama", "panorama code (default: 32x5 structure, lower field)")
+    from hct.codes import panorama
+
+    d = panorama.DEFAULTS
+    census("panorama", f"panorama code (default: {d['sectors']}x{d['bands']} {d['stat']}, rows "
+                       f"{d['rows'][0]:.2f}-{d['rows'][1]:.2f})")
+    if (d["sectors"], d["bands"], d["stat"], d["rows"]) != (32, 5, "structure", (64 / 224, 1.0)):
+        census("panorama", "panorama code, the default before issue 16 (32x5 structure, rows 0.29-1.00)",
+               sectors=32, bands=5, stat="structure", rows=(64 / 224, 1.0))
     census("panorama", "panorama code, 64x6 gray means, full height", sectors=64, bands=6, stat="mean",
            rows=(0.0, 1.0))
     census("grid", "grid code (no heading invariance)")

@@ -401,3 +401,57 @@ fn structure_is_refused_where_it_does_not_hold() {
         CensusCode::from_image(spec, &l, &img, 3, 3 * w).unwrap()
     );
 }
+
+// ------------------------------------------------------- structure + colour statistic (issue 16)
+
+/// The bits of `stat` on a panorama of random colour, row by row.
+fn pano_rows(stat: Stat, img: &[u8], w: usize, h: usize, rows: u16, cols: u16) -> Vec<String> {
+    let l = Layout::panorama(w, h, 0, h, rows as usize, cols as usize).unwrap();
+    let spec = Spec::new(Kind::Panorama, rows, cols, vec![AZ, RAD], stat).unwrap();
+    CensusCode::from_image(spec, &l, img, 3, 3 * w).unwrap().bit_rows()
+}
+
+#[test]
+fn structure_colour_is_structure_with_the_opponent_colour_bits() {
+    let (w, h, rows, cols) = (64, 12, 4, 16);
+    for seed in 0..4 {
+        let img = noise_bgr(w, h, 40 + seed);
+        let s = pano_rows(Stat::Structure, &img, w, h, rows, cols);
+        let o = pano_rows(Stat::Opponent, &img, w, h, rows, cols);
+        let sc = pano_rows(Stat::StructureColour, &img, w, h, rows, cols);
+        // rows per channel: 4 azimuth + 3 radial; structure = gray, grad, then 2 x 4 orientation rows
+        let per = 7;
+        let mut want: Vec<String> = s[..2 * per].to_vec();
+        want.extend_from_slice(&o[per..]);
+        want.extend_from_slice(&s[2 * per..]);
+        assert_eq!(sc, want, "seed {seed}");
+    }
+}
+
+#[test]
+fn structure_colour_cells_gain_roll_and_bytes() {
+    let (w, h, rows, cols) = (64, 12, 3, 16);
+    let img = noise_bgr(w, h, 77);
+    let l = Layout::panorama(w, h, 0, h, rows, cols).unwrap();
+    let spec = Spec::new(Kind::Panorama, rows as u16, cols as u16, vec![AZ, RAD], Stat::StructureColour).unwrap();
+    let c = CensusCode::from_image(spec.clone(), &l, &img, 3, 3 * w).unwrap();
+    // the cell means (4 px per sector, equal cells) give the same code
+    let m = l.means(&img, 3, 3 * w, Stat::StructureColour).unwrap();
+    assert_eq!(m.len(), 6 * rows * cols);
+    assert_eq!(CensusCode::from_cells(spec.clone(), &m).unwrap(), c);
+    // a gain that maps pixels exactly keeps every bit; a roll by whole sectors is distance 0
+    let img16: Vec<u16> = img.iter().map(|&v| v as u16 * 3).collect();
+    assert_eq!(CensusCode::from_image(spec.clone(), &l, &img16, 3, 3 * w).unwrap(), c);
+    let mut rolled = img.clone();
+    for y in 0..h {
+        for x in 0..w {
+            for k in 0..3 {
+                rolled[(y * w + (x + 8) % w) * 3 + k] = img[(y * w + x) * 3 + k];
+            }
+        }
+    }
+    let r = CensusCode::from_image(spec, &l, &rolled, 3, 3 * w).unwrap();
+    assert_eq!(census::distance(&c, &r).unwrap(), 0);
+    assert_eq!(CensusCode::from_bytes(&c.to_bytes()).unwrap(), c);
+    assert!(Spec::new(Kind::Polar, 4, 8, vec![AZ, RAD], Stat::StructureColour).is_err());
+}

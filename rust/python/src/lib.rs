@@ -861,7 +861,7 @@ fn grid_layout(
 fn stat_of(stat: &str) -> PyResult<census::Stat> {
     census::Stat::from_name(stat).ok_or_else(|| {
         PyValueError::new_err(format!(
-            "unknown cell statistic {stat:?}; choose 'mean', 'mean+rg', 'opponent' or 'structure'"
+            "unknown cell statistic {stat:?}; choose 'mean', 'mean+rg', 'opponent', 'structure' or 'structure+colour'"
         ))
     })
 }
@@ -880,7 +880,9 @@ fn spec_of(kind: &str, rows: u16, cols: u16, planes: &[(u8, u8)], stat: &str) ->
 
 /// Mean of every cell, shape (channels * rows, cols) (gray, then red minus green for
 /// `stat="mean+rg"` and `"opponent"`, then `2 B - R - G` for `"opponent"`; for
-/// `"structure"` gray, gradient magnitude and the two orientation sums), of a C-contiguous uint8 or uint16 image (H, W), (H, W, 3) BGR
+/// `"structure"` gray, gradient magnitude and the two orientation sums; for
+/// `"structure+colour"` gray, gradient magnitude, red minus green, `2 B - R - G` and the
+/// two orientation sums), of a C-contiguous uint8 or uint16 image (H, W), (H, W, 3) BGR
 /// or (H, W, 4) BGRA of the layout's size.
 #[pyfunction]
 #[pyo3(signature = (layout, image, stat = "mean"))]

@@ -24,7 +24,9 @@ impl CensusCode {
     /// For `Stat::Structure` the cells are `4 x rows x cols` values as
     /// `Layout::means` gives them (gray, gradient magnitude, the two orientation
     /// sums); comparisons across bands are of values divided by their band's mean
-    /// over the columns, and the orientation bits are `value >= 0`.
+    /// over the columns, and the orientation bits are `value >= 0`. For
+    /// `Stat::StructureColour`, `6 x rows x cols`: red minus green and `2 B - R - G`
+    /// come after the gradient magnitude, compared plainly.
     pub fn from_cells(spec: Spec, cells: &[f64]) -> Result<CensusCode> {
         let n = spec.rows as usize * spec.cols as usize * spec.stat.cell_values();
         if cells.len() != n {
@@ -33,11 +35,14 @@ impl CensusCode {
         if let Some(i) = cells.iter().position(|v| v.is_nan()) {
             return Err(HctError::InvalidArgument(format!("cell {i} is NaN")));
         }
-        if spec.stat == Stat::Structure {
-            let m = n / 4;
-            let ge = float_band_ge(&spec, &cells[..2 * m], None);
+        if spec.stat.structured() {
+            let m = n / spec.stat.cell_values();
+            let band = float_band_ge(&spec, &cells[..2 * m], None);
+            let planes = spec.stat.channels() * m;
+            // gray and gradient band-normalised; the signed colour channels compared plainly
+            let ge = |i: usize, j: usize| if i < 2 * m { band(i, j) } else { cells[i] >= cells[j] };
             let mut bits = census_bits(&spec, ge);
-            bits.extend(cells[2 * m..].iter().map(|&v| v >= 0.0));
+            bits.extend(cells[planes..].iter().map(|&v| v >= 0.0));
             return Ok(CensusCode::from_bools(spec, &bits));
         }
         let bits = census_bits(&spec, |i, j| cells[i] >= cells[j]);
@@ -61,14 +66,20 @@ impl CensusCode {
                 spec.cols
             )));
         }
-        if spec.stat == Stat::Structure {
+        if spec.stat.structured() {
             if spec.kind == Kind::Panorama && !layout.wraps() {
                 return Err(HctError::InvalidArgument(
                     "a panorama structure code needs a panorama layout (columns wrap at the seam)".into(),
                 ));
             }
             let sums = layout.structure(pixels, channels, stride)?;
-            return CensusCode::from_structure(spec, &sums, layout.counts());
+            let colour = if spec.stat == Stat::StructureColour {
+                let cells = spec.rows as usize * spec.cols as usize;
+                layout.sums(pixels, channels, stride, Stat::Opponent)?.split_off(cells)
+            } else {
+                Vec::new()
+            };
+            return CensusCode::from_structure(spec, &sums, &colour, layout.counts());
         }
         let sums = layout.sums(pixels, channels, stride, spec.stat)?;
         CensusCode::from_sums(spec, &sums, layout.counts())
@@ -80,9 +91,12 @@ impl CensusCode {
     /// gray of its band's pixels (the mean of its cells' means when they have equal
     /// pixel counts, as 1024 px into 32 sectors). Gradient comparisons are of f64
     /// cell means divided by their band's mean, the band sum taken in sorted order so
-    /// that it does not depend on which column comes first.
-    pub fn from_structure(spec: Spec, sums: &StructureSums, counts: &[u64]) -> Result<CensusCode> {
-        if spec.stat != Stat::Structure {
+    /// that it does not depend on which column comes first. `colour` holds the red
+    /// minus green then `2 B - R - G` cell sums for `Stat::StructureColour` (as
+    /// `Layout::sums` gives them after gray), compared exactly and plainly; empty for
+    /// `Stat::Structure`.
+    pub fn from_structure(spec: Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<CensusCode> {
+        if !spec.stat.structured() {
             return Err(HctError::InvalidArgument(format!("structure sums for a {} code", spec.stat.name())));
         }
         let (rows, cols) = (spec.rows as usize, spec.cols as usize);
@@ -93,6 +107,14 @@ impl CensusCode {
             || counts.len() != cells
         {
             return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
+        }
+        let want_colour = if spec.stat == Stat::StructureColour { 2 * cells } else { 0 };
+        if colour.len() != want_colour {
+            return Err(HctError::LengthMismatch {
+                what: "colour cell sums",
+                expected: want_colour,
+                got: colour.len(),
+            });
         }
         if counts.contains(&0) {
             return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
@@ -121,7 +143,15 @@ impl CensusCode {
         };
         let means: Vec<f64> = sums.grad.iter().zip(counts).map(|(&g, &c)| g / c as f64).collect();
         let grad_ge = float_band_ge(&spec, &means, Some((&sums.grad, counts)));
-        let ge = |i: usize, j: usize| if i < cells { gray_ge(i, j) } else { grad_ge(i - cells, j - cells) };
+        let colour_ge = |i: usize, j: usize| {
+            let (a, b) = (i - 2 * cells, j - 2 * cells);
+            colour[a] as i128 * counts[b % cells] as i128 >= colour[b] as i128 * counts[a % cells] as i128
+        };
+        let ge = |i: usize, j: usize| match i / cells {
+            0 => gray_ge(i, j),
+            1 => grad_ge(i - cells, j - cells),
+            _ => colour_ge(i, j),
+        };
         let mut bits = census_bits(&spec, |i, j| ge(i, j));
         bits.extend(sums.orient.iter().map(|&v| v >= 0.0));
         Ok(CensusCode::from_bools(spec, &bits))

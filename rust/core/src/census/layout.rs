@@ -169,7 +169,7 @@ impl Layout {
         stride: usize,
         stat: Stat,
     ) -> Result<Vec<i64>> {
-        if stat == Stat::Structure {
+        if stat.structured() {
             return Ok(self.structure(pixels, channels, stride)?.gray);
         }
         let raw = self.channel_sums(pixels, channels, stride)?;
@@ -320,7 +320,7 @@ impl Layout {
         stride: usize,
         stat: Stat,
     ) -> Result<Vec<f64>> {
-        if stat == Stat::Structure {
+        if stat.structured() {
             let s = self.structure(pixels, channels, stride)?;
             let n = self.counts.len();
             let unit = GRAY_ONE as f64;
@@ -328,6 +328,10 @@ impl Layout {
                 s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
             let d = 2.0 * unit;
             out.extend(s.grad.iter().zip(&self.counts).map(|(&g, &c)| g / d / c as f64));
+            if stat == Stat::StructureColour {
+                let colour = self.sums(pixels, channels, stride, Stat::Opponent)?;
+                out.extend(colour[n..].iter().enumerate().map(|(i, &v)| v as f64 / self.counts[i % n] as f64));
+            }
             out.extend(s.orient.iter().enumerate().map(|(i, &g)| g / d / self.counts[i % n] as f64));
             return Ok(out);
         }

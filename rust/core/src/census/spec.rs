@@ -63,6 +63,11 @@ pub enum Stat {
     /// of gray, wrapping across the seam for a panorama layout; not for rings (the
     /// orientation is in image axes, which turn with a mirror).
     Structure = 3,
+    /// `Structure` with colour (issue 16, the grid default): gray and gradient
+    /// magnitude as for `Structure`, then red minus green and `2 B - R - G` (as for
+    /// `Opponent`, compared plainly: they are signed), each getting every plane's
+    /// bits; then the two orientation bit sets.
+    StructureColour = 4,
 }
 
 impl Stat {
@@ -72,6 +77,7 @@ impl Stat {
             1 => Some(Stat::MeanRg),
             2 => Some(Stat::Opponent),
             3 => Some(Stat::Structure),
+            4 => Some(Stat::StructureColour),
             _ => None,
         }
     }
@@ -82,6 +88,7 @@ impl Stat {
             "mean+rg" => Some(Stat::MeanRg),
             "opponent" => Some(Stat::Opponent),
             "structure" => Some(Stat::Structure),
+            "structure+colour" => Some(Stat::StructureColour),
             _ => None,
         }
     }
@@ -92,6 +99,7 @@ impl Stat {
             Stat::MeanRg => "mean+rg",
             Stat::Opponent => "opponent",
             Stat::Structure => "structure",
+            Stat::StructureColour => "structure+colour",
         }
     }
 
@@ -101,22 +109,25 @@ impl Stat {
             Stat::MeanRg => 2,
             Stat::Opponent => 3,
             Stat::Structure => 2,
+            Stat::StructureColour => 4,
         }
     }
 
+    /// Whether cells carry the gradient statistics (and the orientation bits).
+    pub fn structured(self) -> bool {
+        matches!(self, Stat::Structure | Stat::StructureColour)
+    }
+
     /// Values per cell that `CensusCode::from_cells` takes (and `Layout::means`
-    /// gives): the channels, plus the two orientation sums for `Structure`.
+    /// gives): the channels, plus the two orientation sums for the structured ones.
     pub fn cell_values(self) -> usize {
-        match self {
-            Stat::Structure => 4,
-            s => s.channels(),
-        }
+        if self.structured() { self.channels() + 2 } else { self.channels() }
     }
 
     /// Per-cell bit rows beyond the planes' (as a multiple of the cell rows).
     pub fn extra_row_sets(self) -> usize {
         match self {
-            Stat::Structure => 2,
+            Stat::Structure | Stat::StructureColour => 2,
             _ => 0,
         }
     }
@@ -162,7 +173,7 @@ impl Spec {
         if self.kind.cyclic() && self.cols < 2 {
             return bad(format!("a {} code needs at least 2 columns, got {}", self.kind.name(), self.cols));
         }
-        if self.stat == Stat::Structure && self.kind == Kind::Polar {
+        if self.stat.structured() && self.kind == Kind::Polar {
             return bad("the structure statistic is for panoramas and grids: its orientation bits are in image \
                         axes, which turn with a mirror ring (use mean, mean+rg or opponent)"
                 .into());
