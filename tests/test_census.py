@@ -50,7 +50,7 @@ def test_bytes_round_trip_hash_pickle_and_params(kind):
     again = hct.Code.from_bytes(bytes(c))
     assert again == c and hash(again) == hash(c) and bytes(again) == bytes(c)
     assert pickle.loads(pickle.dumps(c)) == c
-    assert len(bytes(c)) <= 128
+    assert len(bytes(c)) <= 256  # the byte budget of issue 16
     assert set(c.params) == {"cols", "rows", "planes", "stat"}
     assert sum(c.lengths) == c.total_bits and len(c.bits) == c.num_layers
 
@@ -58,7 +58,9 @@ def test_bytes_round_trip_hash_pickle_and_params(kind):
 def test_default_sizes_are_the_documented_ones():
     c = codes_of_each_kind()
     assert (c["polar"].total_bits, len(bytes(c["polar"]))) == (896, 123)   # 64 x 4, az + rad, gray + RG
-    assert c["grid"].total_bits == 792                                      # 24 x 12, vertical, 3 channels
+    assert (c["grid"].total_bits, len(bytes(c["grid"]))) == (1632, 213)    # 24 x 12, vertical, structure+colour
+    assert c["grid"].params["stat"] == "structure+colour"
+    assert (c["panorama"].params["cols"], c["panorama"].params["rows"]) == (32, 8)
     assert c["polar"].params == {"cols": 64, "rows": 4, "planes": ((0, 1), (1, 0)), "stat": "mean+rg"}
 
 
@@ -241,7 +243,7 @@ def test_a_10000_pixel_square_image_encodes():
     big = np.zeros((10000, 10000), np.uint8)
     big[:, 5000:] = 200
     c = hct.encode_image(big, kind="grid")
-    assert c.total_bits == 792
+    assert c.total_bits == 1632
     p = hct.encode_image(big, kind="polar", mask=hct.RingMask(center=(5000.0, 5000.0), inner=500.0, outer=4900.0))
     assert p.kind == "polar"
 

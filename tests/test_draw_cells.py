@@ -75,11 +75,12 @@ def test_bit_raster_matches_code():
     img = np.random.default_rng(0).integers(0, 255, (64, 256, 3), dtype=np.uint8)
     c = hct.encode_image(img, kind="panorama")
     raster, starts = draw._bit_raster(c, 32)
-    assert raster.shape == (28, 32) and starts == list(range(28))
+    n = len(c.bits)
+    assert raster.shape == (n, 32) and starts == list(range(n))
     assert "".join("".join("01"[v] for v in row) for row in raster) == "".join(c.bits)
-    g = hct.encode_image(img, kind="grid")  # one row of 792 bits wraps at 24 columns
+    g = hct.encode_image(img, kind="grid")  # one row of 1632 bits wraps at 24 columns
     raster, starts = draw._bit_raster(g, 24)
-    assert raster.shape == (33, 24) and starts == [0]
+    assert raster.shape == (68, 24) and starts == [0]
     assert "".join("".join("01"[v] for v in row) for row in raster) == g.bits[0]
 
 

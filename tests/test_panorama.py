@@ -1,4 +1,4 @@
-"""The panorama kind's default code (issue 10) on the real TSUNAMI panoramas
+"""The panorama kind's default code (issues 10 and 16) on the real TSUNAMI panoramas
 (/work/shared/data/tsunami, see its PROVENANCE.txt; used for tests only, not copied):
 its bits against a direct numpy computation of the definition, exact heading
 invariance, gain invariance, and place recognition under random headings.
@@ -24,7 +24,7 @@ def load(split: str, i: int) -> np.ndarray:
     return cv2.imread(str(TSUNAMI / split / f"{i:08d}.jpg"))
 
 
-def reference_bits(img: np.ndarray, B: int = 32, R: int = 5, y0: int = 64, y1: int = 224) -> list[str]:
+def reference_bits(img: np.ndarray, B: int = 32, R: int = 8, y0: int = 34, y1: int = 190) -> list[str]:
     """The structure code straight from its definition (docs/design.md)."""
     b, g, r = (img[..., k].astype(np.int64) for k in range(3))
     gray = 1868 * b + 9617 * g + 4899 * r  # 2^-14 units
@@ -39,7 +39,8 @@ def reference_bits(img: np.ndarray, B: int = 32, R: int = 5, y0: int = 64, y1: i
         c2 = np.where(m > 0, (gxf * gxf - gyf * gyf) / m, 0.0)
         s2 = np.where(m > 0, 2 * gxf * gyf / m, 0.0)
     H, W = gray.shape
-    ys = [y0 + (y1 - y0) * k // R for k in range(R + 1)]
+    # row offset o of the field is in band o * R // (y1 - y0): band k starts at ceil(k (y1 - y0) / R)
+    ys = [y0 + -(-(y1 - y0) * k // R) for k in range(R + 1)]
 
     def cells(p):
         return np.array([[p[ys[k]:ys[k + 1], W * c // B:W * (c + 1) // B].sum() for c in range(B)] for k in range(R)])
@@ -55,9 +56,9 @@ def reference_bits(img: np.ndarray, B: int = 32, R: int = 5, y0: int = 64, y1: i
 
 def test_default_is_the_measured_code():
     c = hct.encode_image(load("t0", 0), kind="panorama")
-    assert c.params["stat"] == "structure" and (c.params["cols"], c.params["rows"]) == (32, 5)
-    assert len(c.bits) == 28 and {len(r) for r in c.bits} == {32}
-    assert len(bytes(c)) <= 128
+    assert c.params["stat"] == "structure" and (c.params["cols"], c.params["rows"]) == (32, 8)
+    assert len(c.bits) == 46 and {len(r) for r in c.bits} == {32}  # rows 34..190 of 224
+    assert len(bytes(c)) <= 256
     assert hct.Code.from_bytes(bytes(c)) == c
 
 
@@ -67,7 +68,7 @@ def test_bits_match_a_direct_computation(i):
     got = hct.encode_image(img, kind="panorama").bits
     want = reference_bits(img)
     diff = sum(a != b for x, y in zip(got, want) for a, b in zip(x, y))
-    assert diff == 0, f"{diff} of 896 bits differ"
+    assert diff == 0, f"{diff} of {32 * len(want)} bits differ"
 
 
 @pytest.mark.parametrize("i", [3, 42])

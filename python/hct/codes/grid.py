@@ -2,6 +2,11 @@
 thumbnail of ``cols x rows`` cells and ordinal bits between neighbouring cells,
 compared by plain Hamming distance (no shift: a perspective camera that turns sees
 another scene, not a shifted one).
+
+The default (docs/design.md, "Defaults across data sets (issue 16)") is 24 x 12 cells,
+the vertical plane, statistic ``"structure+colour"``: per cell the mean gray, the mean
+gradient magnitude, red minus green and blue minus yellow, each against the cell
+below, and two edge-orientation bits: 1,632 bits, 213 bytes.
 """
 
 from __future__ import annotations
@@ -12,12 +17,12 @@ from .polar import _count
 
 __all__ = ["DEFAULTS", "encode"]
 
-#: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "opponent"}
+#: Default options, chosen across data sets (docs/design.md, "Defaults across data sets").
+DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour"}
 
 
-def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], stat: str = DEFAULTS["stat"],
-           field=None):
+def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"], planes=DEFAULTS["planes"],
+           stat: str = DEFAULTS["stat"], field=None):
     """Grid census code of an image.
 
     Parameters
@@ -29,20 +34,22 @@ def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], 
     planes : sequence of (dr, dc)
         ``(1, 0)``: each cell against the one below (default); ``(0, 1)``: against its
         right neighbour; larger offsets compare cells further apart.
-    stat : {"opponent", "mean", "mean+rg"}
-        Cell statistic: gray, red minus green and blue minus yellow (default); gray
-        only; gray and red minus green.
+    stat : {"structure+colour", "structure", "opponent", "mean", "mean+rg"}
+        Cell statistic: gray, gradient magnitude, red minus green and blue minus
+        yellow, plus two orientation bits per cell (default); the same without the
+        colour channels; gray, red minus green and blue minus yellow; gray only; gray
+        and red minus green. Colour channels are 0 in a gray image (all their bits 1).
     field : (x0, y0, x1, y1), optional
         The part of the image to use, in pixels (default: all of it).
 
     Examples
     --------
     >>> import numpy as np, hct
-    >>> img = np.random.default_rng(0).integers(0, 255, (120, 160), dtype=np.uint8)
+    >>> img = np.random.default_rng(0).integers(0, 255, (120, 160, 3), dtype=np.uint8)
     >>> c = hct.encode_image(img, kind="grid")
     >>> brighter = img.astype(np.uint16) * 3            # a gain change keeps every bit
-    >>> c.kind, c.total_bits, hct.distance(c, hct.encode_image(brighter, kind="grid"))
-    ('grid', 792, 0)
+    >>> c.kind, c.total_bits, len(bytes(c)), hct.distance(c, hct.encode_image(brighter, kind="grid"))
+    ('grid', 1632, 213, 0)
     """
     img = census.as_image(image)
     cols, rows = _count("cols", cols), _count("rows", rows)

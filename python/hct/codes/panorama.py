@@ -4,13 +4,14 @@ field, with the polar kind's bits and distance. A mirror-ring image unwrapped ab
 its centre is such a panorama; a change of heading is a cyclic shift of the columns,
 so a turn by whole sectors leaves the distance at 0.
 
-The default (docs/design.md, "Panorama code (issue 10)") is 32 sectors x 5 bands of
-rows [2/7, 1) of the height (the sky dropped), statistic ``"structure"``: per cell
-the mean gray and the mean gradient magnitude, each with next-sector and next-band
-bits (the band comparisons on each band divided by its mean over the sectors), and
-two orientation bits (signs of the cell sums of ``(gx^2 - gy^2) / |g|`` and
-``2 gx gy / |g|``): 896 bits, 112 bytes. Gradients are central differences that
-wrap across the seam, so a turn by whole sectors is still exact.
+The default (docs/design.md, "Defaults across data sets (issue 16)") is 32 sectors x
+8 bands of rows [0.15, 0.85) of the height (the top and bottom 15 % dropped),
+statistic ``"structure"``: per cell the mean gray and the mean gradient magnitude, each
+with next-sector and next-band bits (the band comparisons on each band divided by its
+mean over the sectors), and two orientation bits (signs of the cell sums of
+``(gx^2 - gy^2) / |g|`` and ``2 gx gy / |g|``): 1,472 bits, 195 bytes. Gradients are
+central differences that wrap across the seam, so a turn by whole sectors is still
+exact.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from .polar import _count
 
 __all__ = ["DEFAULTS", "encode"]
 
-#: Default options, chosen by measurement (docs/design.md, "Census codes").
-DEFAULTS = {"sectors": 32, "bands": 5, "planes": ((0, 1), (1, 0)), "stat": "structure", "rows": (64 / 224, 1.0)}
+#: Default options, chosen across data sets (docs/design.md, "Defaults across data sets").
+DEFAULTS = {"sectors": 32, "bands": 8, "planes": ((0, 1), (1, 0)), "stat": "structure", "rows": (0.15, 0.85)}
 
 
 def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["bands"], planes=DEFAULTS["planes"],
@@ -37,21 +38,21 @@ def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["
         Cells: columns of equal angle, rows of equal height.
     planes : sequence of (dr, dc)
         As for the polar kind: ``(0, 1)`` next sector, ``(1, 0)`` next band down.
-    stat : {"structure", "mean", "mean+rg", "opponent"}
+    stat : {"structure", "structure+colour", "mean", "mean+rg", "opponent"}
         Cell statistic: ``"structure"`` (default; gray and gradient-magnitude census
-        plus orientation bits, see above), or the polar kind's means.
+        plus orientation bits, see above), the same with the opponent colour bits, or
+        the polar kind's means.
     rows : (top, bottom)
-        The vertical field used, as fractions of the height (default ``(2/7, 1)``:
-        rows 64..224 of a 224-pixel panorama, the sky dropped; e.g. ``(0.2, 0.9)``
-        drops sky at the top and the vehicle at the bottom).
+        The vertical field used, as fractions of the height (default ``(0.15, 0.85)``;
+        e.g. ``(2/7, 1)`` drops only the sky of a street panorama).
 
     Examples
     --------
     >>> import numpy as np, hct
     >>> pano = np.random.default_rng(0).integers(0, 255, (64, 256, 3), dtype=np.uint8)
     >>> c = hct.encode_image(pano, kind="panorama")
-    >>> c.params["stat"], len(c.bits), len(c.bits[0])  # 28 rows of 32 bits
-    ('structure', 28, 32)
+    >>> c.params["stat"], len(c.bits), len(c.bits[0])  # 46 rows of 32 bits
+    ('structure', 46, 32)
     >>> hct.distance(c, hct.encode_image(np.roll(pano, 40, axis=1), kind="panorama"))  # 5 of 32 sectors
     0
     >>> hct.encode_image(pano.astype(np.uint16) * 3, kind="panorama") == c  # gain
