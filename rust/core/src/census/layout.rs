@@ -223,65 +223,53 @@ impl Layout {
     ) -> Result<StructureSums> {
         self.check_pixels(pixels, channels, stride)?;
         let (w, h) = (self.width, self.height);
-        let mut gray = vec![0i64; w * h];
-        for y in 0..h {
-            let row = &pixels[y * stride..];
-            let out = &mut gray[y * w..(y + 1) * w];
-            for (x, g) in out.iter_mut().enumerate() {
-                *g = if channels == 1 {
-                    (row[x].into() * GRAY_ONE) as i64
-                } else {
-                    let px = &row[x * channels..];
-                    (GRAY_BGR[0] * px[0].into() + GRAY_BGR[1] * px[1].into() + GRAY_BGR[2] * px[2].into()) as i64
-                };
-            }
-        }
+        // Gray rows as f64 (exact integers below 2^31, so derivatives are exact f64
+        // differences and the per-pixel loops vectorise), three rows kept at a time.
+        let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0f64; 3 * w] };
         let n = self.rows * self.cols;
         let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
-        let at = |x: usize, y: usize| gray[y * w + x];
+        // Per image row: the derivatives, then per pixel the magnitude and the
+        // orientation terms (branch-free), then the cell sums in pixel order. Each
+        // value is the same f64 operation on the same integers wherever the pixel
+        // lands, which keeps a roll by whole sectors exact.
+        let (mut gx, mut gy) = (vec![0f64; w], vec![0f64; w]);
+        let (mut mag, mut cos2, mut sin2) = (vec![0f64; w], vec![0f64; w], vec![0f64; w]);
         for y in 0..h {
             let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
             if runs.is_empty() {
                 continue;
             }
-            let gy_of = |x: usize| -> i64 {
-                if h == 1 {
-                    0
-                } else if y == 0 {
-                    2 * (at(x, 1) - at(x, 0))
-                } else if y == h - 1 {
-                    2 * (at(x, h - 1) - at(x, h - 2))
-                } else {
-                    at(x, y + 1) - at(x, y - 1)
-                }
+            let (lo, hi, k) = match (h, y) {
+                (1, _) => (0, 0, 0.0),
+                (_, 0) => (0, 1, 2.0),
+                (_, y) if y == h - 1 => (h - 2, h - 1, 2.0),
+                (_, y) => (y - 1, y + 1, 1.0),
             };
-            let gx_of = |x: usize| -> i64 {
-                if w == 1 {
-                    0
-                } else if self.wrap_x {
-                    at((x + 1) % w, y) - at((x + w - 1) % w, y)
-                } else if x == 0 {
-                    2 * (at(1, y) - at(0, y))
-                } else if x == w - 1 {
-                    2 * (at(w - 1, y) - at(w - 2, y))
-                } else {
-                    at(x + 1, y) - at(x - 1, y)
-                }
-            };
+            for r in [lo, y, hi] {
+                rows.load(r, pixels, channels, stride);
+            }
+            row_dx(rows.get(y), self.wrap_x, &mut gx);
+            diff_into(rows.get(hi), rows.get(lo), k, &mut gy);
+            for x in 0..w {
+                let (a, b) = (gx[x], gy[x]);
+                let m = (a * a + b * b).sqrt();
+                let live = m > 0.0;
+                mag[x] = m;
+                cos2[x] = if live { (a * a - b * b) / m } else { 0.0 };
+                sin2[x] = if live { 2.0 * a * b / m } else { 0.0 };
+            }
+            let row = rows.get(y);
             for run in runs {
                 let cell = run.cell as usize;
-                let (mut sg, mut sm, mut sc, mut ss) = (0i64, 0f64, 0f64, 0f64);
-                for x in run.x0 as usize..run.x1 as usize {
-                    sg += at(x, y);
-                    let (gx, gy) = (gx_of(x) as f64, gy_of(x) as f64);
-                    let m = (gx * gx + gy * gy).sqrt();
-                    if m > 0.0 {
-                        sm += m;
-                        sc += (gx * gx - gy * gy) / m;
-                        ss += 2.0 * gx * gy / m;
-                    }
+                let span = run.x0 as usize..run.x1 as usize;
+                let (mut sm, mut sc, mut ss) = (0f64, 0f64, 0f64);
+                for x in span.clone() {
+                    // |g| = 0 pixels add 0 (their terms are 0)
+                    sm += mag[x];
+                    sc += cos2[x];
+                    ss += sin2[x];
                 }
-                out.gray[cell] += sg;
+                out.gray[cell] += row[span].iter().map(|&v| v as i64).sum::<i64>();
                 out.grad[cell] += sm;
                 out.orient[cell] += sc;
                 out.orient[n + cell] += ss;
@@ -430,5 +418,65 @@ impl Builder {
             )));
         }
         Ok(l)
+    }
+}
+
+/// `k * (a[x] - b[x])` for every pixel of a row (exact: the values are integers
+/// below 2^31 and `k` is 1 or 2).
+fn diff_into(a: &[f64], b: &[f64], k: f64, out: &mut [f64]) {
+    for ((o, &p), &q) in out.iter_mut().zip(a).zip(b) {
+        *o = k * (p - q);
+    }
+}
+
+/// The horizontal derivative of a row: `I[x+1] - I[x-1]`, wrapping when `wrap`, else
+/// one-sided `2 (I[1] - I[0])` and `2 (I[w-1] - I[w-2])` at the ends (exact, as above).
+fn row_dx(row: &[f64], wrap: bool, out: &mut [f64]) {
+    let w = row.len();
+    if w == 1 {
+        out[0] = 0.0;
+        return;
+    }
+    for x in 1..w - 1 {
+        out[x] = row[x + 1] - row[x - 1];
+    }
+    if wrap {
+        out[0] = row[1] - row[w - 1];
+        out[w - 1] = row[0] - row[w - 2];
+    } else {
+        out[0] = 2.0 * (row[1] - row[0]);
+        out[w - 1] = 2.0 * (row[w - 1] - row[w - 2]);
+    }
+}
+
+/// Gray image rows (OpenCV's fixed-point weights, as f64), three kept at a time:
+/// rows `y - 1`, `y`, `y + 1` fall in different slots.
+struct GrayRows {
+    w: usize,
+    have: [usize; 3],
+    buf: Vec<f64>,
+}
+
+impl GrayRows {
+    fn load<P: Copy + Into<u64>>(&mut self, y: usize, pixels: &[P], channels: usize, stride: usize) {
+        let slot = y % 3;
+        if self.have[slot] == y {
+            return;
+        }
+        self.have[slot] = y;
+        let out = &mut self.buf[slot * self.w..(slot + 1) * self.w];
+        let row = &pixels[y * stride..];
+        let bgr =
+            |px: &[P]| (GRAY_BGR[0] * px[0].into() + GRAY_BGR[1] * px[1].into() + GRAY_BGR[2] * px[2].into()) as f64;
+        match channels {
+            1 => out.iter_mut().zip(row).for_each(|(g, &p)| *g = (p.into() * GRAY_ONE) as f64),
+            3 => out.iter_mut().zip(row.chunks_exact(3)).for_each(|(g, px)| *g = bgr(px)),
+            _ => out.iter_mut().zip(row.chunks_exact(4)).for_each(|(g, px)| *g = bgr(px)),
+        }
+    }
+
+    fn get(&self, y: usize) -> &[f64] {
+        debug_assert_eq!(self.have[y % 3], y);
+        &self.buf[(y % 3) * self.w..(y % 3 + 1) * self.w]
     }
 }
