@@ -57,6 +57,11 @@ fn bench_encode(c: &mut Criterion) {
             CensusCode::from_sums(gspec.clone(), &sums, grid.counts()).unwrap()
         })
     });
+    // the grid default since issue 16
+    let sspec = Spec::new(Kind::Grid, 12, 24, vec![Plane { dr: 1, dc: 0 }], Stat::StructureColour).unwrap();
+    g.bench_function("grid 24x12 structure+colour, BGR frame", |b| {
+        b.iter(|| CensusCode::from_image(sspec.clone(), &grid, black_box(&bgr), 3, 3 * w).unwrap())
+    });
     g.finish();
 }
 

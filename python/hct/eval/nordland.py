@@ -69,11 +69,12 @@ def run(ctx: Context) -> Section:
     census("grid code, structure 24x12 both planes (the issue's recipe)", "grid",
            {"stat": "structure", "planes": ((1, 0), (0, 1))})
 
-    with Timer() as t:
-        pd = np.array([B.patch_normalised(im) for im in nl.summer])
-        pq = np.array([B.patch_normalised(im) for im in nl.winter])
-    add("SeqSLAM single image: patch-normalised SAD of 64x32 (2,048 floats)",
-        lambda which: -B.sad_matrix(pq[which], pd), pd[0].size * 4, t.seconds / (2 * n))
+    for patch in (8, 16):  # 8 px: OpenSeqSLAM's default patch side
+        with Timer() as t:
+            pd = np.array([B.patch_normalised(im, patch=patch) for im in nl.summer])
+            pq = np.array([B.patch_normalised(im, patch=patch) for im in nl.winter])
+        add(f"SeqSLAM single image: SAD of the 64x32 image, patch-normalised in {patch} px patches (2,048 floats)",
+            lambda which, pq=pq, pd=pd: -B.sad_matrix(pq[which], pd), pd[0].size * 4, t.seconds / (2 * n))
 
     with Timer() as t:
         hd = [hct.encode(*hct.extract(im)) for im in nl.summer]
