@@ -363,7 +363,7 @@ def test_debug_shows_the_exception(capsys):
 
 
 def test_unexpected_error_is_one_line_with_status_1(capsys, monkeypatch):
-    import hct.cli.commands as commands
+    import hct.cli.encode as commands
 
     def boom(args):
         raise RuntimeError("something broke")
@@ -394,3 +394,21 @@ def test_results_round_trip():
         assert [r["node"] for r in back] == [2, 1, 0]
     with pytest.raises(ValueError):
         read_records_text("[1, 2]", "json")
+
+
+def test_cli_package_has_no_import_circle():
+    # Verbs import only the shared module (and the results helpers); the shared
+    # module imports no verb, so any verb can be imported first, alone.
+    import ast
+    import pathlib
+
+    import hct.cli.verbs as verbs
+
+    folder = pathlib.Path(verbs.__file__).parent
+    verb_modules = {name for name, _ in verbs.COMMANDS}
+    for path in folder.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        local = {node.module.split(".")[0] for node in ast.walk(tree)
+                 if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
+        if path.stem in ("common", "results") or path.stem in verb_modules:
+            assert not local & verb_modules, f"{path.name} imports a verb: {local & verb_modules}"

@@ -17,6 +17,7 @@ MODULES = [
     "hct.codes.grid",
     "hct.codes.panorama",
     "hct._atomic",
+    "hct.cli.common",
     "hct.features",
     "hct.scene",
     "hct.topomap",

@@ -20,13 +20,11 @@ import sys
 import textwrap
 import warnings
 
+from .common import CLIError
+
 __all__ = ["CLIError", "build_parser", "main"]
 
 PROG = "hct"
-
-
-class CLIError(Exception):
-    """A usage or input problem found by the command line itself (exit status 2)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,16 +64,20 @@ def build_parser() -> argparse.ArgumentParser:
     >>> p.parse_args(["encode", "a.png", "--layers", "all"]).layers
     'all'
     """
-    from . import commands as c
+    from .verbs import COMMANDS
 
     common = _common()
     parser = _Parser(
         prog=PROG,
         formatter_class=_formatter,
         description=_doc("""
-            Hull Census Transform: a tiny binary scene code from the convex-hull layers of an
-            image's keypoints, for scene change detection, topological maps and place
-            recognition along an (omnidirectional) robot video.
+            Visual place recognition with binary census scene codes: each image becomes a code of
+            a few hundred bits (one per pair of neighbouring cells of the image: a mirror ring,
+            a panorama or an ordinary camera's grid), compared by Hamming distance. From a robot's
+            video or images hct builds a topological map (a node per scene), recognises the
+            node of every frame of a later run, and archives and searches many runs. The
+            paper's Hull Census Transform (the bits of the convex-hull layers of an image's
+            keypoints) is kept as --code hull.
             """),
         epilog=_doc("""
             typical session:
@@ -99,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     sub.required = True
-    for name, module_fn in c.COMMANDS:
+    for _name, module_fn in COMMANDS:
         module_fn(sub, common, _formatter)
     return parser
 

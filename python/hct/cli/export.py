@@ -4,20 +4,20 @@ from __future__ import annotations
 
 import os
 
+from .common import check_output, say, verb_parser
+
 __all__ = ["add_export", "run_export"]
 
 
 def add_export(sub, common, fmt):
-    from .commands import _add
-
-    p = _add(sub, "export", common, fmt,
-             help="write a map as a graph (GraphML or node-link JSON)",
-             description="Write MAP as an undirected graph: one node per map node (label, frame,\n"
-                         "timestamp, x, y, yaw, code_hex, bits), one edge per pair of nodes the mapping\n"
-                         "run moved between (transitions, and distance in metres when both nodes have\n"
-                         "poses). GraphML (.graphml) or networkx node-link JSON (.json, edges under\n"
-                         "\"links\"). The write is atomic. Needs networkx: pip install 'hull-census[graph]'.",
-             example="hct export run1.hctmap -o run1.graphml")
+    p = verb_parser(sub, "export", common, fmt,
+                    help="write a map as a graph (GraphML or node-link JSON)",
+                    description="Write MAP as an undirected graph: one node per map node (label, frame,\n"
+                                "timestamp, x, y, yaw, code_hex, bits), one edge per pair of nodes the mapping\n"
+                                "run moved between (transitions, and distance in metres when both nodes have\n"
+                                "poses). GraphML (.graphml) or networkx node-link JSON (.json, edges under\n"
+                                "\"links\"). The write is atomic. Needs networkx: pip install 'hull-census[graph]'.",
+                    example="hct export run1.hctmap -o run1.graphml")
     p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="file to write (.graphml or .json)")
     p.add_argument("--format", choices=("graphml", "json"), default=None,
@@ -28,13 +28,12 @@ def add_export(sub, common, fmt):
 def run_export(args) -> int:
     from ..graph import export, format_for
     from ..topomap import Map
-    from .commands import _check_output, _say
 
     fmt = format_for(args.output, args.format)  # a bad suffix fails before any reading
-    _check_output(args.output)
+    check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
     n = export(m, args.output, fmt=fmt)
-    _say(args, f"hct export: {len(m.nodes)} nodes as {fmt}, {n} bytes written to {args.output}")
+    say(args, f"hct export: {len(m.nodes)} nodes as {fmt}, {n} bytes written to {args.output}")
     return 0

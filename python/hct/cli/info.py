@@ -11,23 +11,21 @@ import json
 import os
 import sys
 
-from . import CLIError
+from .common import CLIError, verb_parser
 
 __all__ = ["add_info", "run_info"]
 
 
 def add_info(sub, common, fmt):
-    from .commands import _add
-
-    p = _add(sub, "info", common, fmt,
-             help="list a bag's topics, or a sequence's frames, size and time span",
-             description="Describe INPUT without building anything. A ROS 1 bag, ROS 2 bag folder or\n"
-                         "MCAP file: its topics with message types and counts, which are image and\n"
-                         "odometry topics (for --topic and --odom), and the recording's time span\n"
-                         "(receive times, from the index). A folder, COLD sequence or video: the number\n"
-                         "of frames, the image size and the time span when the frames have timestamps.\n"
-                         "Output: text, or JSON with --json.",
-             example="hct info run.bag\nhct info cold/seq1_cloudy1 --json")
+    p = verb_parser(sub, "info", common, fmt,
+                    help="list a bag's topics, or a sequence's frames, size and time span",
+                    description="Describe INPUT without building anything. A ROS 1 bag, ROS 2 bag folder or\n"
+                                "MCAP file: its topics with message types and counts, which are image and\n"
+                                "odometry topics (for --topic and --odom), and the recording's time span\n"
+                                "(receive times, from the index). A folder, COLD sequence or video: the number\n"
+                                "of frames, the image size and the time span when the frames have timestamps.\n"
+                                "Output: text, or JSON with --json.",
+                    example="hct info run.bag\nhct info cold/seq1_cloudy1 --json")
     p.add_argument("input", metavar="INPUT", help="bag, MCAP file, video, image folder or COLD sequence")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run_info)

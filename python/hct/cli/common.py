@@ -1,0 +1,419 @@
+"""What the verbs of ``hct`` share: argument types, option groups and helpers.
+
+This module imports no verb (each verb module imports it), so the CLI package has
+no import circle. Library modules are imported inside the functions so that
+``hct --help`` stays fast and works when an optional part is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..limits import MAX_FEATURES
+
+
+class CLIError(Exception):
+    """A usage or input problem found by the command line itself (exit status 2)."""
+
+
+EXAMPLE_PREFIX = "example:\n  "
+
+
+# --------------------------------------------------------------------------- #
+# argument types
+
+def detectors() -> tuple[str, ...]:
+    from ..features import DETECTORS
+
+    return DETECTORS
+
+
+def layers_arg(text: str):
+    """``--layers``: a positive integer or ``all``.
+
+    Examples
+    --------
+    >>> layers_arg("3"), layers_arg("all")
+    (3, 'all')
+    """
+    if text.strip().lower() == "all":
+        return "all"
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'all', got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'all', got {text!r}")
+    return n
+
+
+def mask_arg(text: str):
+    """``--mask``: ``auto``, ``none`` or ``cx,cy,inner,outer`` (pixels) -> RingMask.
+
+    Examples
+    --------
+    >>> mask_arg("auto"), mask_arg("none")
+    ('auto', None)
+    >>> mask_arg("320,240,40,200")
+    RingMask(center=(320.0, 240.0), inner=40.0, outer=200.0)
+    """
+    t = text.strip().lower()
+    if t == "auto":
+        return "auto"
+    if t == "none":
+        return None
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        if len(parts) != 4:
+            raise ValueError
+        cx, cy, inner, outer = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected auto, none or cx,cy,inner,outer (four numbers in pixels), got {text!r}"
+        ) from None
+    from ..mask import RingMask
+
+    try:
+        return RingMask(center=(cx, cy), inner=inner, outer=outer)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
+def positive_int_upto(limit: int):
+    """An argument type: a positive integer of at most ``limit``.
+
+    >>> positive_int_upto(10)("7")
+    7
+    """
+
+    def parse(text: str) -> int:
+        n = positive_int(text)
+        if n > limit:
+            raise argparse.ArgumentTypeError(f"expected at most {limit}, got {text!r}")
+        return n
+
+    return parse
+
+
+def nonneg_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return n
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    """``--image-size``: ``WxH`` in pixels.
+
+    Examples
+    --------
+    >>> size_arg("512x384")
+    (512, 384)
+    """
+    from ..limits import MAX_IMAGE_SIDE
+
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WxH with integers in 1..{MAX_IMAGE_SIDE}, e.g. 512x384, got {text!r}"
+        ) from None
+    return (w, h)
+
+
+def unit_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def cells_arg(text: str) -> tuple[int, int]:
+    """``--cells``: ``CxR`` cells (sectors x bands, or columns x rows).
+
+    Examples
+    --------
+    >>> cells_arg("64x6")
+    (64, 6)
+    """
+    try:
+        c, r = (int(v) for v in text.lower().split("x"))
+        if not (1 <= c <= 1024 and 1 <= r <= 1024):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected CxR with integers in 1..1024, e.g. 64x6, got {text!r}") from None
+    return (c, r)
+
+
+def field_arg(text: str) -> tuple[float, float]:
+    """``--field``: ``top,bottom`` fractions of a panorama's height.
+
+    Examples
+    --------
+    >>> field_arg("0.2,0.9")
+    (0.2, 0.9)
+    """
+    try:
+        top, bottom = (float(v) for v in text.split(","))
+        if not 0.0 <= top < bottom <= 1.0:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected top,bottom with 0 <= top < bottom <= 1, got {text!r}") from None
+    return (top, bottom)
+
+
+# --------------------------------------------------------------------------- #
+# shared option groups
+
+def code_options(p):
+    g = p.add_argument_group("code")
+    g.add_argument("--code", choices=("polar", "panorama", "grid", "hull"), default="polar",
+                   help="code kind: 'polar' census of a mirror-ring image (default), 'panorama' census of a "
+                        "360-degree panorama, 'grid' census for ordinary cameras, 'hull' the paper's hull "
+                        "census of keypoints (the feature options below apply to it)")
+    g.add_argument("--cells", type=cells_arg, default=None, metavar="CxR",
+                   help="census cells: sectors x bands (polar, panorama) or columns x rows (grid); "
+                        "default: the kind's (64x4 polar, 32x5 panorama, 24x12 grid)")
+    g.add_argument("--field", type=field_arg, default=None, metavar="TOP,BOTTOM",
+                   help="panorama: the rows used, as fractions of the height (default 0.2857,1: the top 2/7 dropped)")
+    return g
+
+
+def settings_kw(args) -> dict:
+    """Settings fields from --code, --cells, --field and the feature options."""
+    opts = {}
+    if args.cells is not None:
+        if args.code == "hull":
+            raise CLIError("--cells is for the census kinds (polar, panorama, grid), not --code hull")
+        a, b = args.cells
+        opts.update({"sectors": a, "bands": b} if args.code in ("polar", "panorama") else {"cols": a, "rows": b})
+    if args.field is not None:
+        if args.code != "panorama":
+            raise CLIError("--field is for --code panorama")
+        opts["rows"] = args.field
+    kw = {"code": args.code, "code_options": opts or None}
+    if args.code == "hull":
+        kw.update({"detector": detector_of(args), "strength": args.strength, "layers": args.layers,
+                   "max_features": args.max_features})
+    return kw
+
+def feature_options(p, *, mask_default="none", mask_help_extra=""):
+    g = p.add_argument_group("features (hull code) and ring")
+    g.add_argument("--detector", choices=detectors(), default=None, metavar="D",
+                   help="keypoint detector: " + ", ".join(detectors()) +
+                        " (default: the library's, sift; surf needs a non-free OpenCV build)")
+    g.add_argument("--strength", choices=("response", "norm", "size"), default="response",
+                   help="what is compared along a hull: keypoint response (default), descriptor "
+                        "norm (the paper's Eq. 3) or keypoint size")
+    g.add_argument("--layers", type=layers_arg, default=2, metavar="N|all",
+                   help="number of hull layers (default 2)")
+    g.add_argument("--max-features", type=positive_int_upto(MAX_FEATURES), default=None, metavar="N",
+                   help="keep at most N keypoints per image (detector's own limit)")
+    g.add_argument("--mask", type=mask_arg, default=None, metavar="auto|none|cx,cy,rin,rout",
+                   help="mirror ring of an omnidirectional camera: 'auto' estimates it from the image(s), or "
+                        "give centre and radii in pixels; the polar code needs it (default auto), the hull "
+                        f"code keeps keypoints inside it (default {mask_default})" + mask_help_extra)
+    return g
+
+
+def input_options(p):
+    g = p.add_argument_group("input selection")
+    g.add_argument("--stride", type=positive_int, default=1, metavar="N", help="use every N-th frame (default 1)")
+    g.add_argument("--start", type=int, default=None, metavar="I", help="first frame index (as in slicing)")
+    g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index")
+    g.add_argument("--camera", choices=("omni_cam", "std_cam"), default=None,
+                   help="camera of a COLD sequence folder (default omni_cam)")
+    bag_options(g)
+    return g
+
+
+def bag_options(g, *, odometry: bool = True):
+    g.add_argument("--topic", default=None, metavar="TOPIC",
+                   help="image topic of a ROS bag / MCAP file (default: its only image topic)")
+    if odometry:
+        g.add_argument("--odom", default=None, metavar="TOPIC",
+                       help="odometry topic of a bag (nav_msgs/Odometry or geometry_msgs/PoseStamped): "
+                            "poses interpolated at each frame's stamp")
+
+
+def open_input(source, args, *, stride: int | None = None):
+    from ..io import read_sequence
+
+    kw = {"stride": args.stride if stride is None else stride, "start": args.start, "stop": args.stop}
+    if args.camera is not None:
+        kw["camera"] = args.camera
+    # Only when given: other sources refuse the bag options.
+    for opt, name in (("topic", "topic"), ("odom", "odometry")):
+        if getattr(args, opt, None) is not None:
+            kw[name] = getattr(args, opt)
+    return read_sequence(source, **kw)
+
+
+def verb_parser(sub, name, common, fmt, *, help, description, example):
+    return sub.add_parser(
+        name, parents=[common], formatter_class=fmt, help=help,
+        description=description, epilog=EXAMPLE_PREFIX + example.replace("\n", "\n  "),
+    )
+
+
+def show_progress(args) -> bool:
+    return not getattr(args, "quiet", False)
+
+
+def say(args, text: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr)
+
+
+def source_of(inputs: list[str]):
+    return inputs[0] if len(inputs) == 1 else list(inputs)
+
+
+def read_image(path: str) -> np.ndarray:
+    import cv2
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a folder, expected an image file")
+    data = np.fromfile(path, dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if img is None:
+        raise ValueError(f"{path}: not a readable image")
+    return img
+
+
+def mask_choice(args):
+    """--mask as given, or its default for the code kind: auto for polar, else none."""
+    if args.mask is not None or getattr(args, "code", "hull") != "polar":
+        return args.mask
+    return "auto"
+
+
+def resolve_mask(mask, images, what: str):
+    """'auto' -> a RingMask estimated from ``images``; anything else unchanged."""
+    if not (isinstance(mask, str) and mask == "auto"):
+        return mask
+    from ..mask import estimate_ring
+
+    try:
+        return estimate_ring(images)
+    except ValueError as e:
+        raise ValueError(f"--mask auto: could not find the mirror ring in {what} ({e}); "
+                         "give it as cx,cy,inner,outer or use --mask none") from None
+
+
+def detector_of(args) -> str:
+    from ..features import DEFAULT_DETECTOR
+
+    return args.detector or DEFAULT_DETECTOR
+
+
+def write_text_output(path: str | None, text: str) -> int:
+    from .._atomic import write_atomic
+
+    # File names that are not UTF-8 reach us as surrogate escapes (os.fsdecode);
+    # surrogateescape writes their original bytes back, so nothing is lost.
+    data = text.encode("utf-8", "surrogateescape")
+    if path in (None, "-"):
+        out = getattr(sys.stdout, "buffer", None)
+        if out is None:  # a text-only stream (tests, IDEs)
+            sys.stdout.write(text)
+        else:
+            sys.stdout.flush()
+            out.write(data)
+        sys.stdout.flush()
+        return len(data)
+    return write_atomic(path, data)
+
+
+def check_output(path: str) -> str:
+    """Refuse a bad output path before minutes of work, not after; returns the file
+    it will replace (symlinks followed)."""
+    from .._atomic import resolve_target
+
+    return resolve_target(path)
+
+
+def ring_sample(source, args, n: int = 24):
+    """Up to ``n`` frames spread over the selection, for estimating the ring."""
+    total = open_input(source, args).length
+    step = max(1, (total or 0) // n) if total else 1
+    sample = open_input(source, args, stride=args.stride * step)
+    images = []
+    for frame in sample:
+        images.append(frame.image)
+        if len(images) >= n:
+            break
+    if not images:
+        raise ValueError("--mask auto: the input has no readable frame")
+    return images
+
+
+def optional_module(name: str):
+    import importlib
+
+    try:
+        mod = importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        # Only the module itself missing is "not available"; a missing dependency
+        # inside it is a real error and must not be hidden.
+        if e.name == name:
+            raise CLIError(f"{name} is not available in this installation") from None
+        raise
+    if not callable(getattr(mod, "run", None)):
+        raise CLIError(f"{name} has no run() in this installation")
+    return mod
+
+
+# --------------------------------------------------------------------------- #
+# Dask archives (archive, search)
+
+NEEDS_DASK = "Needs the extra: pip install 'hull-census[dask]'."
+
+
+def scheduler_option(p):
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on this Dask scheduler, e.g. tcp://127.0.0.1:8786 (started with 'dask scheduler' "
+                        "and 'dask worker tcp://127.0.0.1:8786'; the sources and DIR must be at the same paths "
+                        "on every worker); default: here, one partition after the other")
+
+
+@contextmanager
+def dask_client(address: str | None):
+    if address is None:
+        yield None
+        return
+    from distributed import Client
+
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise CLIError(f"--scheduler {address}: cannot reach the Dask scheduler ({' '.join(str(exc).split())})") from None
+    try:
+        yield client
+    finally:
+        client.close()

@@ -1,0 +1,29 @@
+"""``hct eval``: the experiments on the real data (hct.eval)."""
+
+from __future__ import annotations
+
+from .common import optional_module, verb_parser
+
+
+def add_eval(sub, common, fmt):
+    p = verb_parser(sub, "eval", common, fmt,
+                    help="run the paper's experiments on the real data",
+                    description="Run the evaluation experiments on real data (hct.eval.run) and write tables and\n"
+                                "figures to OUTDIR (results.md and img/*.png). The real data is looked for in\n"
+                                "--data-dir, $HCT_DATA_DIR, or ../shared/data beside the checkout; sections\n"
+                                "whose data is missing are reported as skipped. The full run takes about 5\n"
+                                "minutes on 2 cores, --quick well under one.",
+                    example="hct eval -o eval/ --data-dir ../shared/data --quick")
+    p.add_argument("-o", "--out-dir", default=None, metavar="OUTDIR",
+                   help="output folder (default: docs/ of the source checkout when run from one, else ./hct-eval)")
+    p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets")
+    p.add_argument("--quick", action="store_true", help="a fast subset")
+    p.set_defaults(func=run_eval)
+
+
+def run_eval(args) -> int:
+    mod = optional_module("hct.eval")
+    summary = mod.run(out_dir=args.out_dir, data_dir=args.data_dir, quick=args.quick)
+    if isinstance(summary, str) and summary:
+        print(summary)
+    return 0

@@ -1,0 +1,39 @@
+"""``hct plot MAP [RESULTS] -o PNG``: plot a map and localisation results."""
+
+from __future__ import annotations
+
+import os
+
+from .common import check_output, say, verb_parser
+
+
+def add_plot(sub, common, fmt):
+    p = verb_parser(sub, "plot", common, fmt,
+                    help="plot a map (and localisation results) (paper Fig. 3/5)",
+                    description="Plot MAP: with odometry poses, the mapping path coloured by assigned node with\n"
+                                "the nodes as big dots (paper Fig. 3a/5), and, given RESULTS (the CSV/JSON of\n"
+                                "'hct localize'), a second panel with the test path coloured by recognised node,\n"
+                                "wrong labels crossed out. Without poses, a timeline of node assignments per\n"
+                                "frame, with the true labels as a band when known. Output: the PNG given with -o.",
+                    example="hct plot seq1.hctmap seq2.csv -o map.png")
+    p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
+    p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
+                   help="results of 'hct localize' (CSV or JSON)")
+    p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    p.add_argument("--title", default=None, help="figure title")
+    p.set_defaults(func=run_plot)
+
+
+def run_plot(args) -> int:
+    from ..plot import plot_map
+    from ..topomap import Map
+    from .results import read_results
+
+    check_output(args.output)
+    if not os.path.exists(args.map):
+        raise FileNotFoundError(f"{args.map}: no such map file")
+    m = Map.load(args.map)
+    results = read_results(args.results) if args.results else None
+    plot_map(m, results, args.output, title=args.title)
+    say(args, f"hct plot: {os.path.getsize(args.output)} bytes written to {args.output}")
+    return 0

@@ -1,0 +1,91 @@
+"""``hct show IMAGE -o PNG``: draw an image's code (census cells and bits, or hull layers)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import (
+    CLIError,
+    check_output,
+    code_options,
+    feature_options,
+    mask_choice,
+    positive_int,
+    read_image,
+    resolve_mask,
+    say,
+    settings_kw,
+    verb_parser,
+)
+
+
+def add_show(sub, common, fmt):
+    p = verb_parser(sub, "show", common, fmt,
+                    help="draw an image's code: census cells and bits, or hull layers (paper Fig. 1)",
+                    description="Draw IMAGE with its code. The census kinds (--code polar, the default; panorama;\n"
+                                "grid) draw the cells over the image: polar the band circles and sector rays of\n"
+                                "the mirror ring (--mask, default auto), panorama and grid the cell rectangles of\n"
+                                "the field (--field for panorama); sector / column 0 is orange. A legend band\n"
+                                "below gives the kind, cells and bit count, and the bits as a black (0) / white\n"
+                                "(1) raster, one row per bit row (the grid kind's single row wrapped at the\n"
+                                "columns). --code hull draws the keypoints (small dark circles), each hull layer\n"
+                                "as a closed polyline in its own colour, each hull vertex with its census bit\n"
+                                "(filled dot = 1, ring = 0, and the digit), the ring mask as yellow circles and a\n"
+                                "legend band with the bits of every layer. Output: the PNG file given with -o.",
+                    example="hct show omni.jpg -o cells.png --mask auto --cells 32x4\n"
+                            "hct show pano.png -o pano.png --code panorama --field 0.2,0.9\n"
+                            "hct show omni.jpg -o hull.png --code hull --mask auto --layers 3")
+    p.add_argument("image", metavar="IMAGE", help="image file")
+    p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    code_options(p)
+    feature_options(p, mask_help_extra="; panorama and grid take no mask")
+    g = p.add_argument_group("drawing")
+    g.add_argument("--scale", default="auto", metavar="N|auto",
+                   help="integer upscaling; auto makes the short side at least 480 px (default)")
+    g.add_argument("--no-legend", action="store_true", help="no legend band under the image")
+    g.add_argument("--no-keypoints", action="store_true", help="hull: do not mark every keypoint")
+    p.set_defaults(func=run_show)
+
+
+def run_show(args) -> int:
+    from ..draw import draw_cells, draw_hull, save_png
+
+    scale = args.scale
+    if scale != "auto":
+        try:
+            scale = positive_int(scale)
+        except argparse.ArgumentTypeError as e:
+            raise CLIError(f"argument --scale: {e}") from None
+    kw = settings_kw(args)
+    mask = mask_choice(args)
+    if args.code in ("panorama", "grid") and mask is not None:
+        raise CLIError(f"--mask is for --code polar and hull; --code {args.code} takes --field / the whole image")
+    if args.code != "hull" and args.no_keypoints:
+        raise CLIError("--no-keypoints is for --code hull")
+    check_output(args.output)
+    img = read_image(args.image)
+    mask = resolve_mask(mask, img, args.image)
+    if args.code == "hull":
+        out = draw_hull(img, detector=kw["detector"], strength=args.strength, layers=args.layers,
+                        max_features=args.max_features, mask=mask, legend=not args.no_legend,
+                        show_keypoints=not args.no_keypoints, scale=scale)
+    else:
+        from ..codes import IMAGE_KINDS, options_of
+        from ..codes.panorama import field_rows
+
+        opts = options_of(args.code, kw["code_options"])
+        if args.code == "polar":
+            code = IMAGE_KINDS["polar"].encode(img, mask=mask, **opts)
+            out = draw_cells(img, code, ring=mask, legend=not args.no_legend, scale=scale)
+        else:
+            code = IMAGE_KINDS[args.code].encode(img, **opts)
+            h, w = img.shape[:2]
+            if args.code == "panorama":
+                y0, y1 = field_rows(opts["rows"], h)
+                field = (0, y0, w, y1)
+            else:
+                field = (0, 0, w, h)
+            out = draw_cells(img, code, field=field, legend=not args.no_legend, scale=scale)
+    n = save_png(out, args.output)
+    say(args, f"hct show: {args.code}, {out.shape[1]}x{out.shape[0]} PNG, {n} bytes written to {args.output}")
+    return 0
