@@ -11,12 +11,11 @@ import pytest
 import hct
 from hct.pipeline import Settings, SettingsMismatchError
 from hct.topomap import Map, build_map
+from realdata import DATA, needs
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 TSUNAMI = DATA / "tsunami"
 FIXTURES = Path(__file__).parent / "fixtures"
-needs = lambda p: pytest.mark.skipif(not p.exists(), reason=f"{p} not found")  # noqa: E731
 
 RING = hct.RingMask(center=(160.0, 120.0), inner=30.0, outer=110.0)
 

@@ -18,14 +18,14 @@ from hct.cli import main
 from cli_run import run
 from hct.cli.results import format_records, read_records_text, read_results
 from hct.topomap import Map
+from realdata import DATA, needs
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 PEPPER = DATA / "pepper" / "tmap"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 CORRIDOR = DATA / "corridor"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-needs_data = pytest.mark.skipif(not DATA.exists(), reason="real data not available")
+needs_data = needs()
 
 
 def assert_input_error(rc, err, argv=()):
@@ -400,11 +400,10 @@ def test_cli_package_has_no_import_circle():
     # Verbs import only the shared module (and the results helpers); the shared
     # module imports no verb, so any verb can be imported first, alone.
     import ast
-    import pathlib
 
     import hct.cli.verbs as verbs
 
-    folder = pathlib.Path(verbs.__file__).parent
+    folder = Path(verbs.__file__).parent
     verb_modules = {name for name, _ in verbs.COMMANDS}
     for path in folder.glob("*.py"):
         tree = ast.parse(path.read_text())

@@ -11,8 +11,8 @@ import pytest
 
 import hct
 from hct import draw, plot
+from realdata import DATA, require
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 PEPPER = DATA / "pepper" / "tmap" / "Branch_17a"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -28,9 +28,7 @@ def _grey(h=120, w=160, value=90):
 
 def _pepper_image():
     path = PEPPER / "img_03604.png"
-    if not path.exists():
-        pytest.skip("real data not available")
-    return cv2.imread(str(path))
+    return cv2.imread(str(require(path)))
 
 
 def _check_png(path, min_bytes=5000, min_colours=10):
@@ -111,9 +109,7 @@ def test_bit_labels_on_a_real_image():
 
 
 def test_detects_keypoints_itself_with_mask():
-    if not CATADIOPTRIC.exists():
-        pytest.skip("real data not available")
-    img = cv2.imread(str(CATADIOPTRIC))
+    img = cv2.imread(str(require(CATADIOPTRIC)))
     img = cv2.resize(img, (640, 360), interpolation=cv2.INTER_AREA)
     from hct.mask import RingMask
 

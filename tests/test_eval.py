@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from hct.eval import metrics as M
+from realdata import require
 
 
 # ------------------------------------------------------------------------ recall@k
@@ -148,21 +149,16 @@ def test_quick_eval_writes_report(quick_report):
 
 
 def test_quick_eval_has_real_data_sections(quick_report):
-    from hct.eval.datasets import default_data_dir
-
     md = (quick_report / "results.md").read_text()
-    if default_data_dir() is None:
-        pytest.skip("real data folder not found")
+    require("pepper")
+    require("corridor")
     assert "Pepper" in md and "Corridor" in md
     assert "chance (random ranking)" in md
     assert "majority" in md and "previous true label" in md
 
 
 def test_quick_eval_has_a_tsunami_section(quick_report):
-    from hct.eval.datasets import default_data_dir
-
-    if default_data_dir() is None or not (default_data_dir() / "tsunami").is_dir():
-        pytest.skip("TSUNAMI data not found")
+    require("tsunami")
     md = (quick_report / "results.md").read_text()
     sec = md.split("## Panoramas after a disaster (TSUNAMI, random heading)")[1].split("\n## ")[0]
     rows = {r.split("|")[1].strip(): r.split("|")[2:-1] for r in sec.splitlines() if r.startswith("| ") and "---" not in r}

@@ -7,7 +7,6 @@ from __future__ import annotations
 import itertools
 import random
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +14,8 @@ import pytest
 import hct
 
 import reference as R
+from realdata import DATA, require
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 
 
@@ -475,8 +474,7 @@ def test_unknown_detector_is_a_value_error():
 
 @pytest.fixture(scope="module")
 def catadioptric_sift():
-    if not CATADIOPTRIC.exists():
-        pytest.skip(f"real data not found at {CATADIOPTRIC}")
+    require(CATADIOPTRIC)
     import cv2
 
     img = cv2.imread(str(CATADIOPTRIC))

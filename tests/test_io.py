@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 import hct.io as hio
 from hct.io import Frame, FrameSkippedWarning, parse_cold_name, read_places, read_sequence
 from hct.io import sources as hsources
+from realdata import DATA, require
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 COLD_LABELS = DATA / "cold-labels"
 
 # From cold-labels/PROVENANCE.txt: frames, the room labels that occur, and the
@@ -168,8 +168,7 @@ def test_parse_cold_name_malformed(bad):
 
 
 def _real_places():
-    if not COLD_LABELS.is_dir():
-        pytest.skip(f"real COLD labels not available at {COLD_LABELS}")
+    require(COLD_LABELS)
     return {key: COLD_LABELS / key / "localization" / "places.lst" for key in COLD_EXPECTED}
 
 

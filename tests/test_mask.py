@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
 from hct.mask import RingMask, estimate_ring
+from realdata import DATA, require
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 MIRROR = DATA / "catadioptric" / "example.jpg"
 
 
@@ -230,9 +229,7 @@ def test_estimate_input_errors():
 # the real catadioptric image
 
 def test_estimate_real_mirror_image():
-    if not MIRROR.is_file():
-        pytest.skip(f"real mirror image not available at {MIRROR}")
-    img = cv2.imread(str(MIRROR))
+    img = cv2.imread(str(require(MIRROR)))
     assert img.shape == (1080, 1920, 3)
     m = estimate_ring(img)
 
@@ -268,9 +265,7 @@ def test_estimate_real_mirror_image():
 
 
 def test_estimate_real_mirror_is_stable_under_scale_flip_and_gain():
-    if not MIRROR.is_file():
-        pytest.skip(f"real mirror image not available at {MIRROR}")
-    img = cv2.imread(str(MIRROR))
+    img = cv2.imread(str(require(MIRROR)))
     h, w = img.shape[:2]
     ref = estimate_ring(img)
     half = estimate_ring(cv2.resize(img, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA))

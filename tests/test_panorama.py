@@ -1,22 +1,22 @@
 """The panorama kind's default code (issue 10) on the real TSUNAMI panoramas
-(/work/shared/data/tsunami, see its PROVENANCE.txt; used for tests only, not copied):
+(DATA/tsunami, see its PROVENANCE.txt and tests/realdata.py; used for tests only, not copied):
 its bits against a direct numpy computation of the definition, exact heading
 invariance, gain invariance, and place recognition under random headings.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hct
+from realdata import DATA, needs
 
 cv2 = pytest.importorskip("cv2")
 
-TSUNAMI = Path("/work/shared/data/tsunami")
-pytestmark = pytest.mark.skipif(not (TSUNAMI / "t0").is_dir(), reason="TSUNAMI panoramas not available")
+TSUNAMI = DATA / "tsunami"
+pytestmark = needs("tsunami", "t0")
 N = 100
 
 

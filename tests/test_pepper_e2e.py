@@ -26,11 +26,13 @@ from hct.localize import Localizer
 from hct.mapfile import sizes
 from hct.pipeline import Settings, encode_frames
 from hct.topomap import Map, build_map
+from realdata import DATA as REAL
+from realdata import needs
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "pepper"
+DATA = REAL / "pepper"
 TMAP = DATA / "tmap"
 
-pytestmark = pytest.mark.skipif(not (TMAP / "conf.txt").is_file(), reason="Pepper data not available")
+pytestmark = needs("pepper", "tmap", "conf.txt")
 
 
 def read_conf():

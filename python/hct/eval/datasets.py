@@ -6,12 +6,13 @@ Nothing here is cached on disk; every run reads or renders from scratch."""
 from __future__ import annotations
 
 import csv
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from .._datadir import checkout_root, default_data_dir  # one finder for the tests and hct eval
 
 __all__ = [
     "Item",
@@ -37,28 +38,6 @@ class Item:
     index: int = 0
     pose: tuple | None = None
     group: str | None = None  # folder / segment the image came from
-
-
-def checkout_root() -> Path | None:
-    """The source checkout of this project: above this file (editable install) or
-    above the working directory (an installed package run from the checkout)."""
-    for start in (Path(__file__).resolve(), Path.cwd().resolve() / "_"):
-        for up in start.parents:
-            pyproject = up / "pyproject.toml"
-            if pyproject.is_file() and 'name = "hull-census"' in pyproject.read_text(errors="replace"):
-                return up
-    return None
-
-
-def default_data_dir() -> Path | None:
-    """``$HCT_DATA_DIR``, else ``../shared/data`` next to the checkout, else None."""
-    env = os.environ.get("HCT_DATA_DIR")
-    if env:
-        return Path(env)
-    root = checkout_root()
-    if root is not None and (root.parent / "shared" / "data").is_dir():
-        return root.parent / "shared" / "data"
-    return None
 
 
 def _read(path: Path) -> np.ndarray:
