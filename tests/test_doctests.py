@@ -17,6 +17,8 @@ MODULES = [
     "hct.codes.grid",
     "hct.codes.panorama",
     "hct._atomic",
+    "hct._datadir",
+    "hct.mapinfo",
     "hct.cli.common",
     "hct.features",
     "hct.scene",

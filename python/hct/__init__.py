@@ -13,6 +13,7 @@ The pipeline names (``hct.build_map``, ``hct.Localizer``, ``hct.read_sequence``,
 load on first use, so that ``import hct`` stays light (no OpenCV import).
 """
 
+from . import _quiet  # noqa: F401  (before anything imports cv2)
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version as _version
 from typing import TYPE_CHECKING

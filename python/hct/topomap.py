@@ -150,10 +150,11 @@ class Map:
 
     def __repr__(self) -> str:
         s = self.settings
-        return (
-            f"Map({len(self.nodes)} nodes, {len(self.edges)} edges, {len(self.frames)} frames, "
-            f"detector={s.detector!r}, strength={s.strength!r}, layers={s.layers!r})"
-        )
+        params = ({"detector": s.detector, "strength": s.strength, "layers": s.layers} if s.code == "hull"
+                  else s.options)
+        counts = ", ".join(f"{n} {w}{'' if n == 1 else 's'}" for n, w in
+                           ((len(self.nodes), "node"), (len(self.edges), "edge"), (len(self.frames), "frame")))
+        return f"Map({counts}, code={s.code!r}, " + ", ".join(f"{k}={v!r}" for k, v in params.items()) + ")"
 
     @property
     def codes(self) -> tuple[_core.Code, ...]:

@@ -1,14 +1,17 @@
-"""``hct info INPUT``: what an input holds, before building anything from it.
+"""``hct info INPUT``: what an input or a map holds, before building anything from it.
 
-For a bag or MCAP file: its kind, topics with types and message counts, and time
-span (from the index, nothing is decoded). For a folder, COLD sequence or video:
-frame count, image size and time span.
+For a map file (binary or JSON, told by its first bytes): code kind and parameters,
+size, scene-change rule, ring or field, time span and poses (hct.mapinfo). For a bag
+or MCAP file: its kind, topics with types and message counts, and time span (from the
+index, nothing is decoded). For a folder, COLD sequence or video: frame count, image
+size and time span.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 
 from .common import CLIError, verb_parser
@@ -18,15 +21,19 @@ __all__ = ["add_info", "run_info"]
 
 def add_info(sub, common, fmt):
     p = verb_parser(sub, "info", common, fmt,
-                    help="list a bag's topics, or a sequence's frames, size and time span",
-                    description="Describe INPUT without building anything. A ROS 1 bag, ROS 2 bag folder or\n"
-                                "MCAP file: its topics with message types and counts, which are image and\n"
-                                "odometry topics (for --topic and --odom), and the recording's time span\n"
+                    help="describe a map, or list a bag's topics, or a sequence's frames, size and time span",
+                    description="Describe INPUT without building anything. A map file (binary .hctmap or its\n"
+                                "JSON): the code kind and its parameters, nodes, edges, frames and sessions,\n"
+                                "bytes per node, the scene-change criterion and threshold, the ring (polar,\n"
+                                "hull) or field (panorama), the time span and how many frames have poses.\n"
+                                "A ROS 1 bag, ROS 2 bag folder or MCAP file: its topics with message types and\n"
+                                "counts, which are image and odometry topics (for --topic and --odom), and the\n"
+                                "recording's time span\n"
                                 "(receive times, from the index). A folder, COLD sequence or video: the number\n"
                                 "of frames, the image size and the time span when the frames have timestamps.\n"
                                 "Output: text, or JSON with --json.",
-                    example="hct info run.bag\nhct info cold/seq1_cloudy1 --json")
-    p.add_argument("input", metavar="INPUT", help="bag, MCAP file, video, image folder or COLD sequence")
+                    example="hct info run1.hctmap\nhct info run.bag\nhct info cold/seq1_cloudy1 --json")
+    p.add_argument("input", metavar="INPUT", help="map file, bag, MCAP file, video, image folder or COLD sequence")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run_info)
 
@@ -84,13 +91,41 @@ def _frames(path: str) -> tuple[dict, list[str]]:
     return doc, lines
 
 
+def _map_format(path: str) -> str | None:
+    """'binary' or 'json' when ``path`` is a map file, by its first bytes; else None.
+    Checked before any video probe, which would make FFmpeg print about a map."""
+    if not os.path.isfile(path):  # folders, FIFOs: never opened here
+        return None
+    from ..mapfile import MAGIC
+
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if head.startswith(MAGIC):
+        return "binary"
+    if head.lstrip()[:1] == b"{" and re.search(rb'"format"\s*:\s*"hct-map"', head):
+        return "json"
+    return None
+
+
+def _map(path: str, fmt: str) -> tuple[dict, list[str]]:
+    from ..mapinfo import describe, format_text
+    from ..topomap import Map
+
+    m = Map.load(path) if fmt == "binary" else Map.load_json(path)
+    doc = {"path": path, "format": fmt, "file_bytes": os.path.getsize(path), **describe(m)}
+    return doc, format_text(doc, name=path).splitlines()
+
+
 def run_info(args) -> int:
     from ..io.ros import is_bag
 
     path = args.input
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file or folder")
-    if is_bag(path):
+    fmt = _map_format(path)
+    if fmt is not None:
+        doc, lines = _map(path, fmt)
+    elif is_bag(path):
         doc, lines = _bag(path)
     else:
         try:
