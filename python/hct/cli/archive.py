@@ -11,6 +11,7 @@ from .common import (
     dask_client,
     feature_options,
     input_options,
+    mask_choice,
     positive_int,
     resolve_mask,
     ring_sample,
@@ -71,12 +72,12 @@ def run_archive(args) -> int:
     for s in args.sources:
         if not os.path.exists(s):
             raise FileNotFoundError(f"{s}: no such file or folder")
-    mask = args.mask
-    if isinstance(mask, str):
-        # --mask auto: the polar kind's ring is estimated by encode_archive (the same way);
-        # the hull kind's here, as 'hct map' does.
-        mask = None if args.code == "polar" else resolve_mask(mask, ring_sample(args.sources[0], args),
-                                                                 f"the frames of {args.sources[0]}")
+    choice = mask_choice(args)
+    if choice == "auto" and args.code == "polar":
+        mask = None  # encode_archive estimates the polar ring itself, the same way
+    else:
+        mask = resolve_mask(choice, lambda: ring_sample(args.sources[0], args, n=24 if choice == "auto" else 1),
+                            f"the frames of {args.sources[0]}", kind=args.code)
     settings = Settings(**{k: v for k, v in {**kw, "mask": mask, "image_size": args.image_size}.items()
                            if v is not None})
     import hct.dask

@@ -33,6 +33,12 @@ def detectors() -> tuple[str, ...]:
     return DETECTORS
 
 
+def default_detector() -> str:
+    from ..features import DEFAULT_DETECTOR
+
+    return DEFAULT_DETECTOR
+
+
 def layers_arg(text: str):
     """``--layers``: a positive integer or ``all``.
 
@@ -55,10 +61,13 @@ def layers_arg(text: str):
 def mask_arg(text: str):
     """``--mask``: ``auto``, ``none`` or ``cx,cy,inner,outer`` (pixels) -> RingMask.
 
+    ``auto`` and ``none`` stay words, resolved per code kind by :func:`resolve_mask`
+    (not given at all is ``None``: the kind's default, see :func:`mask_choice`).
+
     Examples
     --------
     >>> mask_arg("auto"), mask_arg("none")
-    ('auto', None)
+    ('auto', 'none')
     >>> mask_arg("320,240,40,200")
     RingMask(center=(320.0, 240.0), inner=40.0, outer=200.0)
     """
@@ -66,7 +75,7 @@ def mask_arg(text: str):
     if t == "auto":
         return "auto"
     if t == "none":
-        return None
+        return "none"
     parts = [p.strip() for p in text.split(",")]
     try:
         if len(parts) != 4:
@@ -224,26 +233,28 @@ def feature_options(p, *, mask_default="none", mask_help_extra=""):
     g = p.add_argument_group("features (hull code) and ring")
     g.add_argument("--detector", choices=detectors(), default=None, metavar="D",
                    help="keypoint detector: " + ", ".join(detectors()) +
-                        " (default: the library's, sift; surf needs a non-free OpenCV build)")
+                        f" (default {default_detector()}; surf needs a non-free OpenCV build)")
     g.add_argument("--strength", choices=("response", "norm", "size"), default="response",
                    help="what is compared along a hull: keypoint response (default), descriptor "
                         "norm (the paper's Eq. 3) or keypoint size")
     g.add_argument("--layers", type=layers_arg, default=2, metavar="N|all",
                    help="number of hull layers (default 2)")
     g.add_argument("--max-features", type=positive_int_upto(MAX_FEATURES), default=None, metavar="N",
-                   help="keep at most N keypoints per image (detector's own limit)")
+                   help="keep at most N keypoints per image (default: no cap, for ORB its own 1000)")
     g.add_argument("--mask", type=mask_arg, default=None, metavar="auto|none|cx,cy,rin,rout",
-                   help="mirror ring of an omnidirectional camera: 'auto' estimates it from the image(s), or "
-                        "give centre and radii in pixels; the polar code needs it (default auto), the hull "
-                        f"code keeps keypoints inside it (default {mask_default})" + mask_help_extra)
+                   help="mirror ring of an omnidirectional camera: 'auto' estimates it from the image(s), "
+                        "'none' is no mask, or give centre and radii in pixels; the polar code samples the "
+                        "ring (default auto; with 'none' the disc inscribed in the image), the hull code "
+                        f"keeps keypoints inside it (default {mask_default}); panorama and grid take no "
+                        "mask. A camera without a mirror: --code grid" + mask_help_extra)
     return g
 
 
 def input_options(p):
     g = p.add_argument_group("input selection")
     g.add_argument("--stride", type=positive_int, default=1, metavar="N", help="use every N-th frame (default 1)")
-    g.add_argument("--start", type=int, default=None, metavar="I", help="first frame index (as in slicing)")
-    g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index")
+    g.add_argument("--start", type=int, default=None, metavar="I", help="first frame index, as in slicing (default: the first frame)")
+    g.add_argument("--stop", type=int, default=None, metavar="I", help="stop before this frame index (default: read to the end)")
     g.add_argument("--camera", choices=("omni_cam", "std_cam"), default=None,
                    help="camera of a COLD sequence folder (default omni_cam)")
     bag_options(g)
@@ -256,7 +267,7 @@ def bag_options(g, *, odometry: bool = True):
     if odometry:
         g.add_argument("--odom", default=None, metavar="TOPIC",
                        help="odometry topic of a bag (nav_msgs/Odometry or geometry_msgs/PoseStamped): "
-                            "poses interpolated at each frame's stamp")
+                            "poses interpolated at each frame's stamp (default: no poses)")
 
 
 def open_input(source, args, *, stride: int | None = None):
@@ -277,6 +288,15 @@ def verb_parser(sub, name, common, fmt, *, help, description, example):
         name, parents=[common], formatter_class=fmt, help=help,
         description=description, epilog=EXAMPLE_PREFIX + example.replace("\n", "\n  "),
     )
+
+
+def plural(n: int, word: str) -> str:
+    """``1 node``, ``2 nodes``.
+
+    >>> plural(1, "node"), plural(3, "node")
+    ('1 node', '3 nodes')
+    """
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def show_progress(args) -> bool:
@@ -307,29 +327,50 @@ def read_image(path: str) -> np.ndarray:
 
 
 def mask_choice(args):
-    """--mask as given, or its default for the code kind: auto for polar, else none."""
-    if args.mask is not None or getattr(args, "code", "hull") != "polar":
+    """--mask as given ('auto', 'none' or a RingMask), or the kind's default: auto for
+    polar, none for the others."""
+    if args.mask is not None:
         return args.mask
-    return "auto"
+    return "auto" if getattr(args, "code", "hull") == "polar" else "none"
 
 
-def resolve_mask(mask, images, what: str):
-    """'auto' -> a RingMask estimated from ``images``; anything else unchanged."""
-    if not (isinstance(mask, str) and mask == "auto"):
-        return mask
+def whole_image_ring(shape) -> "RingMask":
+    """The polar code without a mirror mask: the disc inscribed in the image.
+
+    >>> whole_image_ring((240, 320))
+    RingMask(center=(160.0, 120.0), inner=0.0, outer=120.0)
+    """
+    from ..mask import RingMask
+
+    h, w = shape[:2]
+    return RingMask(center=(w / 2.0, h / 2.0), inner=0.0, outer=min(w, h) / 2.0)
+
+
+def resolve_mask(mask, images, what: str, *, kind: str):
+    """The mask to encode with: 'auto' -> a RingMask estimated from ``images``;
+    'none' -> no mask (None), except for the polar code, which samples a ring: the
+    disc inscribed in the image; a RingMask unchanged. ``images``: an image, a list
+    of them, or a function giving either, called only when needed (reading frames
+    takes time)."""
+    if not isinstance(mask, str) or (mask == "none" and kind != "polar"):
+        return None if isinstance(mask, str) else mask
+    if callable(images):
+        images = images()
+    if mask == "none":
+        first = images[0] if isinstance(images, list) else images
+        return whole_image_ring(first.shape)
     from ..mask import estimate_ring
 
     try:
         return estimate_ring(images)
     except ValueError as e:
-        raise ValueError(f"--mask auto: could not find the mirror ring in {what} ({e}); "
-                         "give it as cx,cy,inner,outer or use --mask none") from None
+        raise ValueError(f"--mask auto: could not find the mirror ring in {what} ({e}); for a camera "
+                         "without a mirror use --code grid (or --mask none); else give the ring as "
+                         "--mask cx,cy,inner,outer") from None
 
 
 def detector_of(args) -> str:
-    from ..features import DEFAULT_DETECTOR
-
-    return args.detector or DEFAULT_DETECTOR
+    return args.detector or default_detector()
 
 
 def write_text_output(path: str | None, text: str) -> int:
@@ -359,7 +400,8 @@ def check_output(path: str) -> str:
 
 
 def ring_sample(source, args, n: int = 24):
-    """Up to ``n`` frames spread over the selection, for estimating the ring."""
+    """Up to ``n`` frames spread over the selection, for estimating the ring; resized to
+    --image-size when given, since the ring is in the coordinates of the encoded images."""
     total = open_input(source, args).length
     step = max(1, (total or 0) // n) if total else 1
     sample = open_input(source, args, stride=args.stride * step)
@@ -370,6 +412,11 @@ def ring_sample(source, args, n: int = 24):
             break
     if not images:
         raise ValueError("--mask auto: the input has no readable frame")
+    size = getattr(args, "image_size", None)
+    if size is not None:
+        import cv2
+
+        images = [cv2.resize(im, size, interpolation=cv2.INTER_AREA) for im in images]
     return images
 
 

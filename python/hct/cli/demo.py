@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..demo import DEFAULT_FRAMES
 from .common import optional_module, positive_int_upto, show_progress, verb_parser
 
 #: ``hct demo --frames``: the renderer allocates per frame; 300 take about a minute.
@@ -17,8 +18,8 @@ def add_demo(sub, common, fmt):
                     example="hct demo -o demo/ --frames 300 --seed 1")
     p.add_argument("-o", "--out-dir", default="hct-demo", metavar="OUTDIR", help="output folder (default hct-demo)")
     p.add_argument("--frames", type=positive_int_upto(MAX_DEMO_FRAMES), default=None, metavar="N",
-                   help="frames per run")
-    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed of the floor plan")
+                   help=f"frames per run (default {DEFAULT_FRAMES})")
+    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed of the floor plan and the sensor noise (default 0)")
     p.set_defaults(func=run_demo)
 
 

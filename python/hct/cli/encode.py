@@ -62,7 +62,7 @@ def run_encode(args) -> int:
     kw = settings_kw(args)
     records = []
     for path, img in _encode_images(args):
-        mask = resolve_mask(mask_choice(args), img, path)
+        mask = resolve_mask(mask_choice(args), img, path, kind=args.code)
         n_kps = None
         if args.code == "hull":
             kps, desc = extract(img, detector=kw["detector"], mask=mask, max_features=args.max_features)

@@ -16,7 +16,7 @@ def add_eval(sub, common, fmt):
                     example="hct eval -o eval/ --data-dir ../shared/data --quick")
     p.add_argument("-o", "--out-dir", default=None, metavar="OUTDIR",
                    help="output folder (default: docs/ of the source checkout when run from one, else ./hct-eval)")
-    p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets")
+    p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets (default: $HCT_DATA_DIR, else ../shared/data beside the checkout)")
     p.add_argument("--quick", action="store_true", help="a fast subset")
     p.set_defaults(func=run_eval)
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
+import warnings
 
+from ..scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 from .common import (
     CLIError,
     check_output,
@@ -12,6 +14,7 @@ from .common import (
     input_options,
     mask_choice,
     nonneg_int,
+    plural,
     open_input,
     resolve_mask,
     ring_sample,
@@ -44,19 +47,45 @@ def add_map(sub, common, fmt):
     g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
     g.add_argument("--eta2", type=unit_float, default=0.25, help="threshold on Phi (default 0.25)")
     g.add_argument("--min-gap", type=nonneg_int, default=None, metavar="N",
-                   help="at least N frames between two scene changes (default: the library's)")
+                   help=f"at least N frames between two scene changes (default {DEFAULT_MIN_GAP})")
     g.add_argument("--criterion", choices=("paper", "distance"), default=None,
                    help="scene change rule: 'distance' (similarity to the current node below "
                         "--min-similarity; the default) or 'paper' (Eq. 10 between consecutive frames, "
                         "which never fired on the measured runs: see docs/results.md)")
     g.add_argument("--min-similarity", type=unit_float, default=None, metavar="S",
                    help="for --criterion distance: start a node when the similarity to the current "
-                        "node drops below S (default: the library's)")
+                        "node drops below S (default: the code kind's, " + ", ".join(
+                        f"{v} {k}" for k, v in DEFAULT_MIN_SIMILARITY.items()) + ")")
     g.add_argument("--image-size", type=size_arg, default=None, metavar="WxH",
                    help="resize every frame to W x H pixels before detection (default: as they come)")
     input_options(p)
-    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON")
+    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON (default: no JSON)")
     p.set_defaults(func=run_map)
+
+
+#: Fewer frames than this make no suspicious node count: short runs may be one place.
+SUSPICIOUS_FROM = 20
+
+
+def suspicious_node_count(m) -> str | None:
+    """A warning when the map has one node for many frames, or a node as often as
+    --min-gap allows (about one per frame with --min-gap 1), naming the threshold."""
+    det, n, frames = m.detection, len(m.nodes), m.frames_read
+    if frames < SUSPICIOUS_FROM:
+        return None
+    gap = max(int(det.get("min_gap") or 1), 1)
+    if det.get("criterion") == "paper":
+        knob, value, more, fewer = "--eta1/--eta2", f"{det.get('eta1')}/{det.get('eta2')}", "lower", "raise"
+    else:
+        knob, value, more, fewer = "--min-similarity", det.get("min_similarity"), "raise", "lower"
+    if n == 1:
+        return (f"1 node from {frames} frames: no frame's code was far enough from the first to start a node "
+                f"at {knob} {value}; {more} {knob} for more nodes (for the census kinds, unrelated frames "
+                "can be more than 0.8 similar)")
+    if n * gap >= 0.9 * frames:
+        return (f"{n} nodes from {frames} frames, a new node as often as --min-gap {gap} allows: nearly every "
+                f"frame fired the scene-change rule at {knob} {value}; {fewer} {knob} (or raise --min-gap) for fewer nodes")
+    return None
 
 
 def run_map(args) -> int:
@@ -66,9 +95,10 @@ def run_map(args) -> int:
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
     check_output(args.output)
     source = source_of(args.input)
-    mask = mask_choice(args)
-    if isinstance(mask, str):
-        mask = resolve_mask(mask, ring_sample(source, args), "the input frames")
+    choice = mask_choice(args)
+    mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
+                        "the input frames", kind=args.code)
+    if isinstance(choice, str) and mask is not None:
         say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                    f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = open_input(source, args)
@@ -86,6 +116,9 @@ def run_map(args) -> int:
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
     rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
     detail = f" ({written.map} for the nodes)" if written.frames else ""
-    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
+    advice = suspicious_node_count(m)
+    if advice:
+        warnings.warn(advice, stacklevel=1)
+    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0

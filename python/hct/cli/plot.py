@@ -20,7 +20,7 @@ def add_plot(sub, common, fmt):
     p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
                    help="results of 'hct localize' (CSV or JSON)")
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
-    p.add_argument("--title", default=None, help="figure title")
+    p.add_argument("--title", default=None, help="figure title (default: none)")
     p.set_defaults(func=run_plot)
 
 

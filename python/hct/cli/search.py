@@ -36,7 +36,7 @@ def add_search(sub, common, fmt):
     p.add_argument("queries", nargs="+", metavar="QUERY", help="query image files")
     p.add_argument("-k", type=nonneg_int, default=5, metavar="K", help="hits per query (default 5)")
     scheduler_option(p)
-    p.add_argument("--json", default=None, metavar="FILE", help="also write the hits as JSON ('-': stdout)")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the hits as JSON ('-': stdout; default: no JSON)")
     p.set_defaults(func=run_search)
 
 

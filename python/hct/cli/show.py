@@ -38,7 +38,7 @@ def add_show(sub, common, fmt):
     p.add_argument("image", metavar="IMAGE", help="image file")
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
     code_options(p)
-    feature_options(p, mask_help_extra="; panorama and grid take no mask")
+    feature_options(p)
     g = p.add_argument_group("drawing")
     g.add_argument("--scale", default="auto", metavar="N|auto",
                    help="integer upscaling; auto makes the short side at least 480 px (default)")
@@ -58,13 +58,13 @@ def run_show(args) -> int:
             raise CLIError(f"argument --scale: {e}") from None
     kw = settings_kw(args)
     mask = mask_choice(args)
-    if args.code in ("panorama", "grid") and mask is not None:
+    if args.code in ("panorama", "grid") and mask != "none":
         raise CLIError(f"--mask is for --code polar and hull; --code {args.code} takes --field / the whole image")
     if args.code != "hull" and args.no_keypoints:
         raise CLIError("--no-keypoints is for --code hull")
     check_output(args.output)
     img = read_image(args.image)
-    mask = resolve_mask(mask, img, args.image)
+    mask = resolve_mask(mask, img, args.image, kind=args.code)
     if args.code == "hull":
         out = draw_hull(img, detector=kw["detector"], strength=args.strength, layers=args.layers,
                         max_features=args.max_features, mask=mask, legend=not args.no_legend,
