@@ -71,10 +71,10 @@ def _raw(msg, grayscale: bool) -> tuple[np.ndarray | None, str]:
     if step < row or data.size < step * (h - 1) + row:
         return None, (f"{msg.encoding} image {w}x{h} needs {row} bytes per row, but step is {step} "
                       f"and the data has {data.size} bytes")
-    if data.size < step * h:
-        # The last row may come without its padding; pad so that rows can be strided.
-        data = np.concatenate([data, np.zeros(step * h - data.size, np.uint8)])
-    rows = data[: step * h].reshape(h, step)[:, :row]
+    # A strided view, not a padded copy: the last row may come without its padding,
+    # and `step` is the message's word (2**32 - 1 would pad a 1-pixel image to 4 GB).
+    # The check above keeps every row inside the data.
+    rows = np.lib.stride_tricks.as_strided(data, shape=(h, row), strides=(step, 1), writeable=False)
     if depth == 2:
         big = bool(msg.is_bigendian)
         # The high byte: a fixed scale, so that every frame of a run maps alike.

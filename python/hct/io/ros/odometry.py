@@ -64,7 +64,10 @@ class PoseTrack:
         self.x = p[order, 0]
         self.y = p[order, 1]
         # Unwrapped, so that interpolating between 179 and -179 degrees passes 180.
-        self.yaw = np.unwrap(p[order, 2])
+        # Only the finite yaws: np.unwrap would carry one NaN into every later one.
+        self.yaw = p[order, 2].copy()
+        finite = np.isfinite(self.yaw)
+        self.yaw[finite] = np.unwrap(self.yaw[finite])
 
     def __len__(self) -> int:
         return len(self.t)
