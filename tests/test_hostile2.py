@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import hct
+from cli_run import run
 
 rosbags = pytest.importorskip("rosbags")
 
@@ -91,3 +92,130 @@ def test_pose_track_unwraps_around_non_finite_yaws():
     assert abs(track.at(2.0)[2] + 3.0) < 1e-9
     assert track.yaw[2] == pytest.approx(2 * math.pi - 3.0)      # unwrapped past the NaN
     assert math.isnan(track.at(1.0)[2])
+
+
+# --------------------------------------------------------------------------- D1, D6, D11: hct.Index
+
+
+def test_from_packed_reserves_only_what_the_bytes_can_hold():
+    # One valid 16384-bit code and a million empty offsets after it once reserved
+    # 2 KB per offset before decoding the second code; under a 2 GB address-space
+    # limit that is an abort. Now the decoding error comes first.
+    child = (
+        "import resource, numpy as np, hct\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (2 * 2**30, 2 * 2**30))\n"
+        "img = np.random.default_rng(0).integers(0, 255, (17, 1024), np.uint8)\n"
+        "b = bytes(hct.encode_image(img, kind='grid', cols=1024, rows=17, stat='mean', planes=[(1, 0)]))\n"
+        "off = np.full(1_000_001, len(b), np.int64); off[0] = 0\n"
+        "try:\n"
+        "    hct.Index.from_packed(np.frombuffer(b, np.uint8), off)\n"
+        "except hct.CodeDecodeError as e:\n"
+        "    print('refused:', e)\n"
+    )
+    r = _python(child)
+    assert r.returncode == 0, r.stderr
+    assert "refused: code 1 of the packed buffer" in r.stdout
+
+
+def test_from_packed_still_reads_many_census_codes():
+    rng = np.random.default_rng(1)
+    codes = [hct.encode_image(rng.integers(0, 255, (24, 32), np.uint8), kind="grid", cols=8, rows=6)
+             for _ in range(5)]
+    data = np.frombuffer(b"".join(map(bytes, codes)), np.uint8)
+    off = np.cumsum([0] + [len(bytes(c)) for c in codes]).astype(np.int64)
+    ix = hct.Index.from_packed(data, off)
+    assert len(ix) == 5 and ix.kind == "grid" and [ix[i] for i in range(5)] == codes
+
+
+@pytest.mark.parametrize("k", [2**63, 2**64, 10**40])
+def test_any_k_beyond_int64_returns_every_code(k):
+    c = hct.encode_image(np.zeros((8, 8), np.uint8), kind="grid", cols=4, rows=4)
+    ix = hct.Index([c, c])
+    ids, d = ix.search(c, k=k)
+    assert ids.tolist() == [0, 1]
+    ids, d = ix.search_batch([c], k=np.uint64(2**63))
+    assert ids.shape == (1, 2)
+
+
+@pytest.mark.parametrize("k", [-1, -2**63 - 1, -10**40])
+def test_negative_k_of_any_size_is_a_value_error(k):
+    c = hct.Code.from_bits(["0011"])
+    with pytest.raises(ValueError, match="k must be at least 0"):
+        hct.Index([c]).search(c, k=k)
+
+
+def test_cli_search_takes_k_beyond_int64(tmp_path, capsys):
+    import cv2
+
+    src = tmp_path / "src"
+    src.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(3):
+        cv2.imwrite(str(src / f"f{i}.png"), rng.integers(0, 255, (60, 80, 3), np.uint8))
+    assert run(capsys, "archive", src, "-o", tmp_path / "a", "--code", "grid", "-q")[0] == 0
+    rc, out, err = run(capsys, "search", tmp_path / "a", src / "f1.png", "-k", 2**63)
+    assert rc == 0, err
+    assert [ln.split()[0] for ln in out.splitlines()[2:]] == ["1", "2", "3"]   # every frame
+
+
+def _busy_index():
+    """An index, a long batch search on it, and an add queued behind that search."""
+    import threading
+    import time
+
+    rng = np.random.default_rng(0)
+    ring = hct.RingMask(center=(80.0, 60.0), inner=15.0, outer=55.0)
+    codes = [hct.encode_image(rng.integers(0, 255, (120, 160, 3), np.uint8), kind="polar", mask=ring)
+             for _ in range(20)]
+    data = np.frombuffer(b"".join(map(bytes, codes)) * 20000, np.uint8)
+    size = len(bytes(codes[0]))
+    ix = hct.Index.from_packed(data, np.arange(0, len(data) + 1, size, dtype=np.int64))
+    search = threading.Thread(target=lambda: ix.search_batch(codes * 4, 5))
+    add = threading.Thread(target=lambda: (time.sleep(0.2), ix.add(codes[0])))
+    search.start()
+    add.start()
+    time.sleep(0.4)
+    return ix, search, add
+
+
+def test_len_and_kind_do_not_wait_for_a_queued_writer():
+    import time
+
+    ix, search, add = _busy_index()
+    busy = search.is_alive()
+    t = time.perf_counter()
+    n, kind = len(ix), ix.kind
+    took = time.perf_counter() - t
+    search.join()
+    add.join()
+    assert busy, "the search ended too soon to test anything"
+    assert took < 0.05 and n == 400000 and kind == "polar"
+    assert len(ix) == 400001
+
+
+def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
+    import _thread
+    import threading
+    import time
+
+    ix, search, add = _busy_index()
+    assert search.is_alive(), "the search ended too soon to test anything"
+    ticks = []
+    threading.Thread(target=lambda: [ticks.append(time.perf_counter()) or time.sleep(0.01) for _ in range(20)]).start()
+    threading.Timer(0.3, _thread.interrupt_main).start()
+    t = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        ix[0]
+    took = time.perf_counter() - t
+    search.join()
+    add.join()
+    assert took < 1.0
+    assert max(np.diff(ticks)) < 0.1      # another Python thread kept running meanwhile
+    assert ix[-1] == ix[0] and len(ix) == 400001
+
+
+def _python(code: str):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -8,13 +8,14 @@ use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::create_exception;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::sync::mpsc::{RecvTimeoutError, channel};
-use std::sync::{Arc, RwLock};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock, RwLock, TryLockError};
 use std::time::Duration;
 
 create_exception!(hct, CodeDecodeError, PyValueError, "A serialised HCT code could not be decoded.");
@@ -498,6 +499,15 @@ struct PyIndex {
     /// Searches share the lock; `add`/`extend` wait for running searches to finish,
     /// so an index can be grown from one thread while others search it.
     inner: Arc<RwLock<Backend>>,
+    /// Held by a writer from before it waits for `inner` until it is done, so that new
+    /// readers queue behind it (writer preference) while every wait polls, with the
+    /// GIL released and Ctrl-C let through.
+    gate: Arc<Mutex<()>>,
+    /// Length, kind and scan cost, published by writers, so that `len()`, `kind` and
+    /// the work estimate never wait for a long search.
+    len: AtomicUsize,
+    work: AtomicUsize,
+    kind: OnceLock<&'static str>,
 }
 
 /// The first code added fixes the kind (and, for census codes, the parameters).
@@ -604,16 +614,84 @@ impl Backend {
     }
 }
 
-fn count(k: i64) -> PyResult<usize> {
-    usize::try_from(k).map_err(|_| PyValueError::new_err(format!("k must be at least 0, got {k}")))
+/// `k` of a search: any int >= 0; one beyond int64 asks for every code.
+struct Count(usize);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Count {
+    type Error = PyErr;
+
+    fn extract(k: Borrowed<'a, 'py, PyAny>) -> PyResult<Count> {
+        match k.extract::<i64>() {
+            Ok(v) => usize::try_from(v)
+                .map(Count)
+                .map_err(|_| PyValueError::new_err(format!("k must be at least 0, got {v}"))),
+            Err(e) if e.is_instance_of::<PyOverflowError>(k.py()) => {
+                if k.lt(0)? {
+                    Err(PyValueError::new_err(format!("k must be at least 0, got {}", &*k)))
+                } else {
+                    Ok(Count(usize::MAX))
+                }
+            }
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// Polls `try_lock` until it succeeds, sleeping with the GIL released and checking for
+/// signals in between: a lock wait never stalls other Python threads, and Ctrl-C
+/// raises `KeyboardInterrupt`.
+fn wait_for<G>(py: Python<'_>, mut try_lock: impl FnMut() -> Option<G>) -> PyResult<G> {
+    let mut pause = Duration::from_micros(50);
+    loop {
+        if let Some(g) = try_lock() {
+            return Ok(g);
+        }
+        py.detach(|| std::thread::sleep(pause));
+        py.check_signals()?;
+        pause = (pause * 2).min(Duration::from_millis(10));
+    }
+}
+
+/// The lock's guard, poisoned or not (a panic mid-search leaves the codes intact).
+fn acquired<G>(r: Result<G, TryLockError<G>>) -> Option<G> {
+    match r {
+        Ok(g) => Some(g),
+        Err(TryLockError::Poisoned(e)) => Some(e.into_inner()),
+        Err(TryLockError::WouldBlock) => None,
+    }
 }
 
 type Hits<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
 type HitRows<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<i64>>);
 
 impl PyIndex {
-    fn read(&self) -> std::sync::RwLockReadGuard<'_, Backend> {
-        self.inner.read().unwrap_or_else(|e| e.into_inner())
+    fn with(backend: Backend) -> PyIndex {
+        let index = PyIndex {
+            inner: Arc::new(RwLock::new(Backend::Empty)),
+            gate: Arc::new(Mutex::new(())),
+            len: AtomicUsize::new(0),
+            work: AtomicUsize::new(0),
+            kind: OnceLock::new(),
+        };
+        index.publish(&backend);
+        *index.inner.write().unwrap_or_else(|e| e.into_inner()) = backend;
+        index
+    }
+
+    fn publish(&self, b: &Backend) {
+        self.len.store(b.len(), Ordering::Release);
+        self.work.store(b.work(), Ordering::Release);
+        if let Some(k) = b.kind() {
+            let _ = self.kind.set(k);
+        }
+    }
+
+    /// A read guard, taken behind any queued writer; the wait polls (see `wait_for`).
+    fn read(&self, py: Python<'_>) -> PyResult<std::sync::RwLockReadGuard<'_, Backend>> {
+        wait_for(py, || {
+            drop(acquired(self.gate.try_lock())?);
+            acquired(self.inner.try_read())
+        })
     }
 
     /// Runs `f` on the stored codes, interruptibly when the scan is long.
@@ -623,15 +701,27 @@ impl PyIndex {
         queries: usize,
         f: impl FnOnce(&Backend) -> core::Result<T> + Send + 'static,
     ) -> PyResult<T> {
-        let work = self.read().work() * queries.max(1);
-        let inner = Arc::clone(&self.inner);
-        let run = move || f(&inner.read().unwrap_or_else(|e| e.into_inner()));
-        if work < INLINE_WORK { py.detach(run) } else { interruptible(py, run)? }.map_err(to_py)
+        let work = self.work.load(Ordering::Acquire).saturating_mul(queries.max(1));
+        if work < INLINE_WORK {
+            let g = self.read(py)?;
+            return py.detach(|| f(&g)).map_err(to_py);
+        }
+        // The worker may block on the locks: it holds no GIL, and the caller's wait
+        // in `interruptible` lets Ctrl-C through.
+        let (inner, gate) = (Arc::clone(&self.inner), Arc::clone(&self.gate));
+        let run = move || {
+            drop(gate.lock().unwrap_or_else(|e| e.into_inner()));
+            f(&inner.read().unwrap_or_else(|e| e.into_inner()))
+        };
+        interruptible(py, run)?.map_err(to_py)
     }
 
-    fn add_all(&self, py: Python<'_>, codes: &[AnyCode]) -> PyResult<()> {
+    /// Appends `codes` (all or nothing) and returns the new length.
+    fn add_all(&self, py: Python<'_>, codes: &[AnyCode]) -> PyResult<usize> {
+        let _turn = wait_for(py, || acquired(self.gate.try_lock()))?;
+        let mut guard = wait_for(py, || acquired(self.inner.try_write()))?;
+        let g: &mut Backend = &mut guard;
         py.detach(|| {
-            let mut g = self.inner.write().unwrap_or_else(|e| e.into_inner());
             // All or nothing: check every code before storing any.
             let mut probe = Backend::Empty;
             if let Some(first) = g.get(0) {
@@ -645,7 +735,9 @@ impl PyIndex {
             }
             Ok(())
         })
-        .map_err(to_py)
+        .map_err(to_py)?;
+        self.publish(g);
+        Ok(g.len())
     }
 }
 
@@ -654,7 +746,7 @@ impl PyIndex {
     #[new]
     #[pyo3(signature = (codes = None))]
     fn new(py: Python<'_>, codes: Option<&Bound<'_, PyAny>>) -> PyResult<PyIndex> {
-        let index = PyIndex { inner: Arc::new(RwLock::new(Backend::Empty)) };
+        let index = PyIndex::with(Backend::Empty);
         if let Some(c) = codes {
             index.add_all(py, &codes_of(c)?)?;
         }
@@ -700,39 +792,42 @@ impl PyIndex {
                 let code = AnyCode::from_bytes(&data[w[0] as usize..w[1] as usize]).map_err(|e| (i, e))?;
                 b.push(&code).map_err(|e| (i, e))?;
                 if let (0, Backend::Census(ix)) = (i, &mut b) {
-                    ix.reserve(offsets.len() - 2); // sized once: no spare capacity
+                    // Sized once, no spare capacity; but never beyond what the bytes
+                    // left can hold, since codes of one spec have one length (a crafted
+                    // offsets array of 14 M empty codes once reserved 28 GB).
+                    let room = (data.len() - w[1] as usize) / (w[1] - w[0]).max(1) as usize;
+                    ix.reserve((offsets.len() - 2).min(room));
                 }
             }
             Ok(b)
         });
         let backend = backend.map_err(|(i, e)| to_py_in(&format!("code {i} of the packed buffer: "), e))?;
-        Ok(PyIndex { inner: Arc::new(RwLock::new(backend)) })
+        Ok(PyIndex::with(backend))
     }
 
     fn __len__(&self) -> usize {
-        self.read().len()
+        self.len.load(Ordering::Acquire)
     }
 
     /// The kind of the stored codes, or None while the index is empty.
     #[getter]
     fn kind(&self) -> Option<&'static str> {
-        self.read().kind()
+        self.kind.get().copied()
     }
 
     /// Append a code; its id is the previous length. Every code of an index has one
     /// kind and parameters (`hct.IncompatibleCodesError` otherwise).
     fn add(&self, py: Python<'_>, code: &PyCode) -> PyResult<usize> {
-        self.add_all(py, std::slice::from_ref(&code.code))?;
-        Ok(self.read().len() - 1)
+        Ok(self.add_all(py, std::slice::from_ref(&code.code))? - 1)
     }
 
     /// Append many codes (all or none).
     fn extend(&self, py: Python<'_>, codes: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.add_all(py, &codes_of(codes)?)
+        self.add_all(py, &codes_of(codes)?).map(drop)
     }
 
-    fn __getitem__(&self, id: isize) -> PyResult<PyCode> {
-        let g = self.read();
+    fn __getitem__(&self, py: Python<'_>, id: isize) -> PyResult<PyCode> {
+        let g = self.read(py)?;
         let n = g.len() as isize;
         let i = if id < 0 { id + n } else { id };
         if i < 0 || i >= n {
@@ -743,9 +838,9 @@ impl PyIndex {
 
     /// The ids and distances of the k nearest codes, by (distance, id); at most
     /// `len(index)` of them.
-    #[pyo3(signature = (query, k = 1))]
-    fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: i64) -> PyResult<Hits<'py>> {
-        let k = count(k)?;
+    #[pyo3(signature = (query, k = Count(1)))]
+    fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: Count) -> PyResult<Hits<'py>> {
+        let k = k.0;
         let q = query.code.clone();
         let hits = self.with_backend(py, 1, move |b| b.search(&q, k))?;
         Ok((
@@ -755,9 +850,14 @@ impl PyIndex {
     }
 
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
-    #[pyo3(signature = (queries, k = 1))]
-    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: i64) -> PyResult<HitRows<'py>> {
-        let k = count(k)?;
+    #[pyo3(signature = (queries, k = Count(1)))]
+    fn search_batch<'py>(
+        &self,
+        py: Python<'py>,
+        queries: &Bound<'py, PyAny>,
+        k: Count,
+    ) -> PyResult<HitRows<'py>> {
+        let k = k.0;
         let qs = codes_of(queries)?;
         let n = qs.len();
         let (rows, len) = self.with_backend(py, n, move |b| b.search_batch(&qs, k).map(|r| (r, b.len())))?;
