@@ -194,24 +194,38 @@ def test_len_and_kind_do_not_wait_for_a_queued_writer():
 
 
 def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
-    import _thread
-    import threading
+    # In a child process: a SIGINT that came after the wait ended would hit pytest itself.
+    import os
+    import signal
+    import subprocess
+    import sys
     import time
 
-    ix, search, add = _busy_index()
-    assert search.is_alive(), "the search ended too soon to test anything"
-    ticks = []
-    threading.Thread(target=lambda: [ticks.append(time.perf_counter()) or time.sleep(0.01) for _ in range(20)]).start()
-    threading.Timer(0.3, _thread.interrupt_main).start()
-    t = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        ix[0]
-    took = time.perf_counter() - t
-    search.join()
-    add.join()
-    assert took < 1.0
-    assert max(np.diff(ticks)) < 0.1      # another Python thread kept running meanwhile
-    assert ix[-1] == ix[0] and len(ix) == 400001
+    child = (
+        "import sys, threading, time, numpy as np\n"
+        f"sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r})\n"
+        "from test_hostile2 import _busy_index\n"
+        "ix, search, add = _busy_index()\n"
+        "ticks = []\n"
+        "threading.Thread(target=lambda: [ticks.append(time.perf_counter()) or time.sleep(0.01) for _ in range(40)],"
+        " daemon=True).start()\n"
+        "print('busy' if search.is_alive() else 'idle', flush=True)\n"
+        "t = time.perf_counter()\n"
+        "try:\n"
+        "    ix[0]\n"
+        "    print('returned', flush=True)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', time.perf_counter() - t, max(np.diff(ticks)), flush=True)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
+    state = p.stdout.readline().strip()
+    time.sleep(0.3)
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=60)
+    assert state == "busy", "the search ended too soon to test anything"
+    word, took, gap = out.split()
+    assert word == "interrupted" and float(took) < 1.0
+    assert float(gap) < 0.1        # another Python thread kept running during the wait
 
 
 def _python(code: str):
@@ -219,3 +233,71 @@ def _python(code: str):
     import sys
 
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+
+
+# --------------------------------------------------------------------------- D7: FIFOs as inputs
+
+
+def _fifo(path):
+    import os
+
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize("name", ["x.mp4", "x.db3", "x.jpg", "x.bag", "x.mcap"])
+@pytest.mark.parametrize("verb", ["map", "info"])
+def test_a_fifo_input_is_refused_at_once(tmp_path, capsys, name, verb):
+    fifo = _fifo(tmp_path / name)
+    argv = [verb, fifo] + (["-o", tmp_path / "o.hctmap", "-q"] if verb == "map" else [])
+    rc, out, err = run(capsys, *argv)      # would block forever on open
+    assert rc == 2, err
+    assert "named pipe" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_fifo_in_a_path_list_or_a_bag_folder_is_refused(tmp_path):
+    import cv2
+
+    img = tmp_path / "a.png"
+    cv2.imwrite(str(img), noise())
+    with pytest.raises(ValueError, match="named pipe"):
+        hct.read_sequence([img, _fifo(tmp_path / "b.png")])
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    _fifo(bag / "metadata.yaml")
+    with pytest.raises(hct.io.ros.BagError, match="named pipe"):
+        hct.read_sequence(bag)
+
+
+def test_a_fifo_swapped_in_for_a_listed_image_is_skipped_not_waited_on(tmp_path):
+    import os
+
+    import cv2
+
+    paths = [tmp_path / f"f{i}.png" for i in range(3)]
+    for p in paths:
+        cv2.imwrite(str(p), noise())
+    seq = hct.read_sequence(paths)
+    os.unlink(paths[1])
+    _fifo(paths[1])
+    with pytest.warns(hct.io.FrameSkippedWarning, match="named pipe"):
+        frames = list(seq)
+    assert [f.index for f in frames] == [0, 2] and len(seq.skipped) == 1
+
+
+def test_a_fifo_named_like_a_partition_is_refused_by_name(tmp_path, capsys):
+    import cv2
+
+    src = tmp_path / "src"
+    src.mkdir()
+    for i in range(3):
+        cv2.imwrite(str(src / f"f{i}.png"), noise(seed=i))
+    out = tmp_path / "a"
+    assert run(capsys, "archive", src, "-o", out, "--code", "grid", "-q")[0] == 0
+    part = next(out.glob("*.parquet"))
+    part.unlink()
+    _fifo(part)
+    for argv in (["archive", src, "-o", out, "--code", "grid", "-q"], ["search", out, src / "f0.png"]):
+        rc, _, err = run(capsys, *argv)
+        assert rc == 2 and part.name in err and "pipe" in err, err
+

@@ -29,6 +29,7 @@ import pyarrow.parquet as pq
 import hct
 
 from .._atomic import write_atomic
+from .._read import open_regular
 
 __all__ = [
     "ArchiveError",
@@ -150,7 +151,9 @@ def encode_partition(out: str, part: dict, settings: dict, read_options: dict) -
 
 def _metadata(path: str) -> pq.FileMetaData:
     try:
-        meta = pq.read_metadata(path)
+        fh, _ = open_regular(path, ArchiveError)  # a FIFO named like a partition would block
+        with fh:
+            meta = pq.read_metadata(fh)
     except (OSError, pa.ArrowException) as exc:
         raise ArchiveError(f"{path}: not a readable Parquet partition ({' '.join(str(exc).split())}); "
                            "delete it and re-run encode_archive to encode it again") from None
@@ -182,11 +185,13 @@ def read_partition(path: str, columns: list[str] | None = None) -> pa.Table:
     Traceback (most recent call last):
     hct.dask.partition.ArchiveError: /no/such/...: missing partition file ...
     """
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise ArchiveError(f"{path}: missing partition file (re-run encode_archive to finish the archive)")
     _metadata(path)
     try:
-        return pq.read_table(path, columns=columns)
+        fh, _ = open_regular(path, ArchiveError)
+        with fh:
+            return pq.read_table(fh, columns=columns)
     except (OSError, pa.ArrowException) as exc:
         raise ArchiveError(f"{path}: corrupt Parquet partition ({' '.join(str(exc).split())})") from None
 

@@ -33,7 +33,7 @@ def partition_files(archive, *, manifest=None) -> list[str]:
     archive = os.fspath(archive)
     manifest = manifest if manifest is not None else load_manifest(archive)
     files = [os.path.join(archive, p.file) for p in manifest.partitions]
-    missing = [f for f in files if not os.path.isfile(f)]
+    missing = [f for f in files if not os.path.lexists(f)]  # a FIFO is refused when read, by name
     if missing:
         raise ArchiveError(f"{archive}: unfinished archive, {len(missing)} of {len(files)} partitions missing "
                            f"(first: {missing[0]}); re-run encode_archive with the same arguments")

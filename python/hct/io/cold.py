@@ -15,6 +15,8 @@ from __future__ import annotations
 import os
 import re
 
+from .._read import open_regular
+
 __all__ = [
     "CAMERAS",
     "PLACES_FILE",
@@ -104,10 +106,11 @@ def read_places(path: str | os.PathLike) -> list[tuple[str, str]]:
     path = os.fspath(path)
     if os.path.isdir(path):
         path = os.path.join(path, PLACES_FILE)
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise FileNotFoundError(f"{path}: no such file (expected a COLD places.lst label file)")
     rows: list[tuple[str, str]] = []
-    with open(path, "rb") as fh:
+    fh, _ = open_regular(path, ValueError)  # a FIFO would block, /dev/zero never end
+    with fh:
         raw_lines = fh.read().splitlines()
     for lineno, raw in enumerate(raw_lines, start=1):
         try:

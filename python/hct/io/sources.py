@@ -6,6 +6,7 @@ import math
 import numbers
 import os
 import re
+import stat
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -156,10 +157,40 @@ def _truncated_jpeg(data: bytes) -> bool:
     return sos < 0 or data.find(b"\xff\xd9", sos) < 0
 
 
+def input_kind(mode: int) -> str | None:
+    """What a non-regular, non-folder input is, in words; None for files and folders.
+
+    >>> input_kind(os.stat(".").st_mode) is None
+    True
+    """
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    kinds = ((stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def check_input(path: str) -> None:
+    """Refuse at once a path that is neither a regular file nor a folder: reading a FIFO
+    or a device would block (or never end) and Ctrl-C could not stop it."""
+    kind = input_kind(os.stat(path).st_mode)
+    if kind is not None:
+        raise ValueError(f"{path}: is {kind}, not a regular file or a folder")
+
+
+def _read_regular(path: str) -> bytes:
+    # O_NONBLOCK: a FIFO put in place of an image must not block the open.
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        kind = input_kind(os.fstat(fd).st_mode)
+        if kind is not None:
+            raise OSError(f"is {kind}, not a regular file")
+        return fh.read()
+
+
 def _decode_file(path: str, grayscale: bool) -> tuple[np.ndarray | None, str]:
     try:
-        with open(path, "rb") as fh:
-            data = fh.read()
+        data = _read_regular(path)
     except OSError as exc:
         return None, f"cannot read file: {exc.strerror or exc}"
     if not data:
@@ -307,7 +338,7 @@ def _read_cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], s
 
     places = os.path.join(seq_dir, cold.PLACES_FILE)
     labels: dict[str, str] = {}
-    if os.path.isfile(places):
+    if os.path.lexists(places):  # a places.lst that is not a file is refused, not ignored
         labels = dict(cold.read_places(places))
 
     meta: dict[str, tuple[float, tuple[float, float, float]]] = {}
@@ -606,6 +637,7 @@ def read_sequence(
                 f"{path}: no such file or folder (expected a video, an image, a "
                 "folder of images, a COLD sequence folder or a ROS bag)"
             )
+        check_input(path)
         # Imported here: hct.io.ros builds on this module (and needs rosbags only to open a bag).
         from . import ros
 
@@ -678,6 +710,8 @@ def read_sequence(
             if missing:
                 more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
                 raise FileNotFoundError(f"{missing[0]}: no such file{more} (expected an image)")
+            for p in paths:
+                check_input(p)
             entries = _plain_entries(paths)
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, "the path list")
             return Sequence("paths", None, _file_frames(sel, grayscale), len(sel))

@@ -47,7 +47,7 @@ def is_bag(path: str | os.PathLike) -> bool:
     """
     path = os.fspath(path)
     if os.path.isdir(path):
-        return os.path.isfile(os.path.join(path, _METADATA))
+        return os.path.lexists(os.path.join(path, _METADATA))  # not a file: refused when opened
     return os.path.splitext(path)[1].lower() in BAG_SUFFIXES
 
 
@@ -94,11 +94,26 @@ def _default_typestore():
     return typesys.get_typestore(typesys.Stores.LATEST)
 
 
+def _check_files(path: str) -> None:
+    # rosbags would block opening a FIFO (the bag itself, or a file of a ROS 2 bag folder).
+    from ..sources import check_input
+
+    try:
+        check_input(path)
+        if os.path.isdir(path):
+            for name in os.listdir(path):
+                if os.path.splitext(name)[1].lower() in (".yaml", *BAG_SUFFIXES):
+                    check_input(os.path.join(path, name))
+    except ValueError as exc:
+        raise BagError(str(exc)) from None
+
+
 @contextmanager
 def opened(path: str | os.PathLike) -> Iterator:
     """An open ``rosbags`` ``AnyReader`` on ``path``; damage raises :class:`BagError`."""
     highlevel = require("rosbags.highlevel", "ros", "reading ROS bags and MCAP files")
     path = os.fspath(path)
+    _check_files(path)
     try:
         # The default store only serves bags that carry no message definitions.
         reader = highlevel.AnyReader(
