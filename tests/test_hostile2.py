@@ -301,3 +301,62 @@ def test_a_fifo_named_like_a_partition_is_refused_by_name(tmp_path, capsys):
         rc, _, err = run(capsys, *argv)
         assert rc == 2 and part.name in err and "pipe" in err, err
 
+
+# --------------------------------------------------------------------------- D8: XML and JSON text
+
+
+def _map_with_label(label, pose=(0.0, 0.0, 0.0)):
+    rng = np.random.default_rng(0)
+    frames = [hct.Frame(i, rng.integers(0, 255, (60, 80, 3), np.uint8), None, float(i), pose, label)
+              for i in range(3)]
+    return hct.build_map(frames, code="grid")
+
+
+@pytest.mark.parametrize("label", ["CR\x01A", "a\x00b", "esc\x1b", "x\ufffe", "lone\udcff"])
+def test_graphml_refuses_text_xml_cannot_hold(tmp_path, label):
+    from hct.graph import export
+
+    m = _map_with_label(label)
+    with pytest.raises(ValueError, match="XML cannot hold"):
+        export(m, tmp_path / "m.graphml")
+    assert not (tmp_path / "m.graphml").exists()
+    # JSON can carry every str: it reads back to the same label.
+    import json
+
+    export(m, tmp_path / "m.json")
+    doc = json.loads((tmp_path / "m.json").read_bytes())
+    assert {n["label"] for n in doc["nodes"]} == {label}
+
+
+def test_graphml_with_unusual_but_valid_text_reads_back(tmp_path):
+    nx = pytest.importorskip("networkx")
+    from hct.graph import export
+
+    export(_map_with_label("Küche <&> \"tab\t\""), tmp_path / "m.graphml")
+    g = nx.read_graphml(tmp_path / "m.graphml")
+    assert {d["label"] for _, d in g.nodes(data=True)} == {"Küche <&> \"tab\t\""}
+
+
+def test_json_export_writes_null_for_non_finite_poses(tmp_path):
+    import json
+
+    from hct.graph import export
+
+    export(_map_with_label("a", pose=(float("nan"), float("inf"), 0.0)), tmp_path / "m.json")
+    text = (tmp_path / "m.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    node = json.loads(text)["nodes"][0]
+    assert node["x"] is None and node["y"] is None and node["yaw"] == 0.0
+
+
+def test_cold_label_with_a_control_character_is_refused_by_the_reader(tmp_path):
+    import cv2
+
+    (tmp_path / "omni_cam").mkdir()
+    (tmp_path / "localization").mkdir()
+    name = "t1152886489.000000_x0.100000_y0.000000_a0.000000.jpeg"
+    cv2.imwrite(str(tmp_path / "omni_cam" / name), noise())
+    (tmp_path / "localization" / "places.lst").write_bytes(f"{name} CR\x01A\n".encode())
+    with pytest.raises(ValueError, match="line 1: label .* control character"):
+        hct.read_sequence(tmp_path)
+

@@ -26,6 +26,7 @@ import io
 import json
 import math
 import os
+import re
 from collections import Counter
 
 from ._atomic import write_atomic
@@ -110,7 +111,27 @@ def format_for(path, fmt: str | None = None) -> str:
     return FORMATS[suffix]
 
 
+#: Characters XML 1.0 cannot hold, not even as character references.
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def _check_xml_text(g) -> None:
+    def check(where: str, attrs: dict) -> None:
+        for key, value in attrs.items():
+            bad = _NOT_XML.search(value) if isinstance(value, str) else None
+            if bad:
+                raise ValueError(f"{where}: {key} {value!r} holds {bad.group()!r}, which XML cannot hold; "
+                                 "GraphML cannot carry it (export as .json instead)")
+
+    check("the map", g.graph)
+    for node, data in g.nodes(data=True):
+        check(f"node {node}", data)
+    for a, b, data in g.edges(data=True):
+        check(f"edge {a}-{b}", data)
+
+
 def _graphml(g) -> bytes:
+    _check_xml_text(g)
     buf = io.BytesIO()
     _nx().write_graphml(g, buf, encoding="utf-8")
     return buf.getvalue()
@@ -123,7 +144,25 @@ def _node_link(g) -> bytes:
         doc = nx.node_link_data(g, edges="links")
     except TypeError:
         doc = nx.node_link_data(g)
-    return (json.dumps(doc, indent=1, ensure_ascii=False) + "\n").encode("utf-8")
+    doc = _finite(doc)
+    try:
+        text = json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False)
+        return (text + "\n").encode("utf-8")
+    except UnicodeEncodeError:
+        # Lone surrogates (the bytes of a non-UTF-8 name): as \udcXX escapes, which
+        # json.loads turns back into the same str.
+        return (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode("ascii")
+
+
+def _finite(value):
+    """``value`` with every NaN or infinite float as None: strict JSON has no token for them."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
 
 
 def export(m, path, *, fmt: str | None = None) -> int:

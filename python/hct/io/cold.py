@@ -128,6 +128,9 @@ def read_places(path: str | os.PathLike) -> list[tuple[str, str]]:
                 f"got {len(fields)}: {line.rstrip()!r}"
             )
         name, label = fields
+        if not label.isprintable():
+            # A control character would end up in every export (XML cannot hold it at all).
+            raise ValueError(f"{path}, line {lineno}: label {label!r} holds a control character")
         try:
             parse_cold_name(name)
         except ValueError as exc:
