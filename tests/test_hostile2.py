@@ -360,3 +360,120 @@ def test_cold_label_with_a_control_character_is_refused_by_the_reader(tmp_path):
     with pytest.raises(ValueError, match="line 1: label .* control character"):
         hct.read_sequence(tmp_path)
 
+
+# --------------------------------------------------------------------------- D5, D9: archives
+
+
+def _frames_folder(folder, n=4, size=(60, 80)):
+    import cv2
+
+    folder.mkdir()
+    for i in range(n):
+        cv2.imwrite(str(folder / f"f{i}.png"), noise(*size, seed=i))
+    return folder
+
+
+def _archive_worker(src, out, code, go, q):
+    go.wait()
+    import hct.dask
+
+    try:
+        hct.dask.encode_archive([src], out, settings=hct.Settings(code=code), partition_frames=1, progress=False)
+        q.put((code, "ok"))
+    except Exception as exc:
+        q.put((code, type(exc).__name__))
+
+
+def test_two_runs_with_other_settings_into_one_new_folder_one_is_refused(tmp_path):
+    import multiprocessing as mp
+
+    import pyarrow.parquet as pq
+
+    pytest.importorskip("hct.dask")
+    src = _frames_folder(tmp_path / "src", n=6)
+    ctx = mp.get_context("fork")
+    for attempt in range(3):
+        out, q, go = tmp_path / f"race{attempt}", ctx.Queue(), ctx.Event()
+        ps = [ctx.Process(target=_archive_worker, args=(src, out, code, go, q)) for code in ("grid", "panorama")]
+        for p in ps:
+            p.start()
+        go.set()
+        for p in ps:
+            p.join(60)
+        res = dict(q.get(timeout=5) for _ in ps)
+        assert sorted(res.values()) == ["ArchiveMismatchError", "ok"], res
+        kinds = {hct.Code.from_bytes(pq.read_table(f, columns=["code"]).column(0)[0].as_py()).kind
+                 for f in out.glob("*.parquet")}
+        assert kinds == {next(c for c, r in res.items() if r == "ok")}
+
+
+def test_create_atomic_lets_exactly_one_creator_win(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hct._atomic import create_atomic
+
+    target = tmp_path / "m.json"
+
+    def create(i):
+        try:
+            create_atomic(target, f"writer {i}".encode() * 1000)
+            return i
+        except FileExistsError:
+            return None
+
+    with ThreadPoolExecutor(8) as ex:
+        winners = [w for w in ex.map(create, range(16)) if w is not None]
+    assert len(winners) == 1
+    assert target.read_bytes() == f"writer {winners[0]}".encode() * 1000
+    assert [p.name for p in tmp_path.iterdir()] == ["m.json"]      # no temporaries left
+
+
+def test_archive_of_a_folder_with_a_non_utf8_name(tmp_path, capsys):
+    import os
+
+    pytest.importorskip("hct.dask")
+    src = _frames_folder(tmp_path / "src", n=3)
+    os.rename(os.fsencode(src / "f0.png"), os.fsencode(src) + b"/g\xff0.png")
+    rc, _, err = run(capsys, "archive", src, "-o", tmp_path / "a", "--code", "grid", "-q")
+    assert rc == 0, err
+    import hct.dask
+
+    paths = hct.dask.read_archive(tmp_path / "a", ["path"]).column(0).to_pylist()
+    assert len(paths) == 3 and paths[2].endswith("/g\\xff0.png")     # the byte, escaped
+
+
+def test_a_failed_first_run_leaves_no_manifest_and_a_corrected_run_is_accepted(tmp_path):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+
+    src = _frames_folder(tmp_path / "src", n=3, size=(240, 320))
+    out = tmp_path / "a"
+    bad = hct.Settings(code="polar", mask=hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0))
+    with pytest.raises(ValueError):
+        hct.dask.encode_archive([src], out, settings=bad, progress=False)
+    assert not out.exists()                 # the run made the folder; nothing of it is left
+    out.mkdir()
+    with pytest.raises(ValueError):
+        hct.dask.encode_archive([src], out, settings=bad, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == []      # the folder was there: it stays, empty
+    good = hct.Settings(code="polar", mask=hct.RingMask(center=(160.0, 120.0), inner=30.0, outer=110.0))
+    s = hct.dask.encode_archive([src], out, settings=good, progress=False)
+    assert s.frames == 3
+
+
+def test_a_manifest_without_partitions_binds_nothing(tmp_path):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+    from hct.dask.manifest import MANIFEST
+
+    src = _frames_folder(tmp_path / "src", n=3)
+    out = tmp_path / "a"
+    hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), progress=False)
+    for p in out.glob("*.parquet"):
+        p.unlink()                          # as a run of an older hct that failed early left it
+    s = hct.dask.encode_archive([src], out, settings=hct.Settings(code="panorama"), progress=False)
+    assert s.frames == 3 and hct.dask.load_manifest(out).settings.code == "panorama"
+    # With a partition written, the manifest binds: other settings are refused.
+    with pytest.raises(hct.dask.ArchiveMismatchError):
+        hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), progress=False)
+    assert (out / MANIFEST).exists()

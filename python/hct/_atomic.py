@@ -117,6 +117,50 @@ def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
     real = resolve_target(path)
     folder, name = os.path.split(real)
     _clean_stale(folder, name)
+    tmp, written = _write_temporary(folder, name, data)
+    try:
+        os.replace(tmp, real)
+    except BaseException:
+        with suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _sync_folder(folder)
+    return written
+
+
+def create_atomic(path, data: bytes | Iterable[bytes]) -> int:
+    """Create ``path`` with ``data`` atomically, only if it does not exist yet.
+
+    As :func:`write_atomic`, but a file already at ``path`` is left alone and
+    ``FileExistsError`` raised: of two processes creating one file at once, exactly one
+    succeeds, and nobody ever sees the file half written (the finished temporary is
+    hard-linked to its name, which fails when the name exists).
+
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "x.bin")
+    >>> create_atomic(p, b"abc")
+    3
+    >>> try:
+    ...     create_atomic(p, b"other")
+    ... except FileExistsError:
+    ...     print(open(p, "rb").read())
+    b'abc'
+    """
+    real = resolve_target(path)
+    folder, name = os.path.split(real)
+    _clean_stale(folder, name)
+    tmp, written = _write_temporary(folder, name, data)
+    try:
+        os.link(tmp, real)
+    finally:
+        with suppress(OSError):
+            os.unlink(tmp)
+    _sync_folder(folder)
+    return written
+
+
+def _write_temporary(folder: str, name: str, data) -> tuple[str, int]:
+    """A finished, fsynced temporary ``.NAME.<8 hex>.tmp`` in ``folder``, and its size."""
     chunks = [data] if isinstance(data, (bytes, bytearray, memoryview)) else data
     tmp = os.path.join(folder, f".{name}.{secrets.token_hex(4)}.tmp")
     # os.open with 0o666 lets the umask decide the mode, as for a plain open().
@@ -132,11 +176,14 @@ def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
                 written += len(chunk)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, real)
     except BaseException:
         with suppress(OSError):
             os.unlink(tmp)
         raise
+    return tmp, written
+
+
+def _sync_folder(folder: str) -> None:
     # Make the rename itself durable; not possible on every platform / filesystem.
     with suppress(OSError, AttributeError):
         dfd = os.open(folder, os.O_RDONLY)
@@ -144,4 +191,3 @@ def write_atomic(path, data: bytes | Iterable[bytes]) -> int:
             os.fsync(dfd)
         finally:
             os.close(dfd)
-    return written

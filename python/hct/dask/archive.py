@@ -22,6 +22,7 @@ from .._atomic import remove_stale_temporaries
 from ..pipeline import Settings
 from .manifest import MANIFEST, Manifest, load_manifest, plan_source, read_options_of
 from .partition import ArchiveError, Partition, _metadata, _skipped, encode_partition
+from .runlock import RunLock
 
 __all__ = ["DEFAULT_PARTITION_FRAMES", "ArchiveMismatchError", "ArchiveSummary", "encode_archive"]
 
@@ -239,15 +240,66 @@ def encode_archive(sources, out, *, settings: Settings | None = None, client=Non
         raise ValueError("the sources have no frame in the selected range: nothing to archive")
     wanted = Manifest(settings, _requested(settings), tuple(paths),
                       {"stride": stride, "start": start, "stop": stop, **options}, partition_frames, tuple(parts))
-    if os.path.exists(os.path.join(out, MANIFEST)):
-        manifest = load_manifest(out)
-        if _jsonable(manifest.request()) != _jsonable(wanted.request()):
-            raise _mismatch(manifest, wanted, out)
-    else:
-        manifest = dataclasses.replace(wanted, settings=_resolve(settings, paths[0], start, stop, stride, options))
-        os.makedirs(out, exist_ok=True)
-        manifest.write(out)
 
+    def resolve() -> Manifest:
+        return dataclasses.replace(wanted, settings=_resolve(settings, paths[0], start, stop, stride, options))
+
+    with RunLock(out) as lock:
+        created = False
+        try:
+            manifest, created = _manifest(out, wanted, resolve, lock)
+            summary = _encode(out, manifest, options, client, progress)
+        except BaseException:
+            _undo(out, lock, created)
+            raise
+    return dataclasses.replace(summary, seconds=time.perf_counter() - t0)
+
+
+def _has_partitions(out: str, manifest: Manifest | None) -> bool:
+    names = {p.file for p in manifest.partitions} if manifest is not None else set()
+    return any(n in names or n.endswith(".parquet") for n in os.listdir(out))
+
+
+def _manifest(out: str, wanted: Manifest, resolve, lock: RunLock) -> tuple[Manifest, bool]:
+    """The archive's manifest, and whether this run created it.
+
+    Created exclusively, so that of two runs starting together one writes it and the
+    other is held to it. A manifest that no partition was written for, and that no
+    other run is using, binds nothing (a run that failed before its first partition):
+    a run with other settings replaces it.
+    """
+    where = os.path.join(out, MANIFEST)
+    if not os.path.exists(where):
+        manifest = resolve()
+        if manifest.create(out):
+            return manifest, True
+    manifest = load_manifest(out)
+    if _jsonable(manifest.request()) == _jsonable(wanted.request()):
+        return manifest, False
+    if lock.alone() and not _has_partitions(out, manifest):
+        manifest = resolve()
+        manifest.write(out)
+        lock.share()
+        return manifest, True
+    raise _mismatch(manifest, wanted, out)
+
+
+def _undo(out: str, lock: RunLock, created: bool) -> None:
+    """After a failure: a manifest this run wrote, with no partition written and no other
+    run using it, is removed (and the folder, when this run made it and it is empty), so
+    that a corrected re-run is not refused as "other settings"."""
+    try:
+        if not (created or lock.created) or not lock.alone() or _has_partitions(out, None):
+            return
+        if created:
+            os.unlink(os.path.join(out, MANIFEST))
+        if lock.created:
+            os.rmdir(out)
+    except OSError:
+        pass  # a best effort: the failure itself is what the caller must see
+
+
+def _encode(out: str, manifest: Manifest, options: dict, client, progress: bool) -> ArchiveSummary:
     done = {}
     for p in manifest.partitions:
         target = os.path.join(out, p.file)
@@ -268,7 +320,7 @@ def encode_archive(sources, out, *, settings: Settings | None = None, client=Non
         frames=sum(r["rows"] for r in counts),
         frames_written=sum(r["rows"] for r in results if r["written"]),
         frames_skipped=sum(r["skipped"] for r in counts),
-        seconds=time.perf_counter() - t0,
+        seconds=0.0,
     )
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import hct
 
-from .._atomic import write_atomic
+from .._atomic import create_atomic, write_atomic
 from .._read import open_regular
 from ..pipeline import Settings
 from .partition import ArchiveError, Partition
@@ -120,7 +120,18 @@ class Manifest:
         return {k: d[k] for k in ("requested", "sources", "read_options", "partition_frames", "partitions")}
 
     def write(self, folder: str) -> None:
-        write_atomic(os.path.join(folder, MANIFEST), (json.dumps(self.to_dict(), indent=1) + "\n").encode())
+        write_atomic(os.path.join(folder, MANIFEST), self._bytes())
+
+    def create(self, folder: str) -> bool:
+        """Write the manifest only if there is none yet; False when another run was first."""
+        try:
+            create_atomic(os.path.join(folder, MANIFEST), self._bytes())
+        except FileExistsError:
+            return False
+        return True
+
+    def _bytes(self) -> bytes:
+        return (json.dumps(self.to_dict(), indent=1) + "\n").encode()
 
     @classmethod
     def from_dict(cls, d, where: str) -> "Manifest":

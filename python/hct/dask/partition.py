@@ -99,6 +99,18 @@ class Partition:
         return p
 
 
+def _text(s: str | None) -> str | None:
+    """``s`` as valid UTF-8 for a Parquet string column: the bytes of a non-UTF-8 file
+    name (held as surrogates, Python's ``surrogateescape``) become ``\\xNN`` escapes."""
+    if s is None:
+        return None
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        return s.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return s
+
+
 def _pose(pose):
     if pose is None:
         return (None, None, None)
@@ -133,14 +145,14 @@ def encode_partition(out: str, part: dict, settings: dict, read_options: dict) -
         for fc in stream:
             x, y, theta = _pose(fc.pose)
             cols[CODE_COLUMN].append(bytes(fc.code))
-            cols["source"].append(p.path)
+            cols["source"].append(_text(p.path))
             cols["frame"].append(fc.index)
             cols["timestamp"].append(None if fc.timestamp is None else float(fc.timestamp))
             cols["pose_x"].append(x)
             cols["pose_y"].append(y)
             cols["pose_theta"].append(theta)
-            cols["label"].append(fc.label)
-            cols["path"].append(fc.path)
+            cols["label"].append(_text(fc.label))
+            cols["path"].append(_text(fc.path))
     meta = {_SKIPPED_KEY: str(len(stream.skipped)).encode()}
     table = pa.Table.from_pydict(cols, schema=SCHEMA.with_metadata(meta))
     sink = pa.BufferOutputStream()
