@@ -189,7 +189,7 @@ def test_len_and_kind_do_not_wait_for_a_queued_writer():
     search.join()
     add.join()
     assert busy, "the search ended too soon to test anything"
-    assert took < 0.05 and n == 400000 and kind == "polar"
+    assert took < 0.5 and n == 400000 and kind == "polar"     # it waited seconds before
     assert len(ix) == 400001
 
 
