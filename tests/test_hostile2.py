@@ -477,3 +477,101 @@ def test_a_manifest_without_partitions_binds_nothing(tmp_path):
     with pytest.raises(hct.dask.ArchiveMismatchError):
         hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), progress=False)
     assert (out / MANIFEST).exists()
+
+
+# --------------------------------------------------------------------------- D2, D10: damaged bags
+
+
+def _mcap_bag(folder, n=30):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    T = ROS2.types
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/cam", "sensor_msgs/msg/Image", typestore=ROS2)
+        for i in range(n):
+            msg = image_msg(T, i, 10 + i, noise(24, 32, seed=i), ros1=False)
+            w.write(c, (10 + i) * 10**9, ROS2.serialize_cdr(msg, "sensor_msgs/msg/Image"))
+    return folder
+
+
+def _shorten_message_record(data: bytearray, which: int) -> None:
+    """Shorten the length field of message record `which` of the first chunk by one."""
+    import struct
+
+    pos = 8
+    while data[pos] != 0x06:                                  # the chunk record
+        pos += 9 + struct.unpack("<Q", data[pos + 1:pos + 9])[0]
+    q = pos + 41 + struct.unpack("<I", data[pos + 37:pos + 41])[0] + 8
+    seen = 0
+    while True:
+        op, ln = data[q], struct.unpack("<Q", data[q + 1:q + 9])[0]
+        if op == 0x05:
+            seen += 1
+            if seen == which:
+                data[q + 1:q + 9] = struct.pack("<Q", ln - 1)
+                return
+        q += 9 + ln
+
+
+def test_a_damaged_mcap_chunk_loses_no_frame_silently(tmp_path):
+    import warnings
+
+    bag = _mcap_bag(tmp_path / "bag")
+    data = bytearray(next(bag.glob("*.mcap")).read_bytes())
+    _shorten_message_record(data, 8)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    seq = hct.read_sequence(bad)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = list(seq)
+    assert len(got) + len(seq.skipped) == len(seq) == 30
+    assert len(got) < 30
+    lost = [str(w.message) for w in caught if "message lost" in str(w.message)]
+    assert lost and "promises 30 messages" in lost[0]
+    # Every frame number from the damage on is named.
+    assert sorted(s[0] for s in seq.skipped) == list(range(len(got), 30))
+
+
+def test_lost_messages_in_a_time_range_fail_the_read(tmp_path):
+    bag = _mcap_bag(tmp_path / "bag")
+    data = bytearray(next(bag.glob("*.mcap")).read_bytes())
+    _shorten_message_record(data, 8)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(hct.io.ros.BagError, match="message lost"):
+            list(hct.read_sequence(bad, t_start=0.0))
+
+
+def test_a_stride_and_stop_count_only_the_lost_frames_selected(tmp_path):
+    import warnings
+
+    bag = _mcap_bag(tmp_path / "bag")
+    data = bytearray(next(bag.glob("*.mcap")).read_bytes())
+    _shorten_message_record(data, 8)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    seq = hct.read_sequence(bad, stride=3, stop=20)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        got = list(seq)
+    assert len(got) + len(seq.skipped) == len(seq) == 7
+    assert all(s[0] % 3 == 0 and s[0] < 20 for s in seq.skipped)
+
+
+@pytest.mark.parametrize("field, value", [("name: /cam", "name: 5"), ("name: /cam", "name: [x]"),
+                                          ("type: sensor_msgs/msg/Image", "type: [x]")])
+def test_metadata_yaml_with_a_non_string_topic_is_refused(tmp_path, capsys, field, value):
+    bag = _mcap_bag(tmp_path / "bag", n=3)
+    meta = bag / "metadata.yaml"
+    text = meta.read_text()
+    assert field in text
+    meta.write_text(text.replace(field, value))
+    rc, _, err = run(capsys, "info", bag)
+    assert rc == 2 and "is not a non-empty string" in err, err
+    rc, _, err = run(capsys, "map", bag, "-o", tmp_path / "m.hctmap", "--code", "grid", "-q")
+    assert rc == 2 and "is not a non-empty string" in err, err

@@ -16,7 +16,7 @@ Examples
 from .bag import BagError, BagInfo, TopicSummary, bag_info, folder_hint, is_bag, storage_kind
 from .images import ENCODINGS, IMAGE_TYPES, UnsupportedImageError
 from .odometry import ODOMETRY_TYPES, PoseTrack
-from .reader import BagSequence, read_bag
+from .reader import BagSequence, OdometryLossWarning, read_bag
 
 __all__ = [
     "BagError",
@@ -25,6 +25,7 @@ __all__ = [
     "ENCODINGS",
     "IMAGE_TYPES",
     "ODOMETRY_TYPES",
+    "OdometryLossWarning",
     "PoseTrack",
     "TopicSummary",
     "UnsupportedImageError",

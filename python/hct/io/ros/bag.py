@@ -126,10 +126,24 @@ def opened(path: str | os.PathLike) -> Iterator:
         msg = " ".join(str(exc).split()) or type(exc).__name__
         raise BagError(f"{path}: cannot read this {storage_kind(path)}: {msg}{_hint(msg)}") from None
     try:
+        _check_connections(reader, path)
         yield reader
     finally:
         with suppress(Exception):
             reader.close()
+
+
+def _check_connections(reader, path: str) -> None:
+    # A ROS 2 bag's metadata.yaml is plain YAML: `name: 5` or `type: [x]` reach here
+    # as an int or a list, and would fail far from their cause.
+    for conn in reader.connections:
+        for what, value in (("topic name", conn.topic), ("message type", conn.msgtype)):
+            if not isinstance(value, str) or not value:
+                raise BagError(f"{path}: {what} {value!r} is not a non-empty string "
+                               f"(a damaged {'metadata.yaml' if os.path.isdir(path) else 'index'})")
+        count = getattr(conn, "msgcount", 0)
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise BagError(f"{path}: topic {conn.topic}: message count {count!r} is not an int >= 0")
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterator
 
 from ..frames import Frame
@@ -11,7 +12,7 @@ from .bag import BagError, describe_topics, opened, storage_kind, topics_of
 from .images import IMAGE_TYPES, UnsupportedImageError, check_supported, decode
 from .odometry import ODOMETRY_TYPES, PoseTrack, pose_of
 
-__all__ = ["BagSequence", "read_bag"]
+__all__ = ["BagSequence", "OdometryLossWarning", "read_bag"]
 
 
 class BagSequence(Sequence):
@@ -121,7 +122,15 @@ def _read_track(reader, path: str, topics, name: str) -> PoseTrack:
         poses.append(pose_of(msgtype, msg))
     if not stamps:
         raise BagError(f"{path}: odometry topic {name} has no readable messages")
+    if len(stamps) < match[0].count:
+        warnings.warn(f"{path}: odometry topic {name}: {match[0].count - len(stamps)} of {match[0].count} "
+                      "messages could not be read; the poses are interpolated from the others",
+                      OdometryLossWarning, stacklevel=4)
     return PoseTrack(stamps, poses)
+
+
+class OdometryLossWarning(UserWarning):
+    """Some odometry messages of a bag could not be read (the poses come from the rest)."""
 
 
 def _probe(reader, path: str, chosen) -> None:
@@ -140,16 +149,35 @@ def _probe(reader, path: str, chosen) -> None:
         return
 
 
-def _frames(path, topic, track, start, stop, t_start, t_stop, stride, grayscale):
+def _lost(seq: Sequence, path: str, topic: str, read: int, count: int, start: int, stop: int,
+          stride: int, timed: bool) -> None:
+    """Messages the index promises but the data does not hold (a damaged chunk can end
+    the reading early without an error): each is counted and named as skipped, or, in
+    a time range (their stamps unknown), the read fails."""
+    end = min(stop, count)
+    if read >= end:
+        return
+    reason = (f"message lost: the index of {topic} promises {count} messages, the data holds "
+              f"{read} (the file looks truncated or corrupt)")
+    if timed:
+        raise BagError(f"{path}: {reason}")
+    for index in range(start, end, stride):
+        if index >= read:
+            seq._skip(index, None, reason)
+
+
+def _frames(path, topic, count, track, start, stop, t_start, t_stop, stride, grayscale):
     timed = t_start is not None or t_stop is not None
 
     def gen(seq: Sequence) -> Iterator[Frame]:
         with opened(path) as reader:
             conns = [c for c in reader.connections if c.topic == topic]
             selected = 0
+            read = 0
             for index, (conn, receive_ns, raw) in enumerate(
                 _guarded(reader.messages(connections=conns), path, topic)
             ):
+                read = index + 1
                 if stop is not None and index >= stop:
                     break
                 if index < start:
@@ -184,6 +212,7 @@ def _frames(path, topic, track, start, stop, t_start, t_stop, stride, grayscale)
                     continue
                 pose = track.at(stamp) if track is not None else None
                 yield Frame(index, img, None, stamp, pose, None)
+            _lost(seq, path, topic, read, count, start, count if stop is None else stop, stride, timed)
 
     return gen
 
@@ -226,6 +255,6 @@ def read_bag(
     timed = t_start is not None or t_stop is not None
     first, last, _ = slice(start, stop).indices(count)
     length = None if timed else len(range(first, last, stride))
-    frames = _frames(path, chosen.name, track, first, last, t_start, t_stop, stride, grayscale)
+    frames = _frames(path, chosen.name, count, track, first, last, t_start, t_stop, stride, grayscale)
     return BagSequence(path, frames, length, topic=chosen.name, msgtype=chosen.msgtype,
                        odometry=odometry, track=track, storage=storage_kind(path), count=count)
