@@ -575,3 +575,26 @@ def test_metadata_yaml_with_a_non_string_topic_is_refused(tmp_path, capsys, fiel
     assert rc == 2 and "is not a non-empty string" in err, err
     rc, _, err = run(capsys, "map", bag, "-o", tmp_path / "m.hctmap", "--code", "grid", "-q")
     assert rc == 2 and "is not a non-empty string" in err, err
+
+
+# --------------------------------------------------------------------------- D12: a frame too small
+
+
+def test_one_frame_too_small_for_the_cells_is_skipped_and_named(tmp_path, capsys):
+    import cv2
+
+    src = tmp_path / "run"
+    src.mkdir()
+    for i in range(8):
+        img = noise(seed=i) if i != 5 else np.zeros((4, 4, 3), np.uint8)
+        cv2.imwrite(str(src / f"f{i:02d}.png"), img)
+    rc, out, err = run(capsys, "map", src, "-o", tmp_path / "m.hctmap", "--code", "grid")
+    assert rc == 0, err
+    assert "f05.png" in err and "covers no pixel" in err
+    m = hct.Map.load(tmp_path / "m.hctmap")
+    assert m.frames_skipped == 1 and m.frames_read == 7
+
+
+def test_settings_errors_of_census_codes_still_fail_at_once():
+    with pytest.raises(ValueError):
+        list(hct.encode_frames([noise()], hct.Settings(code="grid", code_options={"cols": 0})))

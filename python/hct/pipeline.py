@@ -591,7 +591,14 @@ class EncodedFrames(Iterator[FrameCode]):
         self._sizes.add((img.shape[1], img.shape[0]))
         pose = None if pose is None else tuple(float(v) for v in pose)
         if self.settings.code != "hull":
-            code = self._census(as_image(img))
+            try:
+                code = self._census(as_image(img))
+            except ValueError as exc:
+                if "covers no pixel" not in str(exc):
+                    raise
+                # This frame is too small for the cells: skipped and named, as an unreadable one.
+                self._skip(index, path, str(exc))
+                return None
             return FrameCode(int(index), code, None, timestamp, pose, label, path)
         mask = None
         if self.settings.mask is not None:
