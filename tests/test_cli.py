@@ -310,7 +310,7 @@ def test_input_errors(capsys, tmp_path, corrupt_map):
         ("encode", img, "--bogus-option"),
         ("map", "/no/such/folder", "-o", tmp_path / "m.hctmap"),
         ("map", empty, "-o", tmp_path / "m.hctmap"),
-        ("map", img),  # -o missing
+        ("map", img, "-o", good_csv),  # exists, and no --force
         ("map", img, "-o", tmp_path / "no" / "dir" / "m.hctmap"),
         ("map", img, "-o", tmp_path / "m.hctmap", "--eta1", "-1"),
         ("map", img, "-o", tmp_path / "m.hctmap", "--stride", "0"),

@@ -54,3 +54,59 @@ def test_a_plausible_map_does_not_warn(tmp_path, capsys):
 def test_summary_says_1_node(one_scene, tmp_path, capsys):
     rc, _, err = run(capsys, "map", one_scene, "--code", "grid", "-o", tmp_path / "m.hctmap")
     assert rc == 0 and ", 1 node," in err and "1 nodes" not in err
+
+
+def test_several_folders_are_one_run_in_order(tmp_path, capsys, monkeypatch):
+    a = _write_run(tmp_path / "a", 2, 6, seed=1)
+    b = _write_run(tmp_path / "b", 2, 5, seed=2)
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run(capsys, "map", a, b, "--code", "grid", "-q")
+    assert rc == 0, err
+    import hct
+
+    m = hct.Map.load(tmp_path / "a.hctmap")  # the default name: the first input's
+    assert [f.index for f in m.frames] == list(range(22))
+    alone = [hct.Map.load(p) for p in _maps_of_each(tmp_path, capsys, a, b)]
+    # Each input's frames give the same codes as when mapped alone, in order.
+    assert [n.code for n in m.nodes][:1] == [alone[0].nodes[0].code]
+    assert any(n.code == alone[1].nodes[0].code for n in m.nodes)
+
+
+def _maps_of_each(tmp_path, capsys, *folders):
+    out = []
+    for i, folder in enumerate(folders):
+        path = tmp_path / f"alone{i}.hctmap"
+        rc, _, err = run(capsys, "map", folder, "--code", "grid", "-o", path, "-q")
+        assert rc == 0, err
+        out.append(path)
+    return out
+
+
+def test_start_stop_with_several_folders_is_refused(tmp_path, capsys):
+    a = _write_run(tmp_path / "a", 1, 3)
+    b = _write_run(tmp_path / "b", 1, 3, seed=5)
+    rc, _, err = run(capsys, "map", a, b, "--code", "grid", "--start", "1", "-o", tmp_path / "m.hctmap")
+    assert rc == 2 and "--start/--stop" in err and not (tmp_path / "m.hctmap").exists()
+
+
+def test_map_never_overwrites_without_force(one_scene, tmp_path, capsys):
+    out = tmp_path / "m.hctmap"
+    out.write_bytes(b"precious")
+    rc, _, err = run(capsys, "map", one_scene, "--code", "grid", "-o", out)
+    assert rc == 2 and "--force" in err and err.count("\n") == 1
+    assert out.read_bytes() == b"precious"
+    rc, _, err = run(capsys, "map", one_scene, "--code", "grid", "-o", out, "--force", "-q")
+    assert rc == 0 and out.read_bytes().startswith(b"HCTMAP\0")
+
+
+def test_export_defaults_to_the_map_name(one_scene, tmp_path, capsys, monkeypatch):
+    pytest.importorskip("networkx")
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run(capsys, "map", one_scene, "--code", "grid", "-q")
+    assert rc == 0 and (tmp_path / "run.hctmap").is_file()
+    rc, _, err = run(capsys, "export", "run.hctmap")
+    assert rc == 0 and (tmp_path / "run.graphml").is_file()
+    rc, _, err = run(capsys, "export", "run.hctmap")
+    assert rc == 2 and "--force" in err
+    rc, _, err = run(capsys, "export", "run.hctmap", "--format", "json")
+    assert rc == 0 and (tmp_path / "run.json").is_file()

@@ -271,16 +271,22 @@ def bag_options(g, *, odometry: bool = True):
 
 
 def open_input(source, args, *, stride: int | None = None):
+    """The frames of ``source`` (a path, or the INPUT list: several inputs are read in
+    order as one run, see :mod:`hct.cli.inputs`) with the selection options."""
     from ..io import read_sequence
+    from .inputs import one_run
 
-    kw = {"stride": args.stride if stride is None else stride, "start": args.start, "stop": args.stop}
+    kw = {"stride": args.stride if stride is None else stride}
     if args.camera is not None:
         kw["camera"] = args.camera
     # Only when given: other sources refuse the bag options.
     for opt, name in (("topic", "topic"), ("odom", "odometry")):
         if getattr(args, opt, None) is not None:
             kw[name] = getattr(args, opt)
-    return read_sequence(source, **kw)
+    if not isinstance(source, list):
+        return read_sequence(source, start=args.start, stop=args.stop, **kw)
+    return one_run(source, lambda s: read_sequence(s, start=args.start, stop=args.stop, **kw),
+                   start=args.start, stop=args.stop)
 
 
 def verb_parser(sub, name, common, fmt, *, help, description, example):
@@ -309,6 +315,7 @@ def say(args, text: str) -> None:
 
 
 def source_of(inputs: list[str]):
+    """One INPUT as its path; several as the list (read in order as one run)."""
     return inputs[0] if len(inputs) == 1 else list(inputs)
 
 
@@ -397,6 +404,31 @@ def check_output(path: str) -> str:
     from .._atomic import resolve_target
 
     return resolve_target(path)
+
+
+def check_new_output(path: str, *, force: bool) -> str:
+    """:func:`check_output`, and refuse to replace an existing file unless ``force``."""
+    target = check_output(path)
+    if not force and os.path.lexists(path):
+        raise CLIError(f"{path}: exists; give --force to replace it, or another name with -o")
+    return target
+
+
+def default_output(first_input: str, suffix: str) -> str:
+    """``<input name><suffix>`` in the working folder: a folder's name, a file's name
+    without its extension.
+
+    >>> default_output("runs/Edge_01/", ".hctmap"), default_output("a/run.bag", ".hctmap")
+    ('Edge_01.hctmap', 'run.hctmap')
+    """
+    path = os.path.abspath(first_input)
+    name = os.path.basename(path)
+    stem = name if os.path.isdir(path) or not os.path.splitext(name)[1] else os.path.splitext(name)[0]
+    return (stem or "map") + suffix
+
+
+def force_option(p):
+    p.add_argument("--force", action="store_true", help="replace output files that exist (default: refuse)")
 
 
 def ring_sample(source, args, n: int = 24):

@@ -8,9 +8,12 @@ import warnings
 from ..scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 from .common import (
     CLIError,
+    check_new_output,
     check_output,
     code_options,
+    default_output,
     feature_options,
+    force_option,
     input_options,
     mask_choice,
     nonneg_int,
@@ -35,12 +38,19 @@ def add_map(sub, common, fmt):
                                 "to the current node drops below --min-similarity; --criterion paper for Eq. 10:\n"
                                 "Omega >= eta1 and Phi >= eta2), at least --min-gap frames apart, and save the map:\n"
                                 "one node per scene, each mapping frame assigned to a node.\n\n"
-                                "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
-                                "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
-                                "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
+                                "INPUT: a video file, a folder of images, a COLD sequence folder, a ROS bag / MCAP\n"
+                                "file or image paths; several INPUTs are read in order as one run (frame indices\n"
+                                "run on from one input to the next). Output: the binary map file MAP (default\n"
+                                "<first INPUT's name>.hctmap; an existing file only with --force) and JSON with\n"
+                                "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
+                                "written, frames/s) on stderr. A warning names the threshold to change when the\n"
+                                "map has one node from many frames, or a node as often as --min-gap allows.",
+                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json\n"
+                            "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
-    p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
+    p.add_argument("-o", "--output", default=None, metavar="MAP",
+                   help="map file to write (default: <name of the first INPUT>.hctmap here)")
+    force_option(p)
     code_options(p)
     feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     g = p.add_argument_group("scene change detection")
@@ -91,9 +101,13 @@ def suspicious_node_count(m) -> str | None:
 def run_map(args) -> int:
     from ..topomap import build_map
 
+    if args.output is None:
+        args.output = default_output(args.input[0], ".hctmap")
     if args.json and check_output(args.json) == check_output(args.output):
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
-    check_output(args.output)
+    for out in (args.output, args.json):
+        if out:
+            check_new_output(out, force=args.force)
     source = source_of(args.input)
     choice = mask_choice(args)
     mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
