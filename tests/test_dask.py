@@ -304,6 +304,19 @@ def test_hits_carry_the_rows_metadata(serial_archive, queries):
     assert t["frame"].to_pylist() == [table[i]["frame"] for i in result.ids.ravel()]
 
 
+def test_search_result_is_a_sequence_of_each_querys_hits(serial_archive, queries):
+    out, _ = serial_archive
+    result = hd.search(out, queries, 3)
+    as_list = list(result)
+    assert len(as_list) == len(result) == len(queries)
+    assert [[h.id for h in hits] for hits in as_list] == [list(r) for r in result.ids]
+    assert [h.id for h in result[-1]] == [h.id for h in result.hits(len(queries) - 1)]
+    with pytest.raises(IndexError):
+        result[len(queries)]
+    with pytest.raises(TypeError):
+        result["0"]
+
+
 def test_search_refuses_bad_queries(serial_archive):
     out, _ = serial_archive
     grid = hct.encode_image(np.zeros((48, 64), np.uint8), kind="grid")

@@ -62,6 +62,16 @@ class SearchResult:
     def __len__(self) -> int:
         return len(self.ids)
 
+    def __getitem__(self, query: int) -> list[Hit]:
+        """``result[q]``: the hits of query ``q``, as :meth:`hits`."""
+        if not isinstance(query, (int, np.integer)) or isinstance(query, bool):
+            raise TypeError(f"SearchResult indices are query numbers (int), got {type(query).__name__}")
+        return self.hits(int(query))
+
+    def __iter__(self):
+        """The hits of each query in turn: ``for hits in result: ...``."""
+        return (self.hits(q) for q in range(len(self)))
+
     def table(self) -> pa.Table:
         """Every hit as a row: query, rank, id, distance and the archive row's columns."""
         nq, k = self.ids.shape

@@ -646,7 +646,7 @@ def read_sequence(
                                 stop=stop, t_start=t_start, t_stop=t_stop, grayscale=grayscale)
     if topic is not None or odometry is not None:
         what = os.fspath(source) if _is_pathlike(source) else "this source"
-        raise ValueError(f"topic= and odometry= (hct: --topic, --odom) select topics of a ROS bag or MCAP "
+        raise ValueError(f"--topic and --odom (Python: topic=, odometry=) select topics of a ROS bag or MCAP "
                          f"file; {what} is not one")
 
     if _is_pathlike(source):

@@ -76,8 +76,8 @@ def _image_topic(path: str, topics, topic: str | None):
             raise BagError(f"{path}: empty {storage_kind(path)} (no messages)")
         raise BagError(f"{path}: no image topic ({kinds}); its topics: {describe_topics(topics)}")
     elif len(images) > 1:
-        raise BagError(f"{path}: {len(images)} image topics, choose one with topic= (hct: --topic): "
-                       f"{describe_topics(images)}")
+        raise BagError(f"{path}: {len(images)} image topics, choose one (command line: --topic NAME; "
+                       f"Python: topic='NAME'): {describe_topics(images)}")
     else:
         chosen = images[0]
     if chosen.count == 0:
