@@ -598,3 +598,9 @@ def test_one_frame_too_small_for_the_cells_is_skipped_and_named(tmp_path, capsys
 def test_settings_errors_of_census_codes_still_fail_at_once():
     with pytest.raises(ValueError):
         list(hct.encode_frames([noise()], hct.Settings(code="grid", code_options={"cols": 0})))
+
+
+def test_when_no_frame_fits_the_cells_the_run_fails():
+    ring = hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0)
+    with pytest.warns(hct.io.FrameSkippedWarning), pytest.raises(ValueError, match="covers no pixel"):
+        list(hct.encode_frames([noise(), noise(seed=1)], hct.Settings(code="polar", mask=ring)))

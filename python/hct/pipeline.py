@@ -439,6 +439,7 @@ class EncodedFrames(Iterator[FrameCode]):
         self._sizes: set[tuple[int, int]] = set()
         self._detector = None
         self._mask_cache: dict[tuple[int, int], np.ndarray] = {}
+        self._misfit: ValueError | None = None  # the first frame the census cells did not fit
         #: The polar kind's ring: the settings' mask, or the one estimated from the first frame.
         self.mask = settings.mask
         # Resolve the source now, so that a missing folder fails at the call, not later.
@@ -492,6 +493,10 @@ class EncodedFrames(Iterator[FrameCode]):
                 if fc is not None:
                     self.read += 1
                     yield fc
+            if self.read == 0 and self._misfit is not None:
+                # No frame fits the cells at all: the settings (a ring outside the
+                # images, too many cells), not the frames, are wrong.
+                raise self._misfit
         finally:
             if bar is not None:
                 bar.close()
@@ -597,6 +602,7 @@ class EncodedFrames(Iterator[FrameCode]):
                 if "covers no pixel" not in str(exc):
                     raise
                 # This frame is too small for the cells: skipped and named, as an unreadable one.
+                self._misfit = self._misfit or exc
                 self._skip(index, path, str(exc))
                 return None
             return FrameCode(int(index), code, None, timestamp, pose, label, path)
