@@ -604,3 +604,28 @@ def test_when_no_frame_fits_the_cells_the_run_fails():
     ring = hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0)
     with pytest.warns(hct.io.FrameSkippedWarning), pytest.raises(ValueError, match="covers no pixel"):
         list(hct.encode_frames([noise(), noise(seed=1)], hct.Settings(code="polar", mask=ring)))
+
+
+# --------------------------------------------------------------------------- strict JSON
+
+
+def test_map_json_is_strict_json_and_reloads(tmp_path):
+    import json
+
+    m = _map_with_label("a", pose=(float("nan"), float("inf"), 0.5))
+    text = hct.mapfile.to_json(m)
+
+    def refuse(token):
+        raise ValueError(f"non-strict token {token}")
+
+    doc = json.loads(text, parse_constant=refuse)
+    assert doc["nodes"][0]["pose"] == [None, None, 0.5]
+    back = hct.mapfile.from_json(text, cls=hct.Map)
+    x, y, yaw = back.nodes[0].pose
+    assert math.isnan(x) and math.isnan(y) and yaw == 0.5
+
+
+def test_strict_dumps_nests():
+    from hct._json import dumps
+
+    assert dumps({"a": (1.0, [float("-inf")]), "b": float("nan"), "c": 2}) == '{"a": [1.0, [null]], "b": null, "c": 2}'

@@ -31,6 +31,7 @@ from collections import Counter
 
 from ._atomic import write_atomic
 from ._extras import require
+from ._json import dumps as strict_dumps
 
 __all__ = ["FORMATS", "export", "format_for", "to_networkx", "to_portable"]
 
@@ -144,25 +145,12 @@ def _node_link(g) -> bytes:
         doc = nx.node_link_data(g, edges="links")
     except TypeError:
         doc = nx.node_link_data(g)
-    doc = _finite(doc)
     try:
-        text = json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False)
-        return (text + "\n").encode("utf-8")
+        return (strict_dumps(doc, indent=1, ensure_ascii=False) + "\n").encode("utf-8")
     except UnicodeEncodeError:
         # Lone surrogates (the bytes of a non-UTF-8 name): as \udcXX escapes, which
         # json.loads turns back into the same str.
-        return (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode("ascii")
-
-
-def _finite(value):
-    """``value`` with every NaN or infinite float as None: strict JSON has no token for them."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
+        return (strict_dumps(doc, indent=1) + "\n").encode("ascii")
 
 
 def export(m, path, *, fmt: str | None = None) -> int:

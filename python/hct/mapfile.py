@@ -76,6 +76,7 @@ from dataclasses import dataclass
 
 from . import _core
 from ._atomic import write_atomic as _atomic_write
+from ._json import dumps as strict_dumps
 from ._read import open_regular
 from .pipeline import Settings
 from typing import TYPE_CHECKING
@@ -589,7 +590,8 @@ def _json_doc(m: Map, frames: bool) -> dict:
 
 def to_json(m: Map, *, frames: bool = True, indent: int | None = None) -> str:
     """The map as a JSON document (see the module docstring for its fields)."""
-    return json.dumps(_json_doc(m, frames), indent=indent, ensure_ascii=False)
+    # Strict JSON: NaN / inf as null (a pose value reloads as NaN, a timestamp as None).
+    return strict_dumps(_json_doc(m, frames), indent=indent, ensure_ascii=False)
 
 
 def _pose(p):
@@ -654,7 +656,7 @@ def _as_str(v) -> str:
 def _as_pose(v) -> tuple[float, ...]:
     if not isinstance(v, list) or len(v) > 64:
         raise TypeError("expected a list of at most 64 numbers")
-    return tuple(_as_float(x) for x in v)
+    return tuple(math.nan if x is None else _as_float(x) for x in v)
 
 
 def _as_bits(v) -> list[str]:

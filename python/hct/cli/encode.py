@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import os
 
+from .._json import dumps as strict_dumps
 from .common import (
     bag_options,
     code_options,
@@ -89,5 +89,5 @@ def run_encode(args) -> int:
             # One line per image as soon as it is done: useful on long lists.
             write_text_output(None, f"{path}\t{' '.join(code.bits)}\n")
     if args.json:
-        write_text_output(None, json.dumps(records, indent=2) + "\n")
+        write_text_output(None, strict_dumps(records, indent=2) + "\n")
     return 0

@@ -9,11 +9,11 @@ size and time span.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import sys
 
+from .._json import dumps as strict_dumps
 from .common import CLIError, verb_parser
 
 __all__ = ["add_info", "run_info"]
@@ -133,7 +133,7 @@ def run_info(args) -> int:
         except TypeError as exc:  # pragma: no cover - read_sequence takes any path
             raise CLIError(str(exc)) from None
     if args.json:
-        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        sys.stdout.write(strict_dumps(doc, indent=1) + "\n")
     else:
         sys.stdout.write("\n".join(lines) + "\n")
     return 0

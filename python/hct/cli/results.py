@@ -21,6 +21,7 @@ import json
 import math
 import os
 
+from .._json import dumps as strict_dumps
 from .._read import open_regular
 
 __all__ = ["FIELDS", "format_records", "read_records_text", "read_results", "to_record"]
@@ -128,7 +129,7 @@ def format_records(results, fmt: str = "csv") -> str:
             out.append(r)
         # ensure_ascii (the default) writes a non-UTF-8 file name's surrogate escapes
         # as \udcXX, which json.loads turns back into the same str: lossless.
-        return json.dumps(out, indent=1) + "\n"
+        return strict_dumps(out, indent=1) + "\n"
     if fmt != "csv":
         raise ValueError(f"format must be 'csv' or 'json', got {fmt!r}")
     buf = io.StringIO()

@@ -3,8 +3,8 @@ query images (hct.dask), locally or on a Dask cluster (``--scheduler``)."""
 
 from __future__ import annotations
 
-import json
 
+from .._json import dumps as strict_dumps
 from .common import (
     NEEDS_DASK,
     CLIError,
@@ -81,7 +81,7 @@ def run_search(args) -> int:
             write_text_output(None, _table(path, hits))
         records.append({"query": path, "hits": [_hit_record(h) for h in hits]})
     if args.json is not None:
-        n = write_text_output(args.json, json.dumps(records, indent=1) + "\n")
+        n = write_text_output(args.json, strict_dumps(records, indent=1) + "\n")
         if args.json != "-":
             say(args, f"hct search: {n} bytes of JSON written to {args.json}")
     return 0
