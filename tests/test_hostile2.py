@@ -629,3 +629,100 @@ def test_strict_dumps_nests():
     from hct._json import dumps
 
     assert dumps({"a": (1.0, [float("-inf")]), "b": float("nan"), "c": 2}) == '{"a": [1.0, [null]], "b": null, "c": 2}'
+
+
+# --------------------------------------------------------------------------- tampered archives
+
+
+@pytest.fixture()
+def archive(tmp_path):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+
+    src = _frames_folder(tmp_path / "src", n=4)
+    out = tmp_path / "a"
+    hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), partition_frames=2, progress=False)
+    return out, src
+
+
+def _query(src):
+    return hct.encode_image(str(src / "f0.png"), kind="grid")
+
+
+def _edit_manifest(out, change):
+    import json
+
+    from hct.dask.manifest import MANIFEST
+
+    doc = json.loads((out / MANIFEST).read_text())
+    change(doc)
+    (out / MANIFEST).write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["partitions"].clear(), "no partitions"),
+    (lambda d: d["partitions"].append(d["partitions"][0]), "listed 2 times"),
+    (lambda d: d["partitions"].reverse(), "not in archive order"),
+    (lambda d: d["partitions"][0].update(path="/elsewhere"), "not that source"),
+    (lambda d: d.update(partition_frames=0), "not positive"),
+])
+def test_a_tampered_manifest_is_refused(archive, change, words):
+    import hct.dask
+
+    out, src = archive
+    _edit_manifest(out, change)
+    with pytest.raises(hct.dask.ArchiveError, match=words):
+        hct.dask.search(out, [_query(src)], 2)
+
+
+def _rewrite_partition(path, table, metadata=None):
+    import pyarrow.parquet as pq
+
+    if metadata is not None:
+        table = table.replace_schema_metadata(metadata)
+    pq.write_table(table, path)
+
+
+def test_a_partition_with_duplicated_rows_is_refused_naming_it(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    t = pq.read_table(part)
+    _rewrite_partition(part, pa.concat_tables([t] * 4), t.schema.metadata)
+    for call in (lambda: hct.dask.search(out, [_query(src)], 2), lambda: hct.dask.read_archive(out),
+                 lambda: hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"),
+                                                 partition_frames=2, progress=False)):
+        with pytest.raises(hct.dask.ArchiveError, match=f"{part.name}: 8 rows, more than"):
+            call()
+
+
+def test_a_negative_skipped_count_is_refused(archive):
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    _rewrite_partition(part, pq.read_table(part), {b"hct.skipped": b"-5"})
+    with pytest.raises(hct.dask.ArchiveError, match="bad hct.skipped"):
+        hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), partition_frames=2, progress=False)
+
+
+def test_a_partition_of_other_parameters_is_named(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[1]
+    t = pq.read_table(part)
+    other = [bytes(hct.encode_image(str(src / "f0.png"), kind="grid", cols=8, rows=4))] * t.num_rows
+    _rewrite_partition(part, t.set_column(0, "code", pa.array(other, pa.binary())), t.schema.metadata)
+    for call in (lambda: hct.dask.search(out, [_query(src)], 2), lambda: hct.dask.archive_index(out)):
+        with pytest.raises(hct.dask.ArchiveError, match=part.name):
+            call()

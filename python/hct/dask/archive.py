@@ -303,8 +303,11 @@ def _encode(out: str, manifest: Manifest, options: dict, client, progress: bool)
     done = {}
     for p in manifest.partitions:
         target = os.path.join(out, p.file)
-        if os.path.exists(target):
+        if os.path.lexists(target):
             meta = _metadata(target)
+            if meta.num_rows > manifest.capacity(p):
+                raise ArchiveError(f"{target}: {meta.num_rows} rows, more than the {manifest.capacity(p)} frames "
+                                   "of its range (a tampered or foreign file); delete it and re-run")
             done[p.file] = {"rows": meta.num_rows, "skipped": _skipped(meta, target)}
     todo = [p for p in manifest.partitions if p.file not in done]
     run = _run_local if client is None else _run_client

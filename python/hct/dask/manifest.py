@@ -114,6 +114,12 @@ class Manifest:
             "partitions": [p.to_dict() for p in self.partitions],
         }
 
+    def capacity(self, p: Partition) -> int:
+        """The most rows partition ``p`` can hold: its frames, at most ``partition_frames``."""
+        if p.stop is None:
+            return self.partition_frames
+        return min(self.partition_frames, len(range(p.start, p.stop, p.stride)))
+
     def request(self) -> dict:
         """The fields a re-run must match."""
         d = self.to_dict()
@@ -140,7 +146,7 @@ class Manifest:
         if d.get("version") != VERSION:
             raise ArchiveError(f"{where}: archive format version {d.get('version')!r}; this hct reads {VERSION}")
         try:
-            return cls(
+            m = cls(
                 settings=Settings.from_dict(d["settings"]),
                 requested=dict(d["requested"]),
                 sources=tuple(str(s) for s in d["sources"]),
@@ -152,6 +158,28 @@ class Manifest:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise ArchiveError(f"{where}: bad manifest ({type(exc).__name__}: {exc})") from None
+        m._check(where)
+        return m
+
+    def _check(self, where: str) -> None:
+        # What encode_archive never writes: a tampered manifest would make search
+        # return nothing, or rows twice.
+        if self.partition_frames < 1:
+            raise ArchiveError(f"{where}: partition_frames {self.partition_frames} is not positive")
+        if not self.partitions:
+            raise ArchiveError(f"{where}: no partitions (an archive holds at least one)")
+        files = [p.file for p in self.partitions]
+        if len(set(files)) != len(files):
+            dup = next(f for f in files if files.count(f) > 1)
+            raise ArchiveError(f"{where}: partition {dup} is listed {files.count(dup)} times")
+        if files != sorted(files):
+            raise ArchiveError(f"{where}: the partitions are not in archive order")
+        for p in self.partitions:
+            if not 0 <= p.source < len(self.sources) or self.sources[p.source] != p.path:
+                raise ArchiveError(f"{where}: partition {p.file} names source {p.source} ({p.path!r}), "
+                                   "which is not that source of the manifest")
+            if p.stride < 1 or p.start < 0 or (p.stop is not None and p.stop < p.start):
+                raise ArchiveError(f"{where}: partition {p.file}: not a frame range")
 
 
 def load_manifest(folder) -> Manifest:

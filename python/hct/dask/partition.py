@@ -176,9 +176,12 @@ def _metadata(path: str) -> pq.FileMetaData:
 def _skipped(meta: pq.FileMetaData, path: str) -> int:
     raw = (meta.metadata or {}).get(_SKIPPED_KEY)
     try:
-        return int(raw) if raw is not None else 0
+        n = int(raw) if raw is not None else 0
     except ValueError:
-        raise ArchiveError(f"{path}: bad {_SKIPPED_KEY.decode()} metadata {raw!r}") from None
+        n = -1
+    if n < 0:
+        raise ArchiveError(f"{path}: bad {_SKIPPED_KEY.decode()} metadata {raw!r} (a count of frames)")
+    return n
 
 
 def _check_schema(schema: pa.Schema, path: str) -> None:
@@ -190,8 +193,12 @@ def _check_schema(schema: pa.Schema, path: str) -> None:
                            f"{', '.join(f'{n}: {t}' for n, t in want)})")
 
 
-def read_partition(path: str, columns: list[str] | None = None) -> pa.Table:
+def read_partition(path: str, columns: list[str] | None = None, *, max_rows: int | None = None) -> pa.Table:
     """Read a partition file, refusing anything that is not one (the error names the file).
+
+    ``max_rows``: the most rows the partition can hold (its manifest's
+    ``partition_frames``), checked from the footer before anything is read, so that
+    a crafted file cannot unfold into millions of rows.
 
     >>> read_partition("/no/such/s0000-0000000000-end.parquet")  # doctest: +SKIP
     Traceback (most recent call last):
@@ -199,7 +206,10 @@ def read_partition(path: str, columns: list[str] | None = None) -> pa.Table:
     """
     if not os.path.lexists(path):
         raise ArchiveError(f"{path}: missing partition file (re-run encode_archive to finish the archive)")
-    _metadata(path)
+    meta = _metadata(path)
+    if max_rows is not None and meta.num_rows > max_rows:
+        raise ArchiveError(f"{path}: {meta.num_rows} rows, more than the {max_rows} frames a partition of "
+                           "this archive holds (a tampered or foreign file)")
     try:
         fh, _ = open_regular(path, ArchiveError)
         with fh:

@@ -42,7 +42,9 @@ def partition_files(archive, *, manifest=None) -> list[str]:
 
 def read_archive(archive, columns: list[str] | None = None) -> pa.Table:
     """All rows of an archive (or some ``columns``), in archive order, every file checked."""
-    tables = [read_partition(f, columns) for f in partition_files(archive)]
+    manifest = load_manifest(archive)
+    tables = [read_partition(f, columns, max_rows=manifest.capacity(p))
+              for f, p in zip(partition_files(archive, manifest=manifest), manifest.partitions)]
     schema = SCHEMA if columns is None else pa.schema([SCHEMA.field(c) for c in columns])
     return pa.concat_tables([t.cast(schema) for t in tables]) if tables else schema.empty_table()
 
@@ -55,7 +57,20 @@ def archive_index(archive) -> hct.Index:
     table = read_archive(archive, [CODE_COLUMN])
     try:
         return index_from_column(table[CODE_COLUMN])
-    except ValueError as exc:
+    except ValueError as exc:  # a bad code or codes of other parameters: name the partition
+        first = None
+        for f in partition_files(archive):
+            try:
+                ix = index_from_column(read_partition(f, [CODE_COLUMN])[CODE_COLUMN])
+            except ValueError as inner:
+                raise ArchiveError(f"{f}: {inner}") from None
+            if len(ix):
+                code = ix[0]
+                if first is None:
+                    first = (code.kind, code.params)
+                elif (code.kind, code.params) != first:
+                    raise ArchiveError(f"{f}: holds {code.kind} codes with parameters {code.params}, the archive's "
+                                       f"first partition {first[0]} codes with {first[1]}") from None
         raise ArchiveError(f"{os.fspath(archive)}: {exc}") from None
 
 

@@ -92,9 +92,10 @@ class SearchResult:
 _META = ("source", "frame", "timestamp", "pose_x", "pose_y", "pose_theta", "label", "path")
 
 
-def search_partition(path: str, queries: list[bytes], k: int) -> tuple[int, np.ndarray, np.ndarray]:
+def search_partition(path: str, queries: list[bytes], k: int, max_rows: int | None = None,
+                     ) -> tuple[int, np.ndarray, np.ndarray]:
     """One partition's top-k of every query (a worker's task): (rows, ids, distances)."""
-    table = read_partition(path, [CODE_COLUMN])
+    table = read_partition(path, [CODE_COLUMN], max_rows=max_rows)
     n = table.num_rows
     if n == 0:
         return 0, np.zeros((len(queries), 0), np.int64), np.zeros((len(queries), 0), np.int64)
@@ -102,7 +103,10 @@ def search_partition(path: str, queries: list[bytes], k: int) -> tuple[int, np.n
         index = index_from_column(table[CODE_COLUMN])
     except ValueError as exc:
         raise ArchiveError(f"{path}: corrupt code column ({exc})") from None
-    ids, dists = index.search_batch([hct.Code.from_bytes(q) for q in queries], k)
+    try:
+        ids, dists = index.search_batch([hct.Code.from_bytes(q) for q in queries], k)
+    except hct.IncompatibleCodesError as exc:
+        raise ArchiveError(f"{path}: holds codes of other parameters than the archive's ({exc})") from None
     return n, np.asarray(ids, np.int64), np.asarray(dists, np.int64)
 
 
@@ -180,10 +184,11 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
     counts = [0] * len(files)
     best = None
     empty = np.zeros((len(qbytes), 0), np.int64)
+    caps = [manifest.capacity(p) for p in manifest.partitions]
     if client is None:
-        results = ((p, search_partition(f, qbytes, k)) for p, f in enumerate(files))
+        results = ((p, search_partition(f, qbytes, k, caps[p])) for p, f in enumerate(files))
     else:
-        results = _client_results(client, files, qbytes, k)
+        results = _client_results(client, files, qbytes, k, caps)
     for p, (n, ids, dists) in results:
         counts[p] = n
         best = _merge(best, p, ids, dists, k)
@@ -194,11 +199,11 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
     return SearchResult(starts[parts] + ids, dists, archive, tuple(files), starts)
 
 
-def _client_results(client, files, queries, k):
+def _client_results(client, files, queries, k, caps):
     from distributed import as_completed
 
     # The queries are small (about 123 bytes each): sent with every task.
-    futures = {client.submit(search_partition, f, queries, k, pure=False): p for p, f in enumerate(files)}
+    futures = {client.submit(search_partition, f, queries, k, caps[p], pure=False): p for p, f in enumerate(files)}
     try:
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
