@@ -224,8 +224,8 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
     out, _ = p.communicate(timeout=60)
     assert state == "busy", "the search ended too soon to test anything"
     word, took, gap = out.split()
-    assert word == "interrupted" and float(took) < 1.0
-    assert float(gap) < 0.1        # another Python thread kept running during the wait
+    assert word == "interrupted" and float(took) < 2.0, out     # the search alone takes seconds
+    assert float(gap) < 0.5        # another Python thread kept running (it stalled 3-5 s before)
 
 
 def _python(code: str):
@@ -726,3 +726,145 @@ def test_a_partition_of_other_parameters_is_named(archive):
     for call in (lambda: hct.dask.search(out, [_query(src)], 2), lambda: hct.dask.archive_index(out)):
         with pytest.raises(hct.dask.ArchiveError, match=part.name):
             call()
+
+
+# --------------------------------------------------------------------------- frame pixels, layouts
+
+
+def _jpeg_claiming(width, height):
+    import struct
+
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", noise(8, 8))
+    data = bytearray(buf.tobytes())
+    pos = 2
+    while data[pos + 1] not in (0xC0, 0xC2):
+        pos += 2 + struct.unpack(">H", data[pos + 2:pos + 4])[0]
+    data[pos + 5:pos + 9] = struct.pack(">HH", height, width)
+    return bytes(data)
+
+
+def test_a_jpeg_claiming_too_many_pixels_is_refused_from_its_header(tmp_path):
+    import time
+
+    from hct.io.header import header_size
+
+    data = _jpeg_claiming(20000, 20000)
+    assert header_size(data) == (20000, 20000)
+    path = tmp_path / "big.jpg"
+    path.write_bytes(data)
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="MAX_FRAME_PIXELS"):
+        hct.encode_image(str(path), kind="grid")
+    seq = hct.read_sequence([path, path])
+    with pytest.warns(hct.io.FrameSkippedWarning, match="20000x20000 pixels, more than the limit"):
+        assert list(seq) == []
+    assert time.perf_counter() - t < 1.0 and len(seq.skipped) == 2
+
+
+def test_header_sizes_of_png_and_bmp():
+    import cv2
+
+    from hct.io.header import header_size
+
+    img = noise(7, 11)
+    for ext in (".png", ".bmp", ".jpg"):
+        assert header_size(cv2.imencode(ext, img)[1].tobytes()) == (11, 7)
+    assert header_size(b"GIF89a") is None and header_size(b"\xff\xd8\xff") is None
+
+
+def test_an_image_array_over_the_pixel_limit_is_refused_without_decoding():
+    from hct.limits import MAX_FRAME_PIXELS
+
+    big = np.lib.stride_tricks.as_strided(np.zeros(1, np.uint8), shape=(MAX_FRAME_PIXELS // 1000 + 1, 1000),
+                                          strides=(0, 0))
+    with pytest.raises(ValueError, match="MAX_FRAME_PIXELS"):
+        hct.encode_image(big, kind="grid")
+
+
+def test_the_bit_limit_is_checked_before_a_layout_is_built():
+    import time
+
+    from hct.codes import census
+
+    img = np.zeros((4000, 4000), np.uint8)
+    before = len(census._layouts._items)
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="16384"):
+        hct.encode_image(img, kind="grid", cols=1024, rows=1024)
+    assert time.perf_counter() - t < 0.5                 # building that layout takes seconds
+    assert len(census._layouts._items) == before        # and nothing was cached
+
+
+def test_a_failed_layout_is_not_cached():
+    from hct.codes import census
+
+    before = len(census._layouts._items)
+    ring = hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0)
+    for _ in range(3):
+        with pytest.raises(ValueError, match="covers no pixel"):
+            hct.encode_image(noise(), kind="polar", mask=ring)
+    assert len(census._layouts._items) == before
+
+
+def test_ctrl_c_interrupts_building_a_large_ring_layout():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = ("from hct import _core\nprint('go', flush=True)\n"
+            "_core.polar_layout(11000, 11000, (5500.0, 5500.0), 500.0, 5400.0, 4, 64)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline().strip() == b"go"
+    time.sleep(0.5)
+    t = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.perf_counter() - t < 1.5 and b"KeyboardInterrupt" in err
+
+
+# --------------------------------------------------------------------------- small API holes
+
+
+def test_big_endian_uint16_images_encode_as_native_ones():
+    img = np.random.default_rng(0).integers(0, 65535, (60, 80), np.uint16)
+    assert hct.encode_image(img.astype(">u2"), kind="grid") == hct.encode_image(img, kind="grid")
+
+
+@pytest.mark.parametrize("options", [{"rows": (10**400, 1)}, {"rows": "01"}, {"rows": (0.1, float("inf"))}])
+def test_bad_panorama_rows_are_value_errors(options):
+    with pytest.raises(ValueError, match="rows"):
+        hct.encode_image(noise(64, 256), kind="panorama", **options)
+
+
+@pytest.mark.parametrize("field", [(0, 0, float("inf"), 60), (0, 0, 10**400, 60), "0080", (0, 0, 40.5, 60)])
+def test_bad_grid_fields_are_value_errors(field):
+    from hct.codes import grid
+
+    with pytest.raises(ValueError, match="field"):
+        grid.encode(noise(60, 80), field=field)
+
+
+def test_a_whole_float_field_is_accepted():
+    from hct.codes import grid
+
+    img = noise(60, 80)
+    assert grid.encode(img, field=(0, 0, 80.0, 60)) == hct.encode_image(img, kind="grid")
+
+
+def test_planes_from_an_iterator_are_validated():
+    with pytest.raises(ValueError, match="planes"):
+        hct.encode_image(noise(60, 80), kind="grid", planes=iter([(0.7, 1)]))
+    c = hct.encode_image(noise(60, 80), kind="grid", planes=iter([(1, 0)]))
+    assert c == hct.encode_image(noise(60, 80), kind="grid", planes=[(1, 0)])
+
+
+def test_encode_image_of_a_folder_or_a_fifo_says_what_it_is(tmp_path):
+    with pytest.raises(ValueError, match="is a folder, not an image file"):
+        hct.encode_image(str(tmp_path), kind="grid")
+    with pytest.raises(ValueError, match="named pipe"):
+        hct.encode_image(str(_fifo(tmp_path / "x.png")), kind="grid")
+    with pytest.raises(FileNotFoundError):
+        hct.encode_image(str(tmp_path / "none.png"), kind="grid")

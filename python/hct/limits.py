@@ -13,7 +13,15 @@ from __future__ import annotations
 
 from . import _core
 
-__all__ = ["MAX_CENSUS_BITS", "MAX_DRAW_SIDE", "MAX_FEATURES", "MAX_FILE_BYTES", "MAX_IMAGE_SIDE", "MAX_LAYER_BITS"]
+__all__ = [
+    "MAX_CENSUS_BITS",
+    "MAX_DRAW_SIDE",
+    "MAX_FEATURES",
+    "MAX_FILE_BYTES",
+    "MAX_FRAME_PIXELS",
+    "MAX_IMAGE_SIDE",
+    "MAX_LAYER_BITS",
+]
 
 #: Bits per hull code layer; the Rust core enforces it (``hull::code::MAX_LAYER_BITS``) in
 #: ``Code.from_bits``, ``Code.from_bytes``, map loading and ``encode``. Comparing two
@@ -29,6 +37,11 @@ MAX_FEATURES = 2**31 - 1
 
 #: Width or height of ``image_size`` (frames are resized to it before detection).
 MAX_IMAGE_SIDE = 16384
+
+#: Pixels of one frame (width x height), checked from the JPEG / PNG / BMP header before
+#: decoding and from the shape of any other image: 2^27 is 11585 x 11585, or 384 MB
+#: as BGR. A 631-byte JPEG claiming 20000 x 20000 once decoded to 2.4 GB.
+MAX_FRAME_PIXELS = 1 << 27
 
 #: Width or height of a drawing (``hct show``): the image side times ``scale``.
 MAX_DRAW_SIDE = 16384

@@ -49,6 +49,7 @@ def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], 
     planes = census.check_planes(planes)
     h, w = img.shape[:2]
     fx = field_of(field, w, h)
+    census.check_spec("grid", rows, cols, planes, stat)
     key = ("grid", w, h, fx, rows, cols)
     lay = census.layout(key, lambda: _core.grid_layout(w, h, fx, rows, cols))
     return census.encode_with(lay, img, "grid", planes, stat)
@@ -58,9 +59,11 @@ def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:
     if field is None:
         return (0, 0, w, h)
     try:
-        x0, y0, x1, y1 = (int(v) for v in field)
-    except (TypeError, ValueError):
-        raise ValueError(f"field must be (x0, y0, x1, y1) in pixels, got {field!r}") from None
+        if isinstance(field, (str, bytes)):
+            raise TypeError("a string")
+        x0, y0, x1, y1 = (census.whole(v) for v in field)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"field must be (x0, y0, x1, y1) in whole pixels, got {field!r}") from None
     if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
         raise ValueError(f"field {field!r} is empty or outside the {w}x{h} image")
     return (x0, y0, x1, y1)

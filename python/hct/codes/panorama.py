@@ -66,6 +66,7 @@ def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["
     planes = census.check_planes(planes)
     h, w = img.shape[:2]
     y0, y1 = field_rows(rows, h)
+    census.check_spec("panorama", bands, sectors, planes, stat)
     key = ("panorama", w, h, y0, y1, bands, sectors)
     lay = census.layout(key, lambda: _core.grid_layout(w, h, (0, y0, w, y1), bands, sectors, wrap=True))
     return census.encode_with(lay, img, "panorama", planes, stat)
@@ -73,8 +74,10 @@ def encode(image, *, sectors: int = DEFAULTS["sectors"], bands: int = DEFAULTS["
 
 def field_rows(rows, h: int) -> tuple[int, int]:
     try:
+        if isinstance(rows, (str, bytes)):
+            raise TypeError("a string")
         top, bottom = (float(v) for v in rows)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"rows must be (top, bottom) fractions of the height, got {rows!r}") from None
     if not (0.0 <= top < bottom <= 1.0):
         raise ValueError(f"rows must satisfy 0 <= top < bottom <= 1, got {rows!r}")

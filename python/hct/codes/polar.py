@@ -61,6 +61,7 @@ def encode(image, *, mask=None, sectors: int = 64, bands: int = 4, planes=DEFAUL
     planes = census.check_planes(planes)
     h, w = img.shape[:2]
     (cx, cy), r0, r1 = mask.center, mask.inner, mask.outer
+    census.check_spec("polar", bands, sectors, planes, stat)
     key = ("polar", w, h, float(cx), float(cy), float(r0), float(r1), bands, sectors)
     lay = census.layout(key, lambda: _core.polar_layout(w, h, (cx, cy), r0, r1, bands, sectors))
     return census.encode_with(lay, img, "polar", planes, stat)

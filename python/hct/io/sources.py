@@ -195,6 +195,18 @@ def _decode_file(path: str, grayscale: bool) -> tuple[np.ndarray | None, str]:
         return None, f"cannot read file: {exc.strerror or exc}"
     if not data:
         return None, "empty file"
+    return decode_bytes(data, grayscale)
+
+
+def decode_bytes(data: bytes, grayscale: bool) -> tuple[np.ndarray | None, str]:
+    """An encoded image (a file's or a message's bytes) as an OpenCV image, or
+    ``(None, reason)``: truncated, undecodable, or over the pixel limit."""
+    from .header import header_size, too_many_pixels
+
+    size = header_size(data)
+    reason = too_many_pixels(*size) if size else ""
+    if reason:
+        return None, reason
     if _truncated_jpeg(data):
         return None, "truncated JPEG (no end-of-image marker)"
     flag = cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR
@@ -206,7 +218,8 @@ def _decode_file(path: str, grayscale: bool) -> tuple[np.ndarray | None, str]:
         return None, f"decoder error: {str(exc).strip()}"
     if img is None or img.size == 0:
         return None, "not a decodable image"
-    return img, ""
+    reason = too_many_pixels(img.shape[1], img.shape[0])  # formats without a header read here
+    return (None, reason) if reason else (img, "")
 
 
 def _normalise_array(img: np.ndarray, index: int, grayscale: bool) -> np.ndarray:
@@ -483,6 +496,11 @@ def _open_video(path: str) -> int | None:
                 f"an image ({', '.join(IMAGE_EXTENSIONS)}) or a folder"
             )
         n = cap.get(cv2.CAP_PROP_FRAME_COUNT)
+        from .header import too_many_pixels
+
+        big = too_many_pixels(int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+        if big:
+            raise ValueError(f"{path}: video frames of {big}")
         if not cap.grab():
             raise ValueError(f"{path}: opened as a video but no frame could be read")
     finally:

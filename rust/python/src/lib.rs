@@ -918,9 +918,8 @@ fn polar_layout(
     sectors: usize,
 ) -> PyResult<PyLayout> {
     let (rows, cols) = (cell_count("bands", bands)?, cell_count("sectors", sectors)?);
-    let layout = py
-        .detach(|| census::Layout::polar(width, height, [center.0, center.1], inner, outer, bands, sectors))
-        .map_err(to_py)?;
+    let build = move || census::Layout::polar(width, height, [center.0, center.1], inner, outer, bands, sectors);
+    let layout = long_or_inline(py, width.saturating_mul(height), build)?.map_err(to_py)?;
     Ok(PyLayout { layout, rows, cols })
 }
 
@@ -946,16 +945,27 @@ fn grid_layout(
             field.0, field.2
         )));
     }
-    let layout = py
-        .detach(|| {
-            if wrap {
-                census::Layout::panorama(width, height, field.1, field.3, rows, cols)
-            } else {
-                census::Layout::grid(width, height, [field.0, field.1, field.2, field.3], rows, cols)
-            }
-        })
-        .map_err(to_py)?;
+    let build = move || {
+        if wrap {
+            census::Layout::panorama(width, height, field.1, field.3, rows, cols)
+        } else {
+            census::Layout::grid(width, height, [field.0, field.1, field.2, field.3], rows, cols)
+        }
+    };
+    let layout = long_or_inline(py, width.saturating_mul(height), build)?.map_err(to_py)?;
     Ok(PyLayout { layout, rows: r, cols: c })
+}
+
+/// `f` with the GIL released: inline when `work` is small, else interruptibly (a
+/// 14000 x 14000 ring layout takes seconds; Ctrl-C must not wait for it).
+fn long_or_inline<T: Send + 'static>(py: Python<'_>, work: usize, f: impl FnOnce() -> T + Send + 'static) -> PyResult<T> {
+    if work < INLINE_WORK { Ok(py.detach(f)) } else { interruptible(py, f) }
+}
+
+/// Checks census parameters, the bit limit included, before any layout is built.
+#[pyfunction]
+fn census_check(kind: &str, rows: usize, cols: usize, planes: Vec<(u8, u8)>, stat: &str) -> PyResult<()> {
+    spec_of(kind, cell_count("rows", rows)?, cell_count("cols", cols)?, &planes, stat).map(drop)
 }
 
 fn stat_of(stat: &str) -> PyResult<census::Stat> {
@@ -1103,6 +1113,7 @@ fn census_from_bits(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCode>()?;
     m.add_class::<PyIndex>()?;
+    m.add_function(wrap_pyfunction!(census_check, m)?)?;
     m.add_class::<PyLayout>()?;
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
     m.add("IncompatibleCodesError", m.py().get_type::<IncompatibleCodesError>())?;

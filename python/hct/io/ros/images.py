@@ -9,7 +9,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..sources import _truncated_jpeg
+from ..header import too_many_pixels
+from ..sources import decode_bytes
 
 __all__ = [
     "COMPRESSED",
@@ -66,6 +67,8 @@ def _raw(msg, grayscale: bool) -> tuple[np.ndarray | None, str]:
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h == 0 or w == 0:
         return None, f"empty image ({w}x{h})"
+    if too_many_pixels(w, h):
+        return None, too_many_pixels(w, h)
     row = w * channels * depth
     data = np.asarray(msg.data, dtype=np.uint8)
     if step < row or data.size < step * (h - 1) + row:
@@ -94,16 +97,10 @@ def _compressed(msg, grayscale: bool) -> tuple[np.ndarray | None, str]:
     data = np.asarray(msg.data, dtype=np.uint8)
     if data.size == 0:
         return None, "empty compressed image"
-    if _truncated_jpeg(data.tobytes()):
-        return None, "truncated JPEG (no end-of-image marker)"
-    flag = cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR
-    try:
-        img = cv2.imdecode(data, flag)
-    except cv2.error as exc:
-        return None, f"decoder error: {str(exc).strip()}"
-    if img is None or img.size == 0:
-        return None, f"not a decodable {msg.format or 'compressed'} image"
-    return img, ""
+    img, reason = decode_bytes(data.tobytes(), grayscale)
+    if img is None and reason == "not a decodable image":
+        reason = f"not a decodable {msg.format or 'compressed'} image"
+    return img, reason
 
 
 def decode(msgtype: str, msg, *, grayscale: bool = False) -> tuple[np.ndarray | None, str]:
