@@ -30,6 +30,8 @@ MODULES = [
     "hct.io",
     "hct.io.cold",
     "hct.io.sources",
+    "hct.io.header",
+    "hct._json",
     "hct.draw",
     "hct.synth",
     "hct._extras",
