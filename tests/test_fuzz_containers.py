@@ -37,13 +37,10 @@ def _frames(n=3):
 
 def _check_bag(path):
     """Read every frame; only a BagError may stop the read."""
-    try:
-        seq = hct.read_sequence(path, odometry="/odom")
-    except BagError:
-        return
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore")  # skipped frames and lost odometry are expected here
         try:
+            seq = hct.read_sequence(path, odometry="/odom")
             frames = list(seq)
         except BagError:
             return
