@@ -261,9 +261,12 @@ def test_uint16_gray_bgra_and_paths_are_accepted(tmp_path):
 
 
 # ------------------------------------------------------------------ pipeline and maps
-def test_settings_default_to_polar_and_old_dicts_to_hull():
+def test_settings_default_to_auto_and_old_dicts_to_hull():
     s = Settings()
-    assert s.code == "polar" and s.options["sectors"] == 64
+    assert s.code == "auto" and s.options == {}
+    assert Settings(code="polar").options["sectors"] == 64
+    with pytest.raises(ValueError, match="need a code kind"):
+        Settings(code_options={"cols": 16})
     assert Settings.from_dict({"detector": "orb"}).code == "hull"
     assert Settings.from_dict(s.to_dict()) == s
     with pytest.raises(ValueError, match="code"):

@@ -206,7 +206,8 @@ def test_rerun_skips_finished_partitions(sources, serial_archive, tmp_path):
 def test_other_arguments_are_refused(sources, serial_archive, tmp_path):
     out, _ = serial_archive
     listing = sorted(os.listdir(out))
-    with pytest.raises(hd.ArchiveMismatchError, match="code: archive 'polar', now 'grid'"):
+    # The archive was asked for code='auto' (which chose polar): the request is what is compared.
+    with pytest.raises(hd.ArchiveMismatchError, match="code: archive 'auto', now 'grid'"):
         hd.encode_archive(sources, out, settings=Settings(code="grid"), partition_frames=5, progress=False)
     with pytest.raises(hd.ArchiveMismatchError, match="partition frames"):
         hd.encode_archive(sources, out, partition_frames=6, progress=False)

@@ -16,6 +16,8 @@ MODULES = [
     "hct.codes.polar",
     "hct.codes.grid",
     "hct.codes.panorama",
+    "hct.codes.base",
+    "hct.codes.choose",
     "hct._atomic",
     "hct.cli.common",
     "hct.features",

@@ -173,7 +173,7 @@ def test_show_bad_input(capsys, tmp_path, ring_frame, pano):
         ("show", ring_png, "-o", out, "--code", "grid", "--field", "0.1,0.9"),
         ("show", ring_png, "-o", out, "--no-keypoints"),
         ("show", ring_png, "-o", out, "--cells", "0x4"),
-        ("show", blank, "-o", out),  # --mask auto finds no ring in a black frame
+        ("show", blank, "-o", out, "--code", "polar"),  # --mask auto finds no ring in a black frame
         ("show", tmp_path / "nope.png", "-o", out, "--code", "grid"),
         ("show", ring_png, "-o", out, "--scale", "0"),
     ]
@@ -184,6 +184,9 @@ def test_show_bad_input(capsys, tmp_path, ring_frame, pano):
         assert len(lines) == 1 and lines[0].startswith("hct: error: "), (argv, err)
         assert "Traceback" not in err
     assert not out.exists()
+    # --code auto (the default) on a black frame says what it chose and why.
+    rc, _, err = run(capsys, "show", blank, "-o", out)
+    assert rc == 0 and "grid (auto: flat frames (grey levels 0..0), nothing to judge" in err
 
 
 def test_show_help_mentions_kinds(capsys):

@@ -144,8 +144,8 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         test_fc[k], test_desc[k] = encode_run(v)
     _log(progress, t0, f"encoded all frames ({settings.detector}, {settings.layers} layers, {settings.strength})")
 
-    # The library's default code: the polar census of the ring (no keypoints).
-    polar = Settings(mask=mask, image_size=size)
+    # What the default code="auto" picks for this mirror camera: the polar census of the ring.
+    polar = Settings(code="polar", mask=mask, image_size=size)
     t_polar = []
 
     def polar_run(run_frames):

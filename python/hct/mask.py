@@ -11,12 +11,13 @@ Only numpy, OpenCV and the standard library are used.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-__all__ = ["RingMask", "estimate_ring"]
+__all__ = ["RingMask", "estimate_ring", "mirror_ring"]
 
 
 def _finite_float(name: str, value) -> float:
@@ -432,3 +433,91 @@ def estimate_ring(
         return RingMask(center=(cx, cy), inner=max(inner_r, 0.0), outer=outer)
     except ValueError as exc:
         raise ValueError(f"estimated ring is not valid: {exc}") from None
+
+
+# --------------------------------------------------------------------------- #
+# is it a mirror camera?
+
+#: A mirror's blind centre is at least this fraction of its radius (docs/design.md,
+#: "code=auto"): a disc without one is a circular fisheye, not a mirror.
+MIN_INNER_FRACTION = 0.1
+#: Fraction of directions in which the ring must be brighter than the centre and than
+#: the outside (measured: 1.00 on every mirror image, at most 0.92 on accidental rings).
+MIN_CONSISTENCY = 0.95
+#: Grey levels (of 255) by which the ring must be brighter.
+_STEP = 10.0
+
+
+def _max_gray(images) -> np.ndarray:
+    acc = None
+    for i, img in enumerate(images):
+        a = np.asarray(img.image if hasattr(img, "image") and not isinstance(img, np.ndarray) else img)
+        g = _as_gray_float(a, i) * (255.0 / 65535.0 if a.dtype == np.uint16 else 1.0)
+        acc = g if acc is None else np.maximum(acc, g)
+    return acc
+
+
+def _ring_means(g: np.ndarray, m: RingMask, r0: float, r1: float, theta: np.ndarray) -> np.ndarray:
+    """Mean grey per direction between radii r0 and r1 (NaN where no sample is in the image)."""
+    h, w = g.shape
+    rr = np.linspace(r0, r1, 8)
+    x = m.center[0] + np.cos(theta)[:, None] * rr[None, :]
+    y = m.center[1] + np.sin(theta)[:, None] * rr[None, :]
+    inside = (x >= 0) & (x <= w - 1) & (y >= 0) & (y <= h - 1)
+    v = cv2.remap(g, x.astype(np.float32), y.astype(np.float32), cv2.INTER_LINEAR)
+    v = np.where(inside, v, np.nan)
+    out = np.full(len(theta), np.nan)
+    ok = inside.any(axis=1)
+    out[ok] = np.nanmean(v[ok], axis=1)
+    return out
+
+
+def mirror_ring(images) -> RingMask:
+    """The mirror ring of a catadioptric camera, or ``ValueError`` saying why there is none.
+
+    Stricter than :func:`estimate_ring`, which finds a "ring" in many ordinary frames:
+    the ring's centre must lie in the image, it must have a blind centre (at least
+    :data:`MIN_INNER_FRACTION` of its radius: a disc without one is a circular
+    fisheye), and in nearly every direction (:data:`MIN_CONSISTENCY`) the ring must
+    be brighter than both the centre and the outside, in the maximum over the frames.
+    :func:`hct.codes.choose_kind` uses it to pick the polar kind.
+
+    Examples
+    --------
+    >>> import numpy as np, cv2
+    >>> img = np.zeros((480, 640), np.uint8)
+    >>> _ = cv2.circle(img, (330, 250), 200, 180, -1)
+    >>> _ = cv2.circle(img, (330, 250), 50, 10, -1)
+    >>> round(mirror_ring(img).inner)
+    50
+    >>> _ = cv2.circle(img, (330, 250), 50, 180, -1)        # a bright disc: a fisheye, not a mirror
+    >>> mirror_ring(img)
+    Traceback (most recent call last):
+    ...
+    ValueError: no dark centre (inner radius 0 of 200 px)
+    """
+    if isinstance(images, np.ndarray) or hasattr(images, "image"):
+        images = [images]
+    images = list(images)
+    m = estimate_ring(images)
+    g = _max_gray(images)
+    h, w = g.shape
+    (cx, cy), r0, r1 = m.center, m.inner, m.outer
+    if not (0 <= cx <= w - 1 and 0 <= cy <= h - 1):
+        raise ValueError(f"the ring's centre ({cx:.0f}, {cy:.0f}) lies outside the {w}x{h} image")
+    if r0 < MIN_INNER_FRACTION * r1:
+        raise ValueError(f"no dark centre (inner radius {r0:.0f} of {r1:.0f} px)")
+    theta = np.linspace(0.0, 2.0 * np.pi, 180, endpoint=False)
+    pad = 0.15 * (r1 - r0)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # directions without samples are NaN
+        ring = _ring_means(g, m, r0 + pad, r1 - pad, theta)
+        centre = _ring_means(g, m, 0.0, 0.8 * r0, theta)
+        outside = _ring_means(g, m, 1.05 * r1, 1.25 * r1, theta)
+    for what, other in (("centre", centre), ("outside", outside)):
+        ok = np.isfinite(ring) & np.isfinite(other)
+        if ok.any():
+            share = float(np.mean(ring[ok] > other[ok] + _STEP))
+            if share < MIN_CONSISTENCY:
+                raise ValueError(f"the ring is brighter than its {what} in only {share:.0%} of the directions")
+    return m

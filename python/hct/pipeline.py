@@ -36,6 +36,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import warnings
@@ -46,10 +47,11 @@ from typing import Any, Union
 import numpy as np
 
 from . import _core
-from .codes import IMAGE_KINDS, KINDS, options_of
-from .codes.census import as_image
-from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
-from .features import DEFAULT_DETECTOR, DETECTORS, _gray, make_detector
+from .codes import CODES, Choice, choose_kind, encoder_class, encoder_for
+from .codes.base import Encoder
+from .codes.choose import FRAMES as _CHOICE_FRAMES
+from .codes.hull import DEFAULT_LAYERS, DEFAULT_STRENGTH
+from .features import DEFAULT_DETECTOR, DETECTORS
 from .limits import MAX_FEATURES, MAX_IMAGE_SIDE
 
 try:  # the frame sources are optional at import time (they are developed alongside)
@@ -70,6 +72,7 @@ except ImportError:  # pragma: no cover
 
 __all__ = [
     "DEFAULT_CODE",
+    "CameraMismatchWarning",
     "STRENGTHS",
     "EncodedFrames",
     "FrameCode",
@@ -82,10 +85,10 @@ __all__ = [
 #: Strength sources a pipeline can use (per-frame user arrays make no sense for a map).
 STRENGTHS = ("response", "norm", "size")
 
-#: Code kind of ``Settings(code="hull")``: the polar census, for mirror-ring cameras (chosen by
-#: measurement, docs/results.md); "grid" for ordinary cameras, "panorama" for 360-degree
-#: panoramas, "hull" for the paper's method.
-DEFAULT_CODE = "polar"
+#: Code kind of ``Settings()``: "auto", the kind :func:`hct.codes.choose_kind` picks from
+#: the first frames (polar for mirror-ring cameras, panorama for 360-degree panoramas,
+#: grid for the rest); "hull" is the paper's method.
+DEFAULT_CODE = "auto"
 
 # Fields that make codes incomparable when they differ: refused.
 _HARD_FIELDS = ("code", "code_options", "detector", "strength", "layers")
@@ -110,6 +113,10 @@ class SettingsWarning(UserWarning):
     """Settings differ in a field that changes codes only gradually (mask, size, max_features)."""
 
 
+class CameraMismatchWarning(UserWarning):
+    """The frames look as if they come from another kind of camera than the settings' (once per run)."""
+
+
 def _package_version() -> str:
     from . import __version__
 
@@ -129,11 +136,12 @@ class Settings:
 
     Parameters
     ----------
-    code : {"polar", "panorama", "grid", "hull"}
-        Code kind (default ``"polar"``, see :func:`hct.encode_image`).
+    code : {"auto", "polar", "panorama", "grid", "hull"}
+        Code kind (see :func:`hct.encode_image`). ``"auto"`` (default): chosen from the
+        first frames by :func:`hct.codes.choose_kind`; the map records the kind chosen.
     code_options : dict, optional
         Options of a census kind (``sectors``, ``bands``, ``planes``, ...); missing ones
-        take the kind's defaults, and the full set is stored.
+        take the kind's defaults, and the full set is stored. Not with ``"auto"``.
     detector : str
         OpenCV detector: ``"sift"`` (default), ``"orb"``, ``"akaze"``, ``"kaze"``,
         ``"brisk"`` or ``"surf"`` (only in non-free OpenCV builds).
@@ -156,6 +164,9 @@ class Settings:
         fills this in with the mapping images' size when they all share one.
     version : str
         ``hct.__version__`` of the library that made the codes (recorded, not compared).
+    chosen : str or None
+        Why ``code="auto"`` chose this kind (``"no mirror ring, aspect 4:3"``); None when
+        the kind was given. Recorded, not compared.
 
     Examples
     --------
@@ -166,6 +177,8 @@ class Settings:
     True
     >>> Settings(code="grid", code_options={"cols": 16}).options
     {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'stat': 'opponent'}
+    >>> Settings().code
+    'auto'
     """
 
     code: str = DEFAULT_CODE
@@ -177,17 +190,28 @@ class Settings:
     mask: Any = None
     image_size: tuple[int, int] | None = None
     version: str = field(default_factory=_library_version_default)
+    chosen: str | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.code, str) or self.code not in KINDS:
-            raise ValueError(f"Settings.code must be one of {', '.join(KINDS)}, got {self.code!r}")
+        if not isinstance(self.code, str) or self.code not in CODES:
+            raise ValueError(f"Settings.code must be one of {', '.join(CODES)}, got {self.code!r}")
         opts = self.code_options
         if isinstance(opts, tuple):
             opts = dict(opts)
         if opts is not None and not isinstance(opts, dict):
             raise TypeError(f"Settings.code_options must be a dict or None, got {type(opts).__name__}")
-        full = _normalise_options(self.code, options_of(self.code, opts))
+        if self.code == "auto":
+            if opts:
+                raise ValueError(
+                    f"Settings.code_options {sorted(opts)} need a code kind: code='auto' chooses the kind "
+                    "(and its default options) from the first frames"
+                )
+            full = {}
+        else:
+            full = encoder_class(self.code).check_options(opts)
         object.__setattr__(self, "code_options", tuple(sorted(full.items())))
+        if self.chosen is not None and not isinstance(self.chosen, str):
+            raise TypeError(f"Settings.chosen must be a string or None, got {self.chosen!r}")
         if not isinstance(self.detector, str):
             raise TypeError(f"Settings.detector must be a string, got {self.detector!r}")
         det = self.detector.lower()
@@ -238,8 +262,21 @@ class Settings:
 
     @property
     def options(self) -> dict:
-        """The census kind's options (all of them), empty for the hull kind."""
+        """The census kind's options (all of them), empty for the hull kind and "auto"."""
         return dict(self.code_options)
+
+    def resolved(self, choice: Choice) -> "Settings":
+        """These settings with the kind :func:`hct.codes.choose_kind` chose (``code="auto"`` only).
+
+        >>> from hct.codes import Choice
+        >>> s = Settings().resolved(Choice("grid", "no mirror ring, aspect 4:3"))
+        >>> s.code, s.chosen, s.options["cols"]
+        ('grid', 'no mirror ring, aspect 4:3', 24)
+        """
+        if self.code != "auto":
+            raise ValueError(f"these settings have code={self.code!r}; only code='auto' is resolved")
+        mask = choice.mask if choice.kind == "polar" and choice.mask is not None else self.mask
+        return dataclasses.replace(self, code=choice.kind, mask=mask, chosen=choice.reason)
 
     def to_dict(self) -> dict:
         """Plain JSON-serialisable form (the mask as ``RingMask.to_dict()``).
@@ -257,6 +294,7 @@ class Settings:
             "mask": None if self.mask is None else self.mask.to_dict(),
             "image_size": None if self.image_size is None else list(self.image_size),
             "version": self.version,
+            **({} if self.chosen is None else {"chosen": self.chosen}),
         }
 
     @classmethod
@@ -337,33 +375,6 @@ class Settings:
             )
 
 
-def _normalise_options(kind: str, opts: dict) -> dict:
-    """Options in one canonical form (ints, tuples), so equal settings compare equal."""
-    from .codes.census import check_planes
-
-    out = {}
-    for k, v in opts.items():
-        if k == "planes":
-            out[k] = check_planes(v)
-        elif k == "stat":
-            from .codes.census import check_stat
-
-            out[k] = check_stat(v)
-        elif k == "rows" and kind == "panorama":
-            try:
-                top, bottom = (float(x) for x in v)
-            except (TypeError, ValueError):
-                raise ValueError(f"Settings.code_options: rows must be (top, bottom) fractions, got {v!r}") from None
-            if not 0.0 <= top < bottom <= 1.0:
-                raise ValueError(f"Settings.code_options: rows must satisfy 0 <= top < bottom <= 1, got {v!r}")
-            out[k] = (top, bottom)
-        else:
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 1024:
-                raise ValueError(f"Settings.code_options: {k} must be an int in 1..1024, got {v!r}")
-            out[k] = int(v)
-    return out
-
-
 def _jsonable(v):
     return [_jsonable(x) for x in v] if isinstance(v, tuple) else v
 
@@ -416,11 +427,31 @@ def _check_stack(arr: np.ndarray) -> None:
         )
 
 
+class _Image:
+    """A frame read and resized, waiting for its code."""
+
+    __slots__ = ("index", "image", "path", "timestamp", "pose", "label")
+
+    def __init__(self, index, image, path, timestamp, pose, label):
+        self.index, self.image, self.path = index, image, path
+        self.timestamp, self.pose, self.label = timestamp, pose, label
+
+
 class EncodedFrames(Iterator[FrameCode]):
     """Lazy iterator of :class:`FrameCode`, returned by :func:`encode_frames`.
 
+    The kind's encoder (:mod:`hct.codes.base`) is prepared from the first frames:
+    with ``code="auto"`` the first :data:`hct.codes.choose.FRAMES` images decide the
+    kind (:func:`hct.codes.choose_kind`), and are encoded once it is known.
+
     Attributes
     ----------
+    settings : Settings
+        The settings the codes are made with: those given, with the kind chosen
+        (``code="auto"``) and what preparing found (the polar ring) once the first
+        frames are read.
+    choice : hct.codes.Choice or None
+        What ``code="auto"`` chose, once the first frames are read.
     read : int
         Frames encoded so far.
     skipped : list of (index, path or None, reason)
@@ -433,14 +464,15 @@ class EncodedFrames(Iterator[FrameCode]):
         if not isinstance(settings, Settings):
             raise TypeError(f"settings must be a hct.pipeline.Settings, got {type(settings).__name__}")
         self.settings = settings
+        self.choice: Choice | None = None
         self.allow_codes = allow_codes
         self.read = 0
         self.skipped: list[tuple[int, str | None, str]] = []
         self._sizes: set[tuple[int, int]] = set()
-        self._detector = None
-        self._mask_cache: dict[tuple[int, int], np.ndarray] = {}
-        #: The polar kind's ring: the settings' mask, or the one estimated from the first frame.
-        self.mask = settings.mask
+        self._encoder: Encoder | None = None
+        # Auto resolves to a census kind, which reads pixels as the base encoder does.
+        self._pixels = Encoder.pixels if settings.code == "auto" else encoder_class(settings.code).pixels
+        self._first: np.ndarray | None = None  # the first image as it came, for the camera check
         # Resolve the source now, so that a missing folder fails at the call, not later.
         if _is_pathlike(frames):
             if read_sequence is None:  # pragma: no cover
@@ -472,11 +504,28 @@ class EncodedFrames(Iterator[FrameCode]):
     def image_size(self) -> tuple[int, int] | None:
         return next(iter(self._sizes)) if len(self._sizes) == 1 else None
 
+    @property
+    def mask(self):
+        """The ring the codes use (the settings' mask; the polar kind's estimate once prepared)."""
+        return self.settings.mask
+
+    def describe(self) -> str:
+        """The encoder's one-line description (the kind and what shapes its codes)."""
+        enc = self._encoder if self._encoder is not None else encoder_for(self.settings) \
+            if self.settings.code != "auto" else None
+        return "auto: the code kind is chosen from the first frames" if enc is None else enc.describe()
+
     # -- internals ---------------------------------------------------------------
     def _skip(self, index: int, path: str | None, reason: str) -> None:
         self.skipped.append((index, path, reason))
         where = f" ({path})" if path else ""
         warnings.warn(f"frame {index}{where} skipped: {reason}", FrameSkippedWarning, stacklevel=4)
+
+    def _wanted(self) -> int:
+        """Images to read before the encoder can start."""
+        if self.settings.code == "auto":
+            return _CHOICE_FRAMES
+        return encoder_for(self.settings).wants_frames
 
     def _run(self) -> Iterator[FrameCode]:
         bar = None
@@ -484,12 +533,34 @@ class EncodedFrames(Iterator[FrameCode]):
             from tqdm import tqdm
 
             bar = tqdm(total=self._total, unit="frame", desc="encoding", file=sys.stderr, leave=False)
+        pending: list = []  # what was read before the encoder could start, in order
         try:
+            wanted = self._wanted()
             for pos, item in enumerate(self._source):
-                fc = self._one(pos, item)
+                rec = self._read(pos, item)
                 if bar is not None:
                     bar.update(1)
-                if fc is not None:
+                if rec is None:
+                    continue
+                if self._encoder is None:
+                    if isinstance(rec, FrameCode) and not pending:
+                        self.read += 1
+                        yield rec  # precomputed: no encoder needed
+                        continue
+                    pending.append(rec)
+                    images = [r.image for r in pending if isinstance(r, _Image)]
+                    if len(images) < wanted:
+                        continue
+                    self._start(images)
+                for r in pending or [rec]:
+                    fc = self._finish(r)
+                    self.read += 1
+                    yield fc
+                pending = []
+            if pending:
+                self._start([r.image for r in pending if isinstance(r, _Image)])
+                for r in pending:
+                    fc = self._finish(r)
                     self.read += 1
                     yield fc
         finally:
@@ -499,7 +570,60 @@ class EncodedFrames(Iterator[FrameCode]):
                 # The Sequence warned already; count its skips without warning twice.
                 self.skipped.extend(self._source.skipped)
 
-    def _one(self, pos: int, item) -> FrameCode | None:
+    def _start(self, images: list) -> None:
+        """Choose the kind (``code="auto"``) and prepare its encoder from the first images."""
+        if self.settings.code == "auto":
+            if not images:
+                raise TypeError("code='auto' chooses the kind from images, and the first frames hold none: "
+                                "pass images, or settings with the code kind")
+            self.choice = choose_kind(images, mask=self.settings.mask)
+            self.settings = self.settings.resolved(self.choice)
+        elif self._first is not None:
+            self._check_camera(self._first)
+        enc = encoder_for(self.settings)
+        enc.prepare(images[: enc.wants_frames])
+        learned = {k: v for k, v in enc.learned().items() if getattr(self.settings, k) is None}
+        if learned:
+            self.settings = dataclasses.replace(self.settings, **learned)
+        self._encoder = enc
+
+    def _check_camera(self, image: np.ndarray) -> None:
+        """Warn (once) when the frames clearly come from another kind of camera than the
+        settings' census kind and image size (a map's: mapping frames' geometry)."""
+        s = self.settings
+        if s.code == "hull" or s.image_size is None:
+            return
+        h, w = image.shape[:2]
+        mw, mh = s.image_size
+        ours, theirs = w / h, mw / mh
+        what = None
+        if max(ours / theirs, theirs / ours) > 1.5:
+            from .codes.choose import aspect_text
+
+            what = (f"frames of {w}x{h} (aspect {aspect_text(w, h)}), but the settings are for {s.code} codes "
+                    f"of {mw}x{mh} frames (aspect {aspect_text(mw, mh)})")
+        else:
+            try:
+                look = choose_kind([self._pixels(image)])
+            except (TypeError, ValueError):
+                return
+            if look.kind != s.code:
+                what = f"frames that look like {look.kind} frames ({look.reason}), but the settings are for {s.code} codes"
+        if what is not None:
+            warnings.warn(f"another camera? {what}: their codes will not match", CameraMismatchWarning, stacklevel=5)
+
+    def _finish(self, rec) -> FrameCode:
+        if isinstance(rec, FrameCode):
+            return rec
+        if isinstance(rec, tuple):  # (position, keypoints, descriptors)
+            pos, kps, desc = rec
+            code, n = self._encoder.encode_keypoints(kps, desc)
+            return FrameCode(pos, code, n)
+        code, n = self._encoder.encode(rec.image)
+        return FrameCode(int(rec.index), code, n, rec.timestamp, rec.pose, rec.label, rec.path)
+
+    def _read(self, pos: int, item):
+        """The item as a FrameCode (precomputed), a keypoint triple, an _Image, or None (skipped)."""
         if isinstance(item, FrameCode):
             self._need_codes(pos, item.code)
             return item
@@ -527,9 +651,7 @@ class EncodedFrames(Iterator[FrameCode]):
                     f"frame {pos} is a (keypoints, descriptors) pair, which makes a hull code, but the settings "
                     f"ask for code={self.settings.code!r}: pass images, or Settings(code='hull')"
                 )
-            kps, desc = item
-            code = encode(kps, desc, layers=self.settings.layers, strength=self.settings.strength)
-            return FrameCode(pos, code, len(kps))
+            return (pos, *item)
         raise TypeError(
             f"frame {pos}: unsupported frame type {type(item).__name__} (expected a path, a numpy "
             "image, a (keypoints, descriptors) pair, a hct.io.Frame, or a hct.Code with settings declared)"
@@ -542,12 +664,14 @@ class EncodedFrames(Iterator[FrameCode]):
                 "(build_map(..., settings=...), Localizer.localize_codes(codes, settings=...))"
             )
         if code.kind != self.settings.code:
+            hint = " (code='auto' is for images: give the settings the codes were made with)" \
+                if self.settings.code == "auto" else ""
             raise SettingsMismatchError(
-                f"frame {pos} is a {code.kind} code, but the settings are for code={self.settings.code!r}",
+                f"frame {pos} is a {code.kind} code, but the settings are for code={self.settings.code!r}{hint}",
                 ("code",),
             )
 
-    def _from_path(self, pos: int, path: str) -> FrameCode | None:
+    def _from_path(self, pos: int, path: str) -> _Image | None:
         if os.path.isdir(path):
             self._skip(pos, path, "is a folder, not an image file")
             return None
@@ -574,15 +698,14 @@ class EncodedFrames(Iterator[FrameCode]):
             return None
         return self._from_image(pos, f.image, path, f.timestamp, f.pose, f.label)
 
-    def _from_image(self, index, image, path, timestamp, pose, label) -> FrameCode | None:
+    def _from_image(self, index, image, path, timestamp, pose, label) -> _Image | None:
         img = np.asarray(image)
         if img.size == 0:
             self._skip(index, path, f"empty image of shape {img.shape}")
             return None
-        if self.settings.code == "hull":
-            img = _gray(img)
-        elif img.dtype not in (np.uint8, np.uint16) or img.ndim not in (2, 3):
-            img = _gray(img)  # lenient, as for the hull kind: floats in [0, 1] or [0, 255]
+        img = self._pixels(img)
+        if self._first is None:
+            self._first = img
         size = self.settings.image_size
         if size is not None and (img.shape[1], img.shape[0]) != size:
             import cv2
@@ -590,32 +713,7 @@ class EncodedFrames(Iterator[FrameCode]):
             img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
         self._sizes.add((img.shape[1], img.shape[0]))
         pose = None if pose is None else tuple(float(v) for v in pose)
-        if self.settings.code != "hull":
-            code = self._census(as_image(img))
-            return FrameCode(int(index), code, None, timestamp, pose, label, path)
-        mask = None
-        if self.settings.mask is not None:
-            mask = self._mask_cache.get(img.shape)
-            if mask is None:
-                mask = self._mask_cache[img.shape] = self.settings.mask.to_image(img.shape)
-        if self._detector is None:
-            # One detector for the whole run: creating it per frame costs as much as a small image.
-            self._detector = make_detector(self.settings.detector, max_features=self.settings.max_features)
-        kps, desc = self._detector.detectAndCompute(img, mask)
-        code = encode(kps, desc, layers=self.settings.layers, strength=self.settings.strength)
-        return FrameCode(int(index), code, len(kps), timestamp, pose, label, path)
-
-    def _census(self, img: np.ndarray) -> _core.Code:
-        kind, opts = self.settings.code, self.settings.options
-        if kind != "polar":
-            return IMAGE_KINDS[kind].encode(img, **opts)
-        if self.mask is None:
-            from .mask import estimate_ring
-
-            # One ring for the whole run, from its first frame: a ring estimated per
-            # frame would wobble, and the map must record the one its codes used.
-            self.mask = estimate_ring(img)
-        return IMAGE_KINDS["polar"].encode(img, mask=self.mask, **opts)
+        return _Image(int(index), img, path, timestamp, pose, label)
 
 
 def encode_frames(frames, settings: Settings | None = None, *, progress: bool = False, allow_codes: bool = False) -> EncodedFrames:
@@ -626,7 +724,7 @@ def encode_frames(frames, settings: Settings | None = None, *, progress: bool = 
     frames : iterable of frames, hct.io.Sequence, folder / video path, or array stack
         See the module docstring for the accepted frame forms.
     settings : Settings, optional
-        Default ``Settings(code="hull")``.
+        Default ``Settings()``: ``code="auto"``, the kind chosen from the first frames.
     progress : bool
         Show a tqdm progress bar on stderr.
     allow_codes : bool
@@ -656,4 +754,5 @@ def encode_frames(frames, settings: Settings | None = None, *, progress: bool = 
     >>> len(codes), out.skipped
     (1, [(1, None, 'frame is None')])
     """
-    return EncodedFrames(frames, settings if settings is not None else Settings(code="hull"), progress=progress, allow_codes=allow_codes)
+    return EncodedFrames(frames, settings if settings is not None else Settings(), progress=progress,
+                         allow_codes=allow_codes)

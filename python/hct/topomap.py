@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 from . import _core, mapfile
 from .pipeline import Settings, encode_frames
-from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
+from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, SceneChangeDetector
 
 __all__ = ["FrameInfo", "Map", "Node", "build_map"]
 
@@ -272,7 +272,8 @@ def build_map(
         How to encode. Either this or the individual fields below, not both.
     code, code_options, detector, strength, layers, max_features, mask, image_size :
         Fields of a new :class:`~hct.pipeline.Settings` (library defaults otherwise:
-        the polar census). When ``image_size`` is not set and all mapping images
+        ``code="auto"``, the kind chosen from the first frames and recorded in the
+        map's settings, with the reason in ``settings.chosen``). When ``image_size`` is not set and all mapping images
         share one size, the map's settings record that size, and later runs are
         resized to it; likewise the ring that the polar kind estimated from the
         first frame when ``mask`` is not set.
@@ -319,8 +320,7 @@ def build_map(
     else:
         settings = Settings(**{k: v for k, v in given.items() if v is not None})
         declared = False
-    if min_similarity is None:
-        min_similarity = DEFAULT_MIN_SIMILARITY[settings.code]
+    # min_similarity None: the detector takes the default of the first code's kind.
     scene = SceneChangeDetector(criterion=criterion, eta1=eta1, eta2=eta2, min_similarity=min_similarity, min_gap=min_gap)
     stream = encode_frames(frames, settings, progress=progress, allow_codes=declared)
 
@@ -342,10 +342,10 @@ def build_map(
         raise ValueError(
             f"no frame could be read ({len(stream.skipped)} skipped): cannot build a map from nothing"
         )
+    # The kind chosen (code="auto") and what its encoder found (the polar ring).
+    settings = stream.settings
     if settings.image_size is None and stream.image_size is not None:
         settings = dataclasses.replace(settings, image_size=stream.image_size)
-    if settings.code == "polar" and settings.mask is None and stream.mask is not None:
-        settings = dataclasses.replace(settings, mask=stream.mask)
     node_objs = tuple(
         Node(i, d["code"], d["frame"], d["timestamp"], d["pose"], _node_label(counts[i], d["label"]))
         for i, d in enumerate(nodes)

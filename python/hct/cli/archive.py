@@ -3,13 +3,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 from .common import (
     NEEDS_DASK,
+    choose_code,
     code_options,
     dask_client,
     feature_options,
+    first_frames,
     input_options,
     positive_int,
     resolve_mask,
@@ -67,11 +70,12 @@ def _read_options(args) -> dict:
 def run_archive(args) -> int:
     from ..pipeline import Settings
 
-    kw = settings_kw(args)
     for s in args.sources:
         if not os.path.exists(s):
             raise FileNotFoundError(f"{s}: no such file or folder")
-    mask = args.mask
+    choice = choose_code(args, first_frames(args.sources[0], args), "archive") if args.code == "auto" else None
+    kw = settings_kw(args)
+    mask = args.mask if choice is None or choice.mask is None else choice.mask
     if isinstance(mask, str):
         # --mask auto: the polar kind's ring is estimated by encode_archive (the same way);
         # the hull kind's here, as 'hct map' does.
@@ -79,6 +83,8 @@ def run_archive(args) -> int:
                                                                  f"the frames of {args.sources[0]}")
     settings = Settings(**{k: v for k, v in {**kw, "mask": mask, "image_size": args.image_size}.items()
                            if v is not None})
+    if choice is not None:
+        settings = dataclasses.replace(settings, chosen=choice.reason)
     import hct.dask
 
     extra = {} if args.partition_frames is None else {"partition_frames": args.partition_frames}

@@ -190,10 +190,12 @@ def field_arg(text: str) -> tuple[float, float]:
 
 def code_options(p):
     g = p.add_argument_group("code")
-    g.add_argument("--code", choices=("polar", "panorama", "grid", "hull"), default="polar",
-                   help="code kind: 'polar' census of a mirror-ring image (default), 'panorama' census of a "
-                        "360-degree panorama, 'grid' census for ordinary cameras, 'hull' the paper's hull "
-                        "census of keypoints (the feature options below apply to it)")
+    g.add_argument("--code", choices=("auto", "polar", "panorama", "grid", "hull"), default="auto",
+                   help="code kind: 'auto' (default) picks it from the first frames (polar when they show a "
+                        "mirror ring, panorama when they are a 360-degree panorama, else grid) and says which; "
+                        "'polar' census of a mirror-ring image, 'panorama' census of a 360-degree panorama, "
+                        "'grid' census for ordinary cameras, 'hull' the paper's hull census of keypoints (the "
+                        "feature options below apply to it)")
     g.add_argument("--cells", type=cells_arg, default=None, metavar="CxR",
                    help="census cells: sectors x bands (polar, panorama) or columns x rows (grid); "
                         "default: the kind's (64x4 polar, 32x5 panorama, 24x12 grid)")
@@ -306,6 +308,43 @@ def read_image(path: str) -> np.ndarray:
     return img
 
 
+def first_frames(source, args) -> list:
+    """The frames ``code="auto"`` judges: the first ones of the selection, resized to
+    --image-size, exactly those the library's pipeline would judge."""
+    from ..codes.choose import FRAMES
+
+    size = getattr(args, "image_size", None)
+    images = []
+    for frame in open_input(source, args):
+        img = frame.image
+        if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
+            import cv2
+
+            img = cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA)
+        images.append(img)
+        if len(images) >= FRAMES:
+            break
+    if not images:
+        raise ValueError("--code auto: the input has no readable frame to choose the code kind from")
+    return images
+
+
+def choose_code(args, images, verb: str | None):
+    """``--code auto``: set ``args.code`` to the kind :func:`hct.codes.choose_kind` picks
+    from ``images``, say it on stderr (unless ``verb`` is None), and return the
+    :class:`hct.codes.Choice` (None when a kind was given)."""
+    if args.code != "auto":
+        return None
+    from ..codes import choose_kind
+
+    given = getattr(args, "mask", None)
+    choice = choose_kind(images, mask=given if hasattr(given, "to_dict") else None)
+    args.code = choice.kind
+    if verb is not None:
+        say(args, f"hct {verb}: code {choice}")
+    return choice
+
+
 def mask_choice(args):
     """--mask as given, or its default for the code kind: auto for polar, else none."""
     if args.mask is not None or getattr(args, "code", "hull") != "polar":
@@ -323,7 +362,7 @@ def resolve_mask(mask, images, what: str):
         return estimate_ring(images)
     except ValueError as e:
         raise ValueError(f"--mask auto: could not find the mirror ring in {what} ({e}); "
-                         "give it as cx,cy,inner,outer or use --mask none") from None
+                         "give it as cx,cy,inner,outer, or use --code grid if these are not mirror-ring images") from None
 
 
 def detector_of(args) -> str:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 
 from .common import (
     bag_options,
+    choose_code,
     code_options,
     feature_options,
     mask_choice,
@@ -54,24 +56,33 @@ def _encode_images(args):
             yield path, read_image(path)
 
 
-def run_encode(args) -> int:
-    from ..codes import IMAGE_KINDS, options_of
-    from ..codes.hull import encode
-    from ..features import extract
+def _chosen(args, images):
+    """--code auto: the kind chosen from the first images (one camera), which are given back."""
+    from ..codes.choose import FRAMES
 
+    if args.code != "auto":
+        return None, images
+    first = list(itertools.islice(images, FRAMES))
+    if not first:
+        return None, iter(())
+    return choose_code(args, [img for _, img in first], "encode"), itertools.chain(first, images)
+
+
+def run_encode(args) -> int:
+    from ..codes import encoder_for
+    from ..pipeline import Settings
+
+    choice, images = _chosen(args, _encode_images(args))
     kw = settings_kw(args)
     records = []
-    for path, img in _encode_images(args):
-        mask = resolve_mask(mask_choice(args), img, path)
-        n_kps = None
-        if args.code == "hull":
-            kps, desc = extract(img, detector=kw["detector"], mask=mask, max_features=args.max_features)
-            code = encode(kps, desc, layers=args.layers, strength=args.strength)
-            n_kps = len(kps)
-        else:
-            opts = options_of(args.code, kw["code_options"])
-            extra = {"mask": mask} if args.code == "polar" else {}
-            code = IMAGE_KINDS[args.code].encode(img, **extra, **opts)
+    for path, img in images:
+        mask = choice.mask if choice is not None and choice.mask is not None else \
+            resolve_mask(mask_choice(args), img, path)
+        # One encoder per image: a ring estimated for one image is not another's.
+        enc = encoder_for(Settings(**kw, mask=mask))
+        enc.prepare([img])
+        code, n_kps = enc.encode(enc.pixels(img))
+        mask = enc.learned().get("mask", mask)
         rec = {
             "path": path,
             "kind": code.kind,

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from .common import (
     CLIError,
     check_output,
+    choose_code,
     code_options,
     feature_options,
+    first_frames,
     input_options,
     mask_choice,
     nonneg_int,
@@ -35,7 +38,8 @@ def add_map(sub, common, fmt):
                                 "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
                                 "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
                                 "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
+                    example="hct map pepper/Edge_01 -o edge.hctmap          # the code kind chosen from the frames\n"
+                            "hct map cold/seq1_cloudy1 -o seq1.hctmap --code polar --stride 2 --json seq1.json")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
     code_options(p)
@@ -60,27 +64,33 @@ def add_map(sub, common, fmt):
 
 
 def run_map(args) -> int:
+    from ..pipeline import Settings
     from ..topomap import build_map
 
     if args.json and check_output(args.json) == check_output(args.output):
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
     check_output(args.output)
     source = source_of(args.input)
-    mask = mask_choice(args)
-    if isinstance(mask, str):
-        mask = resolve_mask(mask, ring_sample(source, args), "the input frames")
-        say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
-                   f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
+    choice = choose_code(args, first_frames(source, args), "map") if args.code == "auto" else None
+    if choice is not None and choice.mask is not None:
+        mask = choice.mask  # the ring the choice found, as build_map(code="auto") would use
+    else:
+        mask = mask_choice(args)
+        if isinstance(mask, str):
+            mask = resolve_mask(mask, ring_sample(source, args), "the input frames")
+            say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
+                       f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = open_input(source, args)
-    kw = {
-        **settings_kw(args), "mask": mask, "image_size": args.image_size,
-        "criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
-        "min_similarity": args.min_similarity, "min_gap": args.min_gap,
-    }
+    fields = {**settings_kw(args), "mask": mask, "image_size": args.image_size}
+    settings = Settings(**{k: v for k, v in fields.items() if v is not None})
+    if choice is not None:
+        settings = dataclasses.replace(settings, chosen=choice.reason)
+    kw = {"criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
+          "min_similarity": args.min_similarity, "min_gap": args.min_gap}
     # Options not given keep the library's defaults.
     kw = {k: v for k, v in kw.items() if v is not None}
     t0 = time.perf_counter()
-    m = build_map(seq, progress=show_progress(args), **kw)
+    m = build_map(seq, settings=settings, progress=show_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""

@@ -7,6 +7,7 @@ import argparse
 from .common import (
     CLIError,
     check_output,
+    choose_code,
     code_options,
     feature_options,
     mask_choice,
@@ -56,29 +57,29 @@ def run_show(args) -> int:
             scale = positive_int(scale)
         except argparse.ArgumentTypeError as e:
             raise CLIError(f"argument --scale: {e}") from None
-    kw = settings_kw(args)
-    mask = mask_choice(args)
-    if args.code in ("panorama", "grid") and mask is not None:
-        raise CLIError(f"--mask is for --code polar and hull; --code {args.code} takes --field / the whole image")
     if args.code != "hull" and args.no_keypoints:
         raise CLIError("--no-keypoints is for --code hull")
     check_output(args.output)
     img = read_image(args.image)
+    choice = choose_code(args, [img], None)  # said with the result: an error stays one line
+    kw = settings_kw(args)
+    mask = choice.mask if choice is not None and choice.mask is not None else mask_choice(args)
+    if args.code in ("panorama", "grid") and mask is not None:
+        raise CLIError(f"--mask is for --code polar and hull; --code {args.code} takes --field / the whole image")
     mask = resolve_mask(mask, img, args.image)
     if args.code == "hull":
         out = draw_hull(img, detector=kw["detector"], strength=args.strength, layers=args.layers,
                         max_features=args.max_features, mask=mask, legend=not args.no_legend,
                         show_keypoints=not args.no_keypoints, scale=scale)
     else:
-        from ..codes import IMAGE_KINDS, options_of
+        from ..codes import encoder_class, options_of
         from ..codes.panorama import field_rows
 
         opts = options_of(args.code, kw["code_options"])
+        code = encoder_class(args.code).encode_one(img, mask=mask, **opts)
         if args.code == "polar":
-            code = IMAGE_KINDS["polar"].encode(img, mask=mask, **opts)
             out = draw_cells(img, code, ring=mask, legend=not args.no_legend, scale=scale)
         else:
-            code = IMAGE_KINDS[args.code].encode(img, **opts)
             h, w = img.shape[:2]
             if args.code == "panorama":
                 y0, y1 = field_rows(opts["rows"], h)
@@ -87,5 +88,6 @@ def run_show(args) -> int:
                 field = (0, 0, w, h)
             out = draw_cells(img, code, field=field, legend=not args.no_legend, scale=scale)
     n = save_png(out, args.output)
-    say(args, f"hct show: {args.code}, {out.shape[1]}x{out.shape[0]} PNG, {n} bytes written to {args.output}")
+    kind = args.code if choice is None else str(choice)
+    say(args, f"hct show: {kind}, {out.shape[1]}x{out.shape[0]} PNG, {n} bytes written to {args.output}")
     return 0

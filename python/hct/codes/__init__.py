@@ -7,40 +7,52 @@
 - :mod:`.panorama`: census of a 360-degree panorama's columns x bands;
 - :mod:`.grid`: census of a plain thumbnail, for ordinary cameras.
 
-:func:`encode_image` picks the kind by name.
+Each kind owns an encoder (:mod:`.base`); :data:`ENCODERS` maps names to them, and
+:func:`choose_kind` picks one from the first frames for ``code="auto"``.
+:func:`encode_image` encodes one image with a kind named.
 """
 
 from __future__ import annotations
 
-from . import grid, panorama, polar
+from .base import Encoder
+from .choose import Choice, choose_kind
+from .grid import GridEncoder
+from .hull import HullEncoder
+from .panorama import PanoramaEncoder
+from .polar import PolarEncoder
 
-__all__ = ["KINDS", "IMAGE_KINDS", "encode_image", "options_of"]
+__all__ = ["CODES", "ENCODERS", "KINDS", "Choice", "Encoder", "choose_kind", "encode_image", "encoder_for",
+           "options_of"]
 
+#: The encoder of every code kind, by name.
+ENCODERS: dict[str, type[Encoder]] = {e.kind: e for e in (PolarEncoder, PanoramaEncoder, GridEncoder, HullEncoder)}
 #: Every code kind.
-KINDS = ("polar", "panorama", "grid", "hull")
-#: Census kinds and their defaults (the hull kind's options are the detector's).
-IMAGE_KINDS = {"polar": polar, "panorama": panorama, "grid": grid}
+KINDS = tuple(ENCODERS)
+#: What ``Settings.code`` and ``--code`` accept: a kind, or "auto" (:func:`choose_kind`).
+CODES = ("auto",) + KINDS
+
+
+def encoder_class(kind: str) -> type[Encoder]:
+    """The encoder class of ``kind``; an unknown name raises ``ValueError``."""
+    if not isinstance(kind, str):
+        raise TypeError(f"kind must be a string, got {type(kind).__name__}")
+    try:
+        return ENCODERS[kind]
+    except KeyError:
+        raise ValueError(f"unknown code kind {kind!r}; choose one of {', '.join(KINDS)}") from None
+
+
+def encoder_for(settings) -> Encoder:
+    """A new encoder for concrete :class:`hct.pipeline.Settings` (not ``code="auto"``)."""
+    return encoder_class(settings.code)(settings)
 
 
 def options_of(kind: str, options: dict | None = None) -> dict:
     """The kind's default options updated with ``options``; unknown names raise."""
-    if kind == "hull":
-        if options:
-            raise ValueError(
-                f"the hull kind takes no code options (use detector=, strength=, layers=), got {sorted(options)}"
-            )
-        return {}
-    if kind not in IMAGE_KINDS:
-        raise ValueError(f"unknown code kind {kind!r}; choose one of {', '.join(KINDS)}")
-    out = dict(IMAGE_KINDS[kind].DEFAULTS)
-    extra = sorted(set(options or {}) - set(out))
-    if extra:
-        raise ValueError(f"unknown option(s) for kind {kind!r}: {', '.join(extra)}; it takes {', '.join(sorted(out))}")
-    out.update(options or {})
-    return out
+    return encoder_class(kind).merged(options)
 
 
-def encode_image(image, *, kind: str = "polar", mask=None, **options):
+def encode_image(image, *, kind: str = "auto", mask=None, **options):
     """The code of one image, of any kind.
 
     Parameters
@@ -48,10 +60,11 @@ def encode_image(image, *, kind: str = "polar", mask=None, **options):
     image : array or path
         uint8 or uint16, ``(H, W)`` gray, ``(H, W, 3)`` BGR or ``(H, W, 4)`` BGRA, or
         a path to an image file.
-    kind : {"polar", "panorama", "grid", "hull"}
+    kind : {"grid", "polar", "panorama", "hull", "auto"}
         ``"polar"`` for mirror-ring (catadioptric) images, ``"panorama"`` for 360-degree
-        panoramas, ``"grid"`` for ordinary cameras, ``"hull"`` for the paper's hull
-        census of keypoints (``hct.encode(*hct.extract(image, ...))``).
+        panoramas, ``"grid"`` for ordinary cameras, ``"hull"`` for the paper's
+        hull census of keypoints (``hct.encode(*hct.extract(image, ...))``), ``"auto"`` (default):
+        the kind :func:`choose_kind` picks for this image.
     mask : hct.RingMask, optional
         ``polar``: the ring (estimated from the image when None). ``hull``: keypoints
         are only detected inside it. Not used by the other kinds.
@@ -71,24 +84,13 @@ def encode_image(image, *, kind: str = "polar", mask=None, **options):
     >>> c = hct.encode_image(img, kind="grid")
     >>> set("".join(c.bits)), c.kind
     ({'1'}, 'grid')
+    >>> hct.encode_image(img, kind="auto").kind          # no mirror ring, aspect 4:3
+    'grid'
     """
-    if not isinstance(kind, str):
-        raise TypeError(f"kind must be a string, got {type(kind).__name__}")
-    if kind == "hull":
+    if isinstance(kind, str) and kind == "auto":
         from .census import as_image
-        from ..features import DEFAULT_DETECTOR, extract
-        from .hull import DEFAULT_LAYERS, DEFAULT_STRENGTH, encode
 
-        extra = sorted(set(options) - {"detector", "layers", "strength", "max_features"})
-        if extra:
-            raise ValueError(f"unknown option(s) for kind 'hull': {', '.join(extra)}")
-        kps, desc = extract(as_image(image), detector=options.get("detector", DEFAULT_DETECTOR), mask=mask,
-                            max_features=options.get("max_features"))
-        return encode(kps, desc, layers=options.get("layers", DEFAULT_LAYERS),
-                      strength=options.get("strength", DEFAULT_STRENGTH))
-    opts = options_of(kind, options)
-    if kind == "polar":
-        return polar.encode(image, mask=mask, **opts)
-    if mask is not None:
-        raise ValueError(f"mask is for the polar and hull kinds; the {kind} kind takes field options instead")
-    return IMAGE_KINDS[kind].encode(image, **opts)
+        image = as_image(image)
+        choice = choose_kind([image], mask=mask)
+        kind, mask = choice.kind, choice.mask if choice.kind == "polar" else mask
+    return encoder_class(kind).encode_one(image, mask=mask, **options)

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from .. import _core
 from . import census
+from .base import CensusEncoder
 from .polar import _count
 
-__all__ = ["DEFAULTS", "encode"]
+__all__ = ["DEFAULTS", "GridEncoder", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
 DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "opponent"}
@@ -64,3 +65,15 @@ def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:
     if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
         raise ValueError(f"field {field!r} is empty or outside the {w}x{h} image")
     return (x0, y0, x1, y1)
+
+
+class GridEncoder(CensusEncoder):
+    """The grid kind's encoder (see :mod:`hct.codes.base`)."""
+
+    kind = "grid"
+    DEFAULTS = DEFAULTS
+    encode_image = staticmethod(encode)
+
+    def describe(self) -> str:
+        o = self.options
+        return f"grid census {o['cols']}x{o['rows']} cells, stat {o['stat']}"

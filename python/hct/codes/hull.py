@@ -9,6 +9,7 @@ from typing import Literal, Union
 import numpy as np
 
 from .. import _core
+from .base import Encoder
 
 Strength = Union[Literal["response", "norm", "size"], np.ndarray, Sequence[float]]
 Layers = Union[int, Literal["all"]]
@@ -173,3 +174,68 @@ def encode(keypoints, descriptors=None, *, layers: Layers = DEFAULT_LAYERS, stre
             stacklevel=2,
         )
     return code
+
+
+class HullEncoder(Encoder):
+    """The hull kind's encoder: one OpenCV detector for the whole run (creating it per
+    frame costs as much as a small image), keypoints kept inside the settings' ring."""
+
+    kind = "hull"
+
+    def __init__(self, settings):
+        super().__init__(settings)
+        self._detector = None
+        self._masks: dict = {}
+
+    @classmethod
+    def merged(cls, options: dict | None) -> dict:
+        if options:
+            raise ValueError(
+                f"the hull kind takes no code options (use detector=, strength=, layers=), got {sorted(options)}"
+            )
+        return {}
+
+    def prepare(self, images: list) -> None:
+        from ..features import make_detector
+
+        s = self.settings
+        self._detector = make_detector(s.detector, max_features=s.max_features)
+
+    @staticmethod
+    def pixels(image):
+        from ..features import _gray
+
+        return _gray(image)
+
+    def encode(self, image):
+        mask = None
+        ring = self.settings.mask
+        if ring is not None:
+            mask = self._masks.get(image.shape)
+            if mask is None:
+                mask = self._masks[image.shape] = ring.to_image(image.shape)
+        kps, desc = self._detector.detectAndCompute(image, mask)
+        return self.encode_keypoints(kps, desc)
+
+    def encode_keypoints(self, keypoints, descriptors):
+        s = self.settings
+        return encode(keypoints, descriptors, layers=s.layers, strength=s.strength), len(keypoints)
+
+    @classmethod
+    def encode_one(cls, image, *, mask=None, **options):
+        from ..features import DEFAULT_DETECTOR, extract
+        from .census import as_image
+
+        extra = sorted(set(options) - {"detector", "layers", "strength", "max_features"})
+        if extra:
+            raise ValueError(f"unknown option(s) for kind 'hull': {', '.join(extra)}")
+        kps, desc = extract(as_image(image), detector=options.get("detector", DEFAULT_DETECTOR), mask=mask,
+                            max_features=options.get("max_features"))
+        return encode(kps, desc, layers=options.get("layers", DEFAULT_LAYERS),
+                      strength=options.get("strength", DEFAULT_STRENGTH))
+
+    def describe(self) -> str:
+        s = self.settings
+        cap = "" if s.max_features is None else f", at most {s.max_features} keypoints"
+        ring = "" if s.mask is None else ", keypoints inside the ring"
+        return f"hull census of {s.detector} keypoints, {s.layers} layers, strength {s.strength}{cap}{ring}"

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from .. import _core
 from . import census
+from .base import CensusEncoder
 from .polar import _count
 
-__all__ = ["DEFAULTS", "encode"]
+__all__ = ["DEFAULTS", "PanoramaEncoder", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
 DEFAULTS = {"sectors": 32, "bands": 5, "planes": ((0, 1), (1, 0)), "stat": "structure", "rows": (64 / 224, 1.0)}
@@ -82,3 +83,29 @@ def field_rows(rows, h: int) -> tuple[int, int]:
     if y1 <= y0:
         raise ValueError(f"rows {rows!r} select no pixel row of a {h}-pixel-high image")
     return y0, y1
+
+
+class PanoramaEncoder(CensusEncoder):
+    """The panorama kind's encoder (see :mod:`hct.codes.base`)."""
+
+    kind = "panorama"
+    DEFAULTS = DEFAULTS
+    encode_image = staticmethod(encode)
+
+    @classmethod
+    def normalise(cls, name: str, value):
+        if name != "rows":
+            return super().normalise(name, value)
+        try:
+            top, bottom = (float(x) for x in value)
+        except (TypeError, ValueError):
+            raise ValueError(f"Settings.code_options: rows must be (top, bottom) fractions, got {value!r}") from None
+        if not 0.0 <= top < bottom <= 1.0:
+            raise ValueError(f"Settings.code_options: rows must satisfy 0 <= top < bottom <= 1, got {value!r}")
+        return (top, bottom)
+
+    def describe(self) -> str:
+        o = self.options
+        top, bottom = o["rows"]
+        return (f"panorama census {o['sectors']} sectors x {o['bands']} bands of rows {top:.2f}..{bottom:.2f} "
+                f"of the height, stat {o['stat']}")

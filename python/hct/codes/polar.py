@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from .. import _core
 from . import census
+from .base import CensusEncoder
 
-__all__ = ["DEFAULTS", "encode"]
+__all__ = ["DEFAULTS", "PolarEncoder", "RING_WAY_OUT", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
 DEFAULTS = {"sectors": 64, "bands": 4, "planes": ((0, 1), (1, 0)), "stat": "mean+rg"}
@@ -73,3 +74,59 @@ def _count(name: str, v) -> int:
     if not 1 <= v <= 1024:
         raise ValueError(f"{name} must be in 1..1024, got {v}")
     return v
+
+
+#: What to do when the ring does not suit the frames (said in every ring error).
+RING_WAY_OUT = "if these are not mirror-ring images, use code='grid' (hct: --code grid)"
+
+
+class PolarEncoder(CensusEncoder):
+    """The polar kind's encoder: the ring is the settings' mask, or estimated from the
+    run's first frame (one ring for the whole run: a ring estimated per frame would
+    wobble, and the map must record the one its codes used)."""
+
+    kind = "polar"
+    DEFAULTS = DEFAULTS
+
+    def __init__(self, settings):
+        super().__init__(settings)
+        self.mask = settings.mask
+
+    @property
+    def wants_frames(self) -> int:
+        return 0 if self.mask is not None else 1
+
+    def prepare(self, images: list) -> None:
+        if self.mask is not None:
+            return
+        from ..mask import estimate_ring
+
+        if not images:
+            raise ValueError(f"the polar code needs a mirror ring, and there is no frame to find it in; {RING_WAY_OUT}")
+        try:
+            self.mask = estimate_ring(images)
+        except ValueError as exc:
+            raise ValueError(f"could not find the mirror ring ({exc}); {RING_WAY_OUT}, "
+                             "or give the ring (mask=hct.RingMask(...), hct: --mask cx,cy,inner,outer)") from None
+
+    def learned(self) -> dict:
+        return {"mask": self.mask}
+
+    def encode(self, image):
+        try:
+            return encode(image, mask=self.mask, **self.options), None
+        except ValueError as exc:
+            if "covers no pixel" not in str(exc):
+                raise
+            raise ValueError(f"{exc} (ring centre ({self.mask.center[0]:.1f}, {self.mask.center[1]:.1f}), radii "
+                             f"{self.mask.inner:.1f}..{self.mask.outer:.1f} px); {RING_WAY_OUT}") from None
+
+    @classmethod
+    def encode_one(cls, image, *, mask=None, **options):
+        return encode(image, mask=mask, **cls.merged(options))
+
+    def describe(self) -> str:
+        o, m = self.options, self.mask
+        ring = ("ring estimated from the first frame" if m is None else
+                f"ring centre ({m.center[0]:.1f}, {m.center[1]:.1f}), radii {m.inner:.1f}..{m.outer:.1f} px")
+        return f"polar census {o['sectors']} sectors x {o['bands']} bands, stat {o['stat']}, {ring}"

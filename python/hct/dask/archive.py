@@ -103,8 +103,12 @@ def _requested(settings: Settings) -> dict:
 
 
 def _resolve(settings: Settings, path: str, start, stop, stride: int, options: dict) -> Settings:
-    """Settings every partition can use alone: the polar ring fixed from a sample of the
-    first source (each partition estimating its own would give codes of other rings)."""
+    """Settings every partition can use alone: code="auto" resolved from the first frames
+    of the first source, as hct.build_map would, and the polar ring fixed from a sample
+    of it (each partition choosing or estimating its own could give codes of other kinds
+    or rings)."""
+    if settings.code == "auto":
+        settings = _choose(settings, path, start, stop, stride, options)
     if settings.code != "polar" or settings.mask is not None:
         return settings
     from ..mask import estimate_ring
@@ -130,6 +134,29 @@ def _resolve(settings: Settings, path: str, start, stop, stride: int, options: d
                          "Settings(mask=hct.RingMask(center=..., inner=..., outer=...))") from None
     h, w = images[0].shape[:2]
     return dataclasses.replace(settings, mask=ring, image_size=size or (w, h))
+
+
+def _choose(settings: Settings, path: str, start, stop, stride: int, options: dict) -> Settings:
+    from ..codes import choose_kind
+    from ..codes.choose import FRAMES
+
+    images = []
+    for frame in hct.read_sequence(path, start=start, stop=stop, stride=stride, **options):
+        images.append(frame.image)
+        if len(images) >= FRAMES:
+            break
+    if not images:
+        raise ValueError(f"{path}: no readable frame to choose the code kind from")
+    size = settings.image_size
+    if size is not None:
+        import cv2
+
+        images = [cv2.resize(im, size, interpolation=cv2.INTER_AREA) for im in images]
+    settings = settings.resolved(choose_kind(images, mask=settings.mask))
+    if settings.code == "polar" and size is None:
+        h, w = images[0].shape[:2]
+        settings = dataclasses.replace(settings, image_size=(w, h))  # the size the ring belongs to
+    return settings
 
 
 def _check_folder(out: str) -> None:
@@ -177,7 +204,8 @@ def encode_archive(sources, out, *, settings: Settings | None = None, client=Non
         The archive folder (created). With ``client=``, it and the sources must be
         at the same paths on every worker (a shared file system).
     settings : hct.pipeline.Settings, optional
-        How to encode (default ``Settings()``: the polar census). A polar ring not
+        How to encode (default ``Settings()``: ``code="auto"``, the kind chosen from the
+        first frames of the first source). A polar ring not
         given is estimated once, from frames spread over the first source, and
         recorded (with the image size) in the manifest.
     client : distributed.Client, optional
