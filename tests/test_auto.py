@@ -3,7 +3,6 @@ CLI alike; each kind's encoder behind one protocol; frames of another camera war
 
 import glob
 import warnings
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -11,14 +10,14 @@ import pytest
 
 import hct
 from cli_run import run
+from realdata import DATA, needs
 from hct.codes import ENCODERS, Choice, choose_kind, encoder_for
 from hct.codes.choose import FRAMES
 from hct.pipeline import CameraMismatchWarning, Settings, encode_frames
 from hct.synth import FloorPlan, Lighting, Renderer, Tour, render_tour
 from hct.topomap import Map, build_map
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-needs_data = pytest.mark.skipif(not DATA.exists(), reason="real data not available")
+needs_data = needs()
 
 #: Every image folder of the real data, and the kind its camera needs.
 FOLDERS = [

@@ -19,6 +19,8 @@ MODULES = [
     "hct.codes.base",
     "hct.codes.choose",
     "hct._atomic",
+    "hct._datadir",
+    "hct.mapinfo",
     "hct.cli.common",
     "hct.features",
     "hct.scene",

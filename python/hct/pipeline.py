@@ -473,6 +473,7 @@ class EncodedFrames(Iterator[FrameCode]):
         # Auto resolves to a census kind, which reads pixels as the base encoder does.
         self._pixels = Encoder.pixels if settings.code == "auto" else encoder_class(settings.code).pixels
         self._first: np.ndarray | None = None  # the first image as it came, for the camera check
+        self._first_shape: tuple | None = None  # ... and its (height, width) as encoded
         # Resolve the source now, so that a missing folder fails at the call, not later.
         if _is_pathlike(frames):
             if read_sequence is None:  # pragma: no cover
@@ -554,15 +555,17 @@ class EncodedFrames(Iterator[FrameCode]):
                     self._start(images)
                 for r in pending or [rec]:
                     fc = self._finish(r)
-                    self.read += 1
-                    yield fc
+                    if fc is not None:
+                        self.read += 1
+                        yield fc
                 pending = []
             if pending:
                 self._start([r.image for r in pending if isinstance(r, _Image)])
                 for r in pending:
                     fc = self._finish(r)
-                    self.read += 1
-                    yield fc
+                    if fc is not None:
+                        self.read += 1
+                        yield fc
         finally:
             if bar is not None:
                 bar.close()
@@ -612,14 +615,23 @@ class EncodedFrames(Iterator[FrameCode]):
         if what is not None:
             warnings.warn(f"another camera? {what}: their codes will not match", CameraMismatchWarning, stacklevel=5)
 
-    def _finish(self, rec) -> FrameCode:
+    def _finish(self, rec) -> FrameCode | None:
         if isinstance(rec, FrameCode):
             return rec
         if isinstance(rec, tuple):  # (position, keypoints, descriptors)
             pos, kps, desc = rec
             code, n = self._encoder.encode_keypoints(kps, desc)
             return FrameCode(pos, code, n)
-        code, n = self._encoder.encode(rec.image)
+        try:
+            code, n = self._encoder.encode(rec.image)
+        except ValueError as exc:
+            # Cells that do not fit a frame of the run's first size are the settings' fault
+            # (a ring outside the image, too many cells): that fails the run at once. An
+            # odd frame too small for them is skipped and named, as an unreadable one.
+            if "covers no pixel" not in str(exc) or rec.image.shape[:2] == self._first_shape:
+                raise
+            self._skip(rec.index, rec.path, str(exc))
+            return None
         return FrameCode(int(rec.index), code, n, rec.timestamp, rec.pose, rec.label, rec.path)
 
     def _read(self, pos: int, item):
@@ -712,6 +724,8 @@ class EncodedFrames(Iterator[FrameCode]):
 
             img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
         self._sizes.add((img.shape[1], img.shape[0]))
+        if self._first_shape is None:
+            self._first_shape = img.shape[:2]
         pose = None if pose is None else tuple(float(v) for v in pose)
         return _Image(int(index), img, path, timestamp, pose, label)
 

@@ -29,6 +29,7 @@ import pyarrow.parquet as pq
 import hct
 
 from .._atomic import write_atomic
+from .._read import open_regular
 
 __all__ = [
     "ArchiveError",
@@ -98,6 +99,18 @@ class Partition:
         return p
 
 
+def _text(s: str | None) -> str | None:
+    """``s`` as valid UTF-8 for a Parquet string column: the bytes of a non-UTF-8 file
+    name (held as surrogates, Python's ``surrogateescape``) become ``\\xNN`` escapes."""
+    if s is None:
+        return None
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        return s.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return s
+
+
 def _pose(pose):
     if pose is None:
         return (None, None, None)
@@ -132,14 +145,14 @@ def encode_partition(out: str, part: dict, settings: dict, read_options: dict) -
         for fc in stream:
             x, y, theta = _pose(fc.pose)
             cols[CODE_COLUMN].append(bytes(fc.code))
-            cols["source"].append(p.path)
+            cols["source"].append(_text(p.path))
             cols["frame"].append(fc.index)
             cols["timestamp"].append(None if fc.timestamp is None else float(fc.timestamp))
             cols["pose_x"].append(x)
             cols["pose_y"].append(y)
             cols["pose_theta"].append(theta)
-            cols["label"].append(fc.label)
-            cols["path"].append(fc.path)
+            cols["label"].append(_text(fc.label))
+            cols["path"].append(_text(fc.path))
     meta = {_SKIPPED_KEY: str(len(stream.skipped)).encode()}
     table = pa.Table.from_pydict(cols, schema=SCHEMA.with_metadata(meta))
     sink = pa.BufferOutputStream()
@@ -150,7 +163,9 @@ def encode_partition(out: str, part: dict, settings: dict, read_options: dict) -
 
 def _metadata(path: str) -> pq.FileMetaData:
     try:
-        meta = pq.read_metadata(path)
+        fh, _ = open_regular(path, ArchiveError)  # a FIFO named like a partition would block
+        with fh:
+            meta = pq.read_metadata(fh)
     except (OSError, pa.ArrowException) as exc:
         raise ArchiveError(f"{path}: not a readable Parquet partition ({' '.join(str(exc).split())}); "
                            "delete it and re-run encode_archive to encode it again") from None
@@ -182,11 +197,13 @@ def read_partition(path: str, columns: list[str] | None = None) -> pa.Table:
     Traceback (most recent call last):
     hct.dask.partition.ArchiveError: /no/such/...: missing partition file ...
     """
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise ArchiveError(f"{path}: missing partition file (re-run encode_archive to finish the archive)")
     _metadata(path)
     try:
-        return pq.read_table(path, columns=columns)
+        fh, _ = open_regular(path, ArchiveError)
+        with fh:
+            return pq.read_table(fh, columns=columns)
     except (OSError, pa.ArrowException) as exc:
         raise ArchiveError(f"{path}: corrupt Parquet partition ({' '.join(str(exc).split())})") from None
 
