@@ -72,6 +72,7 @@ def describe(m) -> dict[str, Any]:
     code_bytes = [len(bytes(n.code)) for n in m.nodes]
     doc = {
         "kind": kind,
+        "chosen": s.chosen,
         "parameters": params,
         "nodes": len(m.nodes),
         "edges": len(m.edges),
@@ -103,6 +104,7 @@ def format_text(doc: dict[str, Any], *, name: str = "map") -> str:
         f"{name}: hct map, {doc['kind']} code, {_plural(doc['nodes'], 'node')}, {_plural(doc['edges'], 'edge')}, "
         f"{_plural(doc['frames'], 'frame')}, {_plural(doc['sessions'], 'session')}",
         f"  code: {doc['kind']} ({params}); {doc['bits_per_node']} bits, {doc['bytes_per_node']:.1f} bytes per node",
+        *([f"  kind chosen by code=auto: {doc['chosen']}"] if doc.get("chosen") else []),
         f"  scene change: criterion {sc['criterion']}, {thr}, min gap {sc['min_gap']} frames",
     ]
     if doc["kind"] in ("polar", "hull"):

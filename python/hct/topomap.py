@@ -137,6 +137,8 @@ class Map:
             raise ValueError(f"assignment refers to node {bad[0]}, outside 0..{n - 1}")
         if not isinstance(self.settings, Settings):
             raise TypeError("settings must be a hct.pipeline.Settings")
+        if self.settings.code == "auto":
+            raise ValueError("a map's settings must name the code kind of its codes, not code='auto'")
 
     def __len__(self) -> int:
         return len(self.nodes)
