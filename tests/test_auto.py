@@ -204,7 +204,7 @@ def test_ring_frames_against_a_grid_map_warn(plan):
     frames = render_tour(plan, Tour.mapping(plan, frames=6), size=(256, 192), lighting=Lighting.day(), seed=0)
     imgs = [frames.frame(i).image for i in range(6)]
     m = build_map(imgs, code="grid")
-    with pytest.warns(CameraMismatchWarning, match="look like polar frames .*settings are for grid codes"):
+    with pytest.warns(CameraMismatchWarning, match="look like polar frames .*settings are for grid census 24x12 cells.* of 256x192 frames"):
         hct.Localizer(m).localize(imgs)
 
 
@@ -241,3 +241,21 @@ def test_cli_map_without_code_works(capsys, tmp_path, folder, kind):
     assert rc == 0, err
     assert f"hct map: code {kind} (auto: " in err
     assert Map.load(out).settings.code == kind
+
+
+def test_cli_encode_and_show_choose_from_their_images(capsys, tmp_path, plan):
+    frames = render_tour(plan, Tour.mapping(plan, frames=4), size=(256, 192), lighting=Lighting.day(), seed=0)
+    paths = []
+    for i in range(3):
+        paths.append(tmp_path / f"ring{i}.png")
+        cv2.imwrite(str(paths[-1]), frames.frame(i).image)
+    rc, out, err = run(capsys, "encode", *paths, "--json")
+    assert rc == 0 and "hct encode: code polar (auto: mirror ring centre" in err
+    import json
+
+    recs = json.loads(out)
+    assert [r["kind"] for r in recs] == ["polar"] * 3 and recs[0]["mask"] == recs[2]["mask"]  # one ring for all
+    rc, _, err = run(capsys, "show", paths[0], "-o", tmp_path / "s.png")
+    assert rc == 0 and "hct show: polar (auto: mirror ring centre" in err
+    rc, out, err = run(capsys, "encode", paths[0], "--code", "grid")
+    assert rc == 0 and "auto" not in err and out.count("\t") == 1

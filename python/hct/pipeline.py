@@ -510,12 +510,6 @@ class EncodedFrames(Iterator[FrameCode]):
         """The ring the codes use (the settings' mask; the polar kind's estimate once prepared)."""
         return self.settings.mask
 
-    def describe(self) -> str:
-        """The encoder's one-line description (the kind and what shapes its codes)."""
-        enc = self._encoder if self._encoder is not None else encoder_for(self.settings) \
-            if self.settings.code != "auto" else None
-        return "auto: the code kind is chosen from the first frames" if enc is None else enc.describe()
-
     # -- internals ---------------------------------------------------------------
     def _skip(self, index: int, path: str | None, reason: str) -> None:
         self.skipped.append((index, path, reason))
@@ -596,22 +590,22 @@ class EncodedFrames(Iterator[FrameCode]):
         s = self.settings
         if s.code == "hull" or s.image_size is None:
             return
+        from .codes.choose import aspect_text
+
         h, w = image.shape[:2]
         mw, mh = s.image_size
         ours, theirs = w / h, mw / mh
+        codes = f"{encoder_for(s).describe()}, of {mw}x{mh} frames (aspect {aspect_text(mw, mh)})"
         what = None
         if max(ours / theirs, theirs / ours) > 1.5:
-            from .codes.choose import aspect_text
-
-            what = (f"frames of {w}x{h} (aspect {aspect_text(w, h)}), but the settings are for {s.code} codes "
-                    f"of {mw}x{mh} frames (aspect {aspect_text(mw, mh)})")
+            what = f"frames of {w}x{h} (aspect {aspect_text(w, h)}), but the settings are for {codes}"
         else:
             try:
                 look = choose_kind([self._pixels(image)])
             except (TypeError, ValueError):
                 return
             if look.kind != s.code:
-                what = f"frames that look like {look.kind} frames ({look.reason}), but the settings are for {s.code} codes"
+                what = f"frames that look like {look.kind} frames ({look.reason}), but the settings are for {codes}"
         if what is not None:
             warnings.warn(f"another camera? {what}: their codes will not match", CameraMismatchWarning, stacklevel=5)
 
