@@ -473,7 +473,7 @@ class EncodedFrames(Iterator[FrameCode]):
         # Auto resolves to a census kind, which reads pixels as the base encoder does.
         self._pixels = Encoder.pixels if settings.code == "auto" else encoder_class(settings.code).pixels
         self._first: np.ndarray | None = None  # the first image as it came, for the camera check
-        self._first_shape: tuple | None = None  # ... and its (height, width) as encoded
+        self._misfit: ValueError | None = None  # the first frame the census cells did not fit
         # Resolve the source now, so that a missing folder fails at the call, not later.
         if _is_pathlike(frames):
             if read_sequence is None:  # pragma: no cover
@@ -560,6 +560,10 @@ class EncodedFrames(Iterator[FrameCode]):
                     if fc is not None:
                         self.read += 1
                         yield fc
+            if self.read == 0 and self._misfit is not None:
+                # No frame fits the cells at all: the settings (a ring outside the
+                # images, too many cells), not the frames, are wrong.
+                raise self._misfit
         finally:
             if bar is not None:
                 bar.close()
@@ -619,11 +623,10 @@ class EncodedFrames(Iterator[FrameCode]):
         try:
             code, n = self._encoder.encode(rec.image)
         except ValueError as exc:
-            # Cells that do not fit a frame of the run's first size are the settings' fault
-            # (a ring outside the image, too many cells): that fails the run at once. An
-            # odd frame too small for them is skipped and named, as an unreadable one.
-            if "covers no pixel" not in str(exc) or rec.image.shape[:2] == self._first_shape:
+            if "covers no pixel" not in str(exc):
                 raise
+            # This frame is too small for the cells: skipped and named, as an unreadable one.
+            self._misfit = self._misfit or exc
             self._skip(rec.index, rec.path, str(exc))
             return None
         return FrameCode(int(rec.index), code, n, rec.timestamp, rec.pose, rec.label, rec.path)
@@ -718,8 +721,6 @@ class EncodedFrames(Iterator[FrameCode]):
 
             img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
         self._sizes.add((img.shape[1], img.shape[0]))
-        if self._first_shape is None:
-            self._first_shape = img.shape[:2]
         pose = None if pose is None else tuple(float(v) for v in pose)
         return _Image(int(index), img, path, timestamp, pose, label)
 

@@ -6,6 +6,7 @@ import itertools
 import json
 import os
 
+from .._json import dumps as strict_dumps
 from .common import (
     bag_options,
     choose_code,
@@ -76,8 +77,8 @@ def run_encode(args) -> int:
     kw = settings_kw(args)
     records = []
     for path, img in images:
-        mask = choice.mask if choice is not None and choice.mask is not None else \
-            resolve_mask(mask_choice(args), img, path)
+        mask = choice.mask if choice is not None and choice.mask is not None and args.mask in (None, "auto") \
+            else resolve_mask(mask_choice(args), img, path, kind=args.code)
         # One encoder per image: a ring estimated for one image is not another's.
         enc = encoder_for(Settings(**kw, mask=mask))
         enc.prepare([img])
@@ -100,5 +101,5 @@ def run_encode(args) -> int:
             # One line per image as soon as it is done: useful on long lists.
             write_text_output(None, f"{path}\t{' '.join(code.bits)}\n")
     if args.json:
-        write_text_output(None, json.dumps(records, indent=2) + "\n")
+        write_text_output(None, strict_dumps(records, indent=2) + "\n")
     return 0
