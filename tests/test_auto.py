@@ -181,7 +181,7 @@ def test_polar_ring_failures_name_the_way_out():
         list(encode_frames([flat], Settings(code="polar")))
     # A ring that leaves whole cells outside the image.
     off = hct.RingMask(center=(80.0, 10.0), inner=0.0, outer=70.0)
-    with pytest.raises(ValueError, match="covers no pixel.*--code grid"):
+    with pytest.warns(hct.io.FrameSkippedWarning), pytest.raises(ValueError, match="covers no pixel.*--code grid"):
         list(encode_frames([flat], Settings(code="polar", mask=off)))
 
 
@@ -228,7 +228,7 @@ def test_cli_and_api_choose_alike_on_corridor(capsys, tmp_path):
     assert api.settings.code == cli.settings.code == "grid"
     assert api.settings.chosen == cli.settings.chosen == "no mirror ring, aspect 4:3"
     assert api.codes == cli.codes
-    rc, _, err = run(capsys, "map", folder, "-o", out)
+    rc, _, err = run(capsys, "map", folder, "-o", out, "--force")
     assert "hct map: code grid (auto: no mirror ring, aspect 4:3)" in err
 
 

@@ -214,22 +214,26 @@ def code_options(p):
 
 
 def settings_kw(args) -> dict:
-    """Settings fields from --code, --cells, --field and the feature options."""
+    """Settings fields from --code, --cells, --field and the feature options (each kind's
+    encoder says which of them it takes)."""
+    from ..codes import encoder_class
+
+    enc = encoder_class(args.code)
     opts = {}
     if args.cells is not None:
-        if args.code == "hull":
-            raise CLIError("--cells is for the census kinds (polar, panorama, grid), not --code hull")
-        a, b = args.cells
-        opts.update({"sectors": a, "bands": b} if args.code in ("polar", "panorama") else {"cols": a, "rows": b})
+        if enc.CELLS is None:
+            raise CLIError(f"--cells is for the census kinds (polar, panorama, grid), not --code {args.code}")
+        opts.update(zip(enc.CELLS, args.cells))
     if args.field is not None:
-        if args.code != "panorama":
+        if enc.FIELD is None:
             raise CLIError("--field is for --code panorama")
-        opts["rows"] = args.field
+        opts[enc.FIELD] = args.field
     kw = {"code": args.code, "code_options": opts or None}
-    if args.code == "hull":
+    if enc.FEATURES:
         kw.update({"detector": detector_of(args), "strength": args.strength, "layers": args.layers,
                    "max_features": args.max_features})
     return kw
+
 
 def feature_options(p, *, mask_default="none", mask_help_extra=""):
     g = p.add_argument_group("features (hull code) and ring")

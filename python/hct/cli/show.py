@@ -74,20 +74,11 @@ def run_show(args) -> int:
                         show_keypoints=not args.no_keypoints, scale=scale)
     else:
         from ..codes import encoder_class, options_of
-        from ..codes.panorama import field_rows
 
-        opts = options_of(args.code, kw["code_options"])
-        code = encoder_class(args.code).encode_one(img, mask=mask, **opts)
-        if args.code == "polar":
-            out = draw_cells(img, code, ring=mask, legend=not args.no_legend, scale=scale)
-        else:
-            h, w = img.shape[:2]
-            if args.code == "panorama":
-                y0, y1 = field_rows(opts["rows"], h)
-                field = (0, y0, w, y1)
-            else:
-                field = (0, 0, w, h)
-            out = draw_cells(img, code, field=field, legend=not args.no_legend, scale=scale)
+        enc, opts = encoder_class(args.code), options_of(args.code, kw["code_options"])
+        code = enc.encode_one(img, mask=mask, **opts)
+        out = draw_cells(img, code, **enc.cells_drawn(img.shape, opts, mask), legend=not args.no_legend,
+                         scale=scale)
     n = save_png(out, args.output)
     kind = args.code if choice is None else str(choice)
     say(args, f"hct show: {kind}, {out.shape[1]}x{out.shape[0]} PNG, {n} bytes written to {args.output}")

@@ -35,6 +35,12 @@ class Encoder:
     kind: ClassVar[str] = ""
     #: Default options (the census kinds'; the hull kind has none).
     DEFAULTS: ClassVar[dict] = {}
+    #: The two options ``--cells CxR`` sets (None: the kind has no cells).
+    CELLS: ClassVar[tuple[str, str] | None] = None
+    #: The option ``--field TOP,BOTTOM`` sets (None: the kind takes no field).
+    FIELD: ClassVar[str | None] = None
+    #: Whether the keypoint options (detector, strength, layers, max_features) apply.
+    FEATURES: ClassVar[bool] = False
 
     def __init__(self, settings: Any):
         self.settings = settings
@@ -124,6 +130,13 @@ class CensusEncoder(Encoder):
         from .census import as_image
 
         return type(self).encode_image(as_image(image), **self.options), None
+
+    @classmethod
+    def cells_drawn(cls, shape, options: dict, mask=None) -> dict:
+        """Where the cells lie, for :func:`hct.draw.draw_cells`: ``{"field": (x0, y0, x1, y1)}``
+        (the whole image here) or ``{"ring": mask}``."""
+        h, w = shape[:2]
+        return {"field": (0, 0, w, h)}
 
     @classmethod
     def encode_one(cls, image, *, mask=None, **options):

@@ -71,6 +71,7 @@ class GridEncoder(CensusEncoder):
     """The grid kind's encoder (see :mod:`hct.codes.base`)."""
 
     kind = "grid"
+    CELLS = ("cols", "rows")
     DEFAULTS = DEFAULTS
     encode_image = staticmethod(encode)
 

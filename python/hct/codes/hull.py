@@ -181,6 +181,7 @@ class HullEncoder(Encoder):
     frame costs as much as a small image), keypoints kept inside the settings' ring."""
 
     kind = "hull"
+    FEATURES = True
 
     def __init__(self, settings):
         super().__init__(settings)

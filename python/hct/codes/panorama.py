@@ -89,6 +89,8 @@ class PanoramaEncoder(CensusEncoder):
     """The panorama kind's encoder (see :mod:`hct.codes.base`)."""
 
     kind = "panorama"
+    CELLS = ("sectors", "bands")
+    FIELD = "rows"
     DEFAULTS = DEFAULTS
     encode_image = staticmethod(encode)
 
@@ -103,6 +105,12 @@ class PanoramaEncoder(CensusEncoder):
         if not 0.0 <= top < bottom <= 1.0:
             raise ValueError(f"Settings.code_options: rows must satisfy 0 <= top < bottom <= 1, got {value!r}")
         return (top, bottom)
+
+    @classmethod
+    def cells_drawn(cls, shape, options: dict, mask=None) -> dict:
+        h, w = shape[:2]
+        y0, y1 = field_rows(options["rows"], h)
+        return {"field": (0, y0, w, y1)}
 
     def describe(self) -> str:
         o = self.options

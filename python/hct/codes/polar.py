@@ -86,6 +86,7 @@ class PolarEncoder(CensusEncoder):
     wobble, and the map must record the one its codes used)."""
 
     kind = "polar"
+    CELLS = ("sectors", "bands")
     DEFAULTS = DEFAULTS
 
     def __init__(self, settings):
@@ -124,6 +125,10 @@ class PolarEncoder(CensusEncoder):
     @classmethod
     def encode_one(cls, image, *, mask=None, **options):
         return encode(image, mask=mask, **cls.merged(options))
+
+    @classmethod
+    def cells_drawn(cls, shape, options: dict, mask=None) -> dict:
+        return {"ring": mask}
 
     def describe(self) -> str:
         o, m = self.options, self.mask
