@@ -11,12 +11,11 @@ import pytest
 import hct
 from hct.pipeline import Settings, SettingsMismatchError
 from hct.topomap import Map, build_map
+from realdata import DATA, needs
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 TSUNAMI = DATA / "tsunami"
 FIXTURES = Path(__file__).parent / "fixtures"
-needs = lambda p: pytest.mark.skipif(not p.exists(), reason=f"{p} not found")  # noqa: E731
 
 RING = hct.RingMask(center=(160.0, 120.0), inner=30.0, outer=110.0)
 
@@ -263,9 +262,12 @@ def test_uint16_gray_bgra_and_paths_are_accepted(tmp_path):
 
 
 # ------------------------------------------------------------------ pipeline and maps
-def test_settings_default_to_polar_and_old_dicts_to_hull():
+def test_settings_default_to_auto_and_old_dicts_to_hull():
     s = Settings()
-    assert s.code == "polar" and s.options["sectors"] == 64
+    assert s.code == "auto" and s.options == {}
+    assert Settings(code="polar").options["sectors"] == 64
+    with pytest.raises(ValueError, match="need a code kind"):
+        Settings(code_options={"cols": 16})
     assert Settings.from_dict({"detector": "orb"}).code == "hull"
     assert Settings.from_dict(s.to_dict()) == s
     with pytest.raises(ValueError, match="code"):

@@ -18,14 +18,14 @@ from hct.cli import main
 from cli_run import run
 from hct.cli.results import format_records, read_records_text, read_results
 from hct.topomap import Map
+from realdata import DATA, needs
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 PEPPER = DATA / "pepper" / "tmap"
 CATADIOPTRIC = DATA / "catadioptric" / "example.jpg"
 CORRIDOR = DATA / "corridor"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-needs_data = pytest.mark.skipif(not DATA.exists(), reason="real data not available")
+needs_data = needs()
 
 
 def assert_input_error(rc, err, argv=()):
@@ -310,7 +310,7 @@ def test_input_errors(capsys, tmp_path, corrupt_map):
         ("encode", img, "--bogus-option"),
         ("map", "/no/such/folder", "-o", tmp_path / "m.hctmap"),
         ("map", empty, "-o", tmp_path / "m.hctmap"),
-        ("map", img),  # -o missing
+        ("map", img, "-o", good_csv),  # exists, and no --force
         ("map", img, "-o", tmp_path / "no" / "dir" / "m.hctmap"),
         ("map", img, "-o", tmp_path / "m.hctmap", "--eta1", "-1"),
         ("map", img, "-o", tmp_path / "m.hctmap", "--stride", "0"),
@@ -363,7 +363,7 @@ def test_debug_shows_the_exception(capsys):
 
 
 def test_unexpected_error_is_one_line_with_status_1(capsys, monkeypatch):
-    import hct.cli.commands as commands
+    import hct.cli.encode as commands
 
     def boom(args):
         raise RuntimeError("something broke")
@@ -394,3 +394,20 @@ def test_results_round_trip():
         assert [r["node"] for r in back] == [2, 1, 0]
     with pytest.raises(ValueError):
         read_records_text("[1, 2]", "json")
+
+
+def test_cli_package_has_no_import_circle():
+    # Verbs import only the shared module (and the results helpers); the shared
+    # module imports no verb, so any verb can be imported first, alone.
+    import ast
+
+    import hct.cli.verbs as verbs
+
+    folder = Path(verbs.__file__).parent
+    verb_modules = {name for name, _ in verbs.COMMANDS}
+    for path in folder.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        local = {node.module.split(".")[0] for node in ast.walk(tree)
+                 if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
+        if path.stem in ("common", "results") or path.stem in verb_modules:
+            assert not local & verb_modules, f"{path.name} imports a verb: {local & verb_modules}"

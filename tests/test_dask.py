@@ -206,7 +206,8 @@ def test_rerun_skips_finished_partitions(sources, serial_archive, tmp_path):
 def test_other_arguments_are_refused(sources, serial_archive, tmp_path):
     out, _ = serial_archive
     listing = sorted(os.listdir(out))
-    with pytest.raises(hd.ArchiveMismatchError, match="code: archive 'polar', now 'grid'"):
+    # The archive was asked for code='auto' (which chose polar): the request is what is compared.
+    with pytest.raises(hd.ArchiveMismatchError, match="code: archive 'auto', now 'grid'"):
         hd.encode_archive(sources, out, settings=Settings(code="grid"), partition_frames=5, progress=False)
     with pytest.raises(hd.ArchiveMismatchError, match="partition frames"):
         hd.encode_archive(sources, out, partition_frames=6, progress=False)
@@ -302,6 +303,19 @@ def test_hits_carry_the_rows_metadata(serial_archive, queries):
     t = result.table()
     assert t.num_rows == result.ids.size and t["id"].to_pylist() == list(result.ids.ravel())
     assert t["frame"].to_pylist() == [table[i]["frame"] for i in result.ids.ravel()]
+
+
+def test_search_result_is_a_sequence_of_each_querys_hits(serial_archive, queries):
+    out, _ = serial_archive
+    result = hd.search(out, queries, 3)
+    as_list = list(result)
+    assert len(as_list) == len(result) == len(queries)
+    assert [[h.id for h in hits] for hits in as_list] == [list(r) for r in result.ids]
+    assert [h.id for h in result[-1]] == [h.id for h in result.hits(len(queries) - 1)]
+    with pytest.raises(IndexError):
+        result[len(queries)]
+    with pytest.raises(TypeError):
+        result["0"]
 
 
 def test_search_refuses_bad_queries(serial_archive):

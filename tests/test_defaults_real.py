@@ -1,19 +1,17 @@
 """The census defaults chosen across data sets (issue 16) on real data: the default grid
 code on Corridor (viewpoint) and on a subset of the Nordland dev slice (season) stays
-above stated floors, and beats the default it replaced on both. Skipped without the
-data folder (../shared/data, see each set's PROVENANCE.txt)."""
+above stated floors, and beats the default it replaced on both. Needs the real data
+(tests/realdata.py; see each set's PROVENANCE.txt)."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
+from realdata import DATA, needs
 
 import hct
 from hct.eval import metrics as M
-from hct.eval.datasets import default_data_dir, load_corridor, load_nordland
+from hct.eval.datasets import load_corridor, load_nordland
 from hct.eval.nordland import OLD_GRID
-
-DATA = default_data_dir()
 
 
 def _r_at(db, queries, positives, opts, ks=(1, 5)):
@@ -25,7 +23,7 @@ def _r_at(db, queries, positives, opts, ks=(1, 5)):
     return [M.recall_at_k(S, positives, k) for k in ks]
 
 
-@pytest.mark.skipif(DATA is None or not (DATA / "corridor" / "query").is_dir(), reason="Corridor not available")
+@needs("corridor", "query")
 def test_corridor_default_grid_above_floor():
     c = load_corridor(DATA)
     args = ([i.image for i in c.refs], [i.image for i in c.queries], c.positives)
@@ -36,7 +34,7 @@ def test_corridor_default_grid_above_floor():
     assert r1 > old1, (r1, old1)
 
 
-@pytest.mark.skipif(DATA is None or not (DATA / "nordland" / "summer").is_dir(), reason="Nordland not available")
+@needs("nordland", "summer")
 def test_nordland_subset_default_grid_above_floor():
     nl = load_nordland(DATA, limit=400)
     keep = [i for i in range(len(nl.names)) if not nl.blank[i]]

@@ -6,6 +6,7 @@ import math
 import numbers
 import os
 import re
+import stat
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -156,14 +157,56 @@ def _truncated_jpeg(data: bytes) -> bool:
     return sos < 0 or data.find(b"\xff\xd9", sos) < 0
 
 
+def input_kind(mode: int) -> str | None:
+    """What a non-regular, non-folder input is, in words; None for files and folders.
+
+    >>> input_kind(os.stat(".").st_mode) is None
+    True
+    """
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    kinds = ((stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def check_input(path: str) -> None:
+    """Refuse at once a path that is neither a regular file nor a folder: reading a FIFO
+    or a device would block (or never end) and Ctrl-C could not stop it."""
+    kind = input_kind(os.stat(path).st_mode)
+    if kind is not None:
+        raise ValueError(f"{path}: is {kind}, not a regular file or a folder")
+
+
+def _read_regular(path: str) -> bytes:
+    # O_NONBLOCK: a FIFO put in place of an image must not block the open.
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        kind = input_kind(os.fstat(fd).st_mode)
+        if kind is not None:
+            raise OSError(f"is {kind}, not a regular file")
+        return fh.read()
+
+
 def _decode_file(path: str, grayscale: bool) -> tuple[np.ndarray | None, str]:
     try:
-        with open(path, "rb") as fh:
-            data = fh.read()
+        data = _read_regular(path)
     except OSError as exc:
         return None, f"cannot read file: {exc.strerror or exc}"
     if not data:
         return None, "empty file"
+    return decode_bytes(data, grayscale)
+
+
+def decode_bytes(data: bytes, grayscale: bool) -> tuple[np.ndarray | None, str]:
+    """An encoded image (a file's or a message's bytes) as an OpenCV image, or
+    ``(None, reason)``: truncated, undecodable, or over the pixel limit."""
+    from .header import header_size, too_many_pixels
+
+    size = header_size(data)
+    reason = too_many_pixels(*size) if size else ""
+    if reason:
+        return None, reason
     if _truncated_jpeg(data):
         return None, "truncated JPEG (no end-of-image marker)"
     flag = cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR
@@ -175,7 +218,8 @@ def _decode_file(path: str, grayscale: bool) -> tuple[np.ndarray | None, str]:
         return None, f"decoder error: {str(exc).strip()}"
     if img is None or img.size == 0:
         return None, "not a decodable image"
-    return img, ""
+    reason = too_many_pixels(img.shape[1], img.shape[0])  # formats without a header read here
+    return (None, reason) if reason else (img, "")
 
 
 def _normalise_array(img: np.ndarray, index: int, grayscale: bool) -> np.ndarray:
@@ -307,7 +351,7 @@ def _read_cold_entries(seq_dir: str, camera: str) -> tuple[tuple[_Entry, ...], s
 
     places = os.path.join(seq_dir, cold.PLACES_FILE)
     labels: dict[str, str] = {}
-    if os.path.isfile(places):
+    if os.path.lexists(places):  # a places.lst that is not a file is refused, not ignored
         labels = dict(cold.read_places(places))
 
     meta: dict[str, tuple[float, tuple[float, float, float]]] = {}
@@ -452,6 +496,11 @@ def _open_video(path: str) -> int | None:
                 f"an image ({', '.join(IMAGE_EXTENSIONS)}) or a folder"
             )
         n = cap.get(cv2.CAP_PROP_FRAME_COUNT)
+        from .header import too_many_pixels
+
+        big = too_many_pixels(int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+        if big:
+            raise ValueError(f"{path}: video frames of {big}")
         if not cap.grab():
             raise ValueError(f"{path}: opened as a video but no frame could be read")
     finally:
@@ -606,6 +655,7 @@ def read_sequence(
                 f"{path}: no such file or folder (expected a video, an image, a "
                 "folder of images, a COLD sequence folder or a ROS bag)"
             )
+        check_input(path)
         # Imported here: hct.io.ros builds on this module (and needs rosbags only to open a bag).
         from . import ros
 
@@ -614,7 +664,7 @@ def read_sequence(
                                 stop=stop, t_start=t_start, t_stop=t_stop, grayscale=grayscale)
     if topic is not None or odometry is not None:
         what = os.fspath(source) if _is_pathlike(source) else "this source"
-        raise ValueError(f"topic= and odometry= (hct: --topic, --odom) select topics of a ROS bag or MCAP "
+        raise ValueError(f"--topic and --odom (Python: topic=, odometry=) select topics of a ROS bag or MCAP "
                          f"file; {what} is not one")
 
     if _is_pathlike(source):
@@ -678,6 +728,8 @@ def read_sequence(
             if missing:
                 more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
                 raise FileNotFoundError(f"{missing[0]}: no such file{more} (expected an image)")
+            for p in paths:
+                check_input(p)
             entries = _plain_entries(paths)
             sel = _select_entries(entries, start, stop, t_start, t_stop, stride, "the path list")
             return Sequence("paths", None, _file_frames(sel, grayscale), len(sel))
