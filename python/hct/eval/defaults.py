@@ -226,16 +226,18 @@ def choose(ctx, kind: str) -> dict | None:
     default's names, or None when no dev set is present."""
 
     def make():
-        from hct.codes import IMAGE_KINDS
+        from hct.codes import grid as grid_kind, panorama as panorama_kind
 
         sets = devsets.grid_sets(ctx) if kind == "grid" else devsets.panorama_sets(ctx)
         if not sets:
             return None
         cands = grid_candidates(quick=ctx.quick) if kind == "grid" else panorama_candidates(quick=ctx.quick)
-        cur = dict(IMAGE_KINDS[kind].DEFAULTS)
+        cur = dict((grid_kind if kind == "grid" else panorama_kind).DEFAULTS)
         current = next((c.name for c in cands if not c.proto and _same(c.opts, cur)), None)
         if current is None:
-            current = f"current default ({kind})"
+            from .common import describe_options
+
+            current = f"{describe_options(kind, cur)}"
             cands.insert(0, Candidate(current, kind, cur))
         res, nb = sweep(ctx, sets, cands)
         if kind == "grid" and not ctx.quick:
