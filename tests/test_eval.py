@@ -155,6 +155,13 @@ def test_quick_eval_has_real_data_sections(quick_report):
     assert "Pepper" in md and "Corridor" in md
     assert "chance (random ranking)" in md
     assert "majority" in md and "previous true label" in md
+    assert "Peers on this Corridor pair" in md and "CoHOG" in md and "VPR-Bench" in md
+    for heading in ("## Seasons: Nordland, winter against summer (single frames)",
+                    "## Census defaults chosen across data sets"):
+        assert heading in md, heading
+    nl = md.split("## Seasons: Nordland")[1].split("\n## ")[0]
+    assert "SeqSLAM single image" in nl and "hull census" in nl and "Target (issue 16)" in nl
+    assert "Chosen by the rule" in md.split("## Census defaults chosen across data sets")[1]
 
 
 def test_quick_eval_has_a_tsunami_section(quick_report):

@@ -47,7 +47,7 @@ def _peers(sec, ctx, gdef, sift) -> None:
     from .peers import corridor_peers
 
     peers = corridor_peers(ctx.data_dir)
-    if peers is None or ctx.quick:
+    if peers is None:
         return
     source, rows = peers
     ours = [(f"**hct {gdef['method']}** (this run)", gdef["R@1"], gdef["R@5"])]
@@ -57,7 +57,8 @@ def _peers(sec, ctx, gdef, sift) -> None:
     sec.table(["method", "R@1", "R@5"], [[m, f"{a:.3f}", f"{b:.3f}"] for m, a, b in table],
               title="Peers on this Corridor pair")
     sec.text(f"Peer rows from {source}; they are not re-run here. Ours are this run's numbers on the same "
-             "111 + 111 images and +-2 ground truth.")
+             "111 + 111 images and +-2 ground truth."
+             + (" **Quick run**: ours are on a 40-query subset, not comparable." if ctx.quick else ""))
 
 
 def run(ctx: Context) -> Section:
