@@ -40,9 +40,9 @@ def test_map_with_mask_none_works_for_every_kind(plain_frames, kind, tmp_path, c
 
 def test_encode_polar_mask_none_is_the_inscribed_disc(plain_frames, capsys):
     img = str(sorted(plain_frames.iterdir())[0])
-    rc, none_out, err = run(capsys, "encode", img, "--mask", "none")
+    rc, none_out, err = run(capsys, "encode", img, "--code", "polar", "--mask", "none")
     assert rc == 0, err
-    rc, disc_out, _ = run(capsys, "encode", img, "--mask", "80,60,0,60")
+    rc, disc_out, _ = run(capsys, "encode", img, "--code", "polar", "--mask", "80,60,0,60")
     assert rc == 0 and none_out == disc_out
 
 
