@@ -56,7 +56,7 @@ def test_mask_none_for_grid_and_hull(plain_frames, verb, tmp_path, capsys):
 
 
 def test_failed_ring_search_names_the_way_out(plain_frames, tmp_path, capsys):
-    rc, out, err = run(capsys, "map", plain_frames, "-o", tmp_path / "m.hctmap")
+    rc, out, err = run(capsys, "map", plain_frames, "--code", "polar", "-o", tmp_path / "m.hctmap")
     assert rc == 2 and out == "" and err.count("\n") == 1
     assert "--code grid" in err and "--mask none" in err
     assert not (tmp_path / "m.hctmap").exists()
