@@ -1,18 +1,24 @@
-"""``hct demo``: the whole pipeline on built-in synthetic data, in a minute or two.
+"""``hct demo``: the whole pipeline on built-in synthetic data, in under a minute.
 
 :func:`run` renders an indoor floor plan seen by an omnidirectional camera
 (:mod:`hct.synth`; nothing is downloaded), drives a mapping tour in day light and a
 second, different tour through the same rooms at night and in day light, builds a
-topological map from the mapping tour, localises every frame of the second tour, and
-compares the result with baselines on the same map nodes. It writes into ``out_dir``:
+topological map with the library's default code (the polar census) from the mapping
+tour, localises every frame of the second tour, and compares the result with
+baselines. It writes into ``out_dir``:
 
 - ``map.png`` -- the polar-census map and the night localisation (:func:`hct.plot.plot_map`);
-- ``hull.png`` -- one mapping frame with its hull layers and census bits (:func:`hct.draw.draw_hull`);
+- ``hull.png`` -- one node frame with its hull layers and census bits (:func:`hct.draw.draw_hull`);
 - ``frames.png`` -- the same spot in the mapping tour (day) and in the second tour (night);
-- ``map.hctmap`` -- the map of the library's default code, the polar census (load it
-  with ``hct.Map.load``); ``hull.hctmap`` -- the paper's hull-census map;
+- ``map.hctmap`` -- the map (load it with ``hct.Map.load``);
 - ``recognition.csv`` -- one line per test frame;
 - ``summary.txt`` -- the table that :func:`run` returns.
+
+The slow baselines (the paper's hull census and SIFT ratio-test matching, both from
+SIFT keypoints at about 60 ms a frame) are measured on every n-th test frame (about
+:data:`BASELINE_FRAMES` per lighting) against the frames of the polar map's nodes, and
+the polar census is shown on the same frames next to them; the table says how many
+frames and which map each row used. ``hct eval`` has the full comparison.
 
 Everything follows from ``seed``: the same seed gives the same files and numbers.
 
@@ -26,6 +32,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import sys
 import time
 import warnings
@@ -35,10 +42,12 @@ import numpy as np
 
 from ._atomic import write_atomic
 
-__all__ = ["run", "DEFAULT_FRAMES"]
+__all__ = ["run", "DEFAULT_FRAMES", "BASELINE_FRAMES"]
 
 #: Mapping frames rendered by default (the second tour has as many).
 DEFAULT_FRAMES = 300
+#: Test frames per lighting the slow baselines (hull census, SIFT matching) are measured on.
+BASELINE_FRAMES = 50
 #: The paper's reported average recognition rate (COLD-Freiburg).
 PAPER_RATE = 0.667
 
@@ -50,6 +59,15 @@ def _pct(x) -> str:
 def _log(progress, t0, msg):
     if progress:
         print(f"[demo {time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+
+def _bar(progress, items, desc: str, total: int | None = None):
+    """``items`` with a progress bar on stderr (every stage that can take over 2 s)."""
+    if not progress:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, total=total, unit="frame", file=sys.stderr, leave=False)
 
 
 def _majority(truth):
@@ -77,7 +95,7 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     seed : int
         Seed of the floor plan and of the sensor noise.
     progress : bool
-        Log the steps to stderr.
+        Log the steps to stderr, with a progress bar for the long ones.
 
     Returns
     -------
@@ -88,6 +106,7 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
 
     import hct
     from hct.draw import draw_hull, save_png
+    from hct.eval.baselines import hamming_matrix, match_matrix, phash
     from hct.localize import Localizer
     from hct.mask import RingMask
     from hct.pipeline import FrameCode, Settings
@@ -109,42 +128,17 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     second_tour = Tour.second(plan, frames=frames)
     rt = render_tour(plan, mapping_tour, size=size, lighting=Lighting.day(), seed=seed)
     ring = rt.ring
-    mapping = list(rt)
+    mapping = list(_bar(progress, rt, "rendering the mapping tour (day)", frames))
     tests = {
-        "night": list(render_tour(plan, second_tour, size=size, lighting=Lighting.night(), seed=seed + 1)),
-        "day": list(render_tour(plan, second_tour, size=size, lighting=Lighting.day(), seed=seed + 2)),
+        "night": list(_bar(progress, render_tour(plan, second_tour, size=size, lighting=Lighting.night(),
+                                                 seed=seed + 1), "rendering the second tour (night)", frames)),
+        "day": list(_bar(progress, render_tour(plan, second_tour, size=size, lighting=Lighting.day(),
+                                               seed=seed + 2), "rendering the second tour (day)", frames)),
     }
     _log(progress, t0, f"rendered {len(mapping)} mapping + 2 x {len(second_tour)} test frames, rooms: {', '.join(plan.rooms)}")
 
-    # 2. Keypoints inside the mirror ring (SIFT by default), kept for the baselines too.
+    # 2. The library's default code, the polar census of the ring, for every frame.
     mask = RingMask(center=tuple(ring.center), inner=float(ring.inner), outer=float(ring.outer))
-    settings = Settings(code="hull", mask=mask, image_size=size)
-    times = {"extract": [], "encode": []}
-
-    def encode_run(run_frames):
-        fcs, descs = [], []
-        for f in run_frames:
-            ta = time.perf_counter()
-            kps, desc = hct.extract(f.image, detector=settings.detector, mask=mask, max_features=settings.max_features)
-            tb = time.perf_counter()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", hct.FlatStrengthWarning)
-                code = hct.encode(kps, desc, layers=settings.layers, strength=settings.strength)
-            times["extract"].append(tb - ta)
-            times["encode"].append(time.perf_counter() - tb)
-            fcs.append(FrameCode(index=f.index, code=code, n_keypoints=len(kps), timestamp=f.timestamp,
-                                 pose=tuple(f.pose), label=f.label))
-            descs.append(desc)
-        return fcs, descs
-
-    map_fc, map_desc = encode_run(mapping)
-    test_fc = {}
-    test_desc = {}
-    for k, v in tests.items():
-        test_fc[k], test_desc[k] = encode_run(v)
-    _log(progress, t0, f"encoded all frames ({settings.detector}, {settings.layers} layers, {settings.strength})")
-
-    # The library's default code: the polar census of the ring (no keypoints).
     polar = Settings(mask=mask, image_size=size)
     t_polar = []
 
@@ -159,65 +153,85 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
 
     map_pc = polar_run(mapping)
     test_pc = {k: polar_run(v) for k, v in tests.items()}
-    _log(progress, t0, f"polar census of all frames ({polar.options['sectors']} sectors x {polar.options['bands']} bands)")
-
-    # 3. The maps: the polar census with the library's defaults, the same with every
-    # frame a node, and the hull census (library criterion; the paper's Eq. 10).
     pm = build_map(map_pc, settings=polar)
     pm_all = build_map(map_pc, settings=polar, min_similarity=1.1, min_gap=1)
-    m = build_map(map_fc, settings=settings, criterion="distance")
-    m_paper = build_map(map_fc, settings=settings, criterion="paper")
     pm.save(out / "map.hctmap")
-    m.save(out / "hull.hctmap")
-    _log(progress, t0, f"maps: polar census {len(pm)} nodes; HCT {len(m)} nodes (Eq. 10 with the paper's "
-                       f"thresholds: {len(m_paper)})")
+    _log(progress, t0, f"polar census of all frames ({polar.options['sectors']} sectors x {polar.options['bands']} "
+                       f"bands), map: {len(pm)} nodes")
 
-    # 4. Localise every test frame; baselines on the same nodes.
-    from hct.eval.baselines import cyclic_hamming_matrix, match_matrix, phash  # noqa: F401  (same package)
-
-    node_frames = [n.frame for n in m.nodes]
-    node_labels = [n.label for n in m.nodes]
-    node_hash, _ = phash([mapping[i].image for i in node_frames])
+    # 3. Localise every test frame with the polar map.
     results = {}
     for k in tests:
-        truth = [fc.label for fc in test_fc[k]]
-        ta = time.perf_counter()
-        recs = Localizer(m).localize(test_fc[k], settings=settings)
-        t_loc = (time.perf_counter() - ta) / len(truth)
-        recs_hmm = Localizer(m, filter="hmm").localize(test_fc[k], settings=settings)
-        recs_paper = Localizer(m_paper, rule="paper").localize(test_fc[k], settings=settings)
         ta = time.perf_counter()
         precs = Localizer(pm).localize(test_pc[k], settings=polar)
-        t_ploc = (time.perf_counter() - ta) / len(truth)
-        precs_hmm = Localizer(pm, filter="hmm").localize(test_pc[k], settings=polar)
-        precs_all = Localizer(pm_all).localize(test_pc[k], settings=polar)
-        q_hash, t_hash = phash([f.image for f in tests[k]])
-        from hct.eval.baselines import hamming_matrix
-
-        ph = [node_labels[int(j)] for j in np.argmin(hamming_matrix(q_hash, node_hash), axis=1)]
-        S, t_pair = match_matrix(test_desc[k], [map_desc[i] for i in node_frames])
-        sm = [node_labels[int(j)] for j in np.argmax(S, axis=1)]
+        t_ploc = (time.perf_counter() - ta) / len(test_pc[k])
+        truth = [fc.label for fc in test_pc[k]]
         results[k] = {
             "polar census": np.mean([r.correct for r in precs]),
-            "polar census + HMM filter": np.mean([r.correct for r in precs_hmm]),
-            "polar census, every frame a node": np.mean([r.correct for r in precs_all]),
-            "HCT": np.mean([r.correct for r in recs]),
-            "HCT + HMM filter": np.mean([r.correct for r in recs_hmm]),
-            "HCT, paper's pipeline": np.mean([r.correct for r in recs_paper]),
-            "SIFT ratio-test matching": np.mean([a == b for a, b in zip(sm, truth)]),
-            "pHash 64 bit": np.mean([a == b for a, b in zip(ph, truth)]),
+            "polar census + HMM filter": np.mean([r.correct for r in Localizer(pm, filter="hmm").localize(
+                test_pc[k], settings=polar)]),
+            "polar census, every frame a node": np.mean([r.correct for r in Localizer(pm_all).localize(
+                test_pc[k], settings=polar)]),
             "majority area": _majority(truth),
             "previous true label": _previous(truth),
-            "_recs": precs, "_t_loc": t_loc, "_t_ploc": t_ploc, "_t_hash": t_hash, "_t_pair": t_pair,
+            "_recs": precs, "_t_ploc": t_ploc,
         }
-    _log(progress, t0, "localised the second tour (night and day)")
+    _log(progress, t0, "localised the second tour (night and day) with the polar map")
+
+    # 4. The slow baselines on every step-th test frame, against the polar map's node
+    # frames: the paper's hull census and SIFT ratio-test matching (both SIFT), pHash.
+    hull = Settings(code="hull", mask=mask, image_size=size)
+    step = max(1, math.ceil(len(second_tour) / BASELINE_FRAMES))
+    picked = list(range(0, len(second_tour), step))
+    node_frames = [n.frame for n in pm.nodes]
+    node_labels = [n.label for n in pm.nodes]
+    times = {"extract": [], "encode": []}
+
+    def sift(images, desc):
+        codes, descs = [], []
+        for img in _bar(progress, images, desc):
+            ta = time.perf_counter()
+            kps, d = hct.extract(img, detector=hull.detector, mask=mask, max_features=hull.max_features)
+            tb = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", hct.FlatStrengthWarning)
+                codes.append(hct.encode(kps, d, layers=hull.layers, strength=hull.strength))
+            times["extract"].append(tb - ta)
+            times["encode"].append(time.perf_counter() - tb)
+            descs.append(d)
+        return codes, descs
+
+    node_codes, node_desc = sift([mapping[i].image for i in node_frames], "SIFT of the node frames")
+    node_hash, _ = phash([mapping[i].image for i in node_frames])
+    for k in tests:
+        sub = [tests[k][i] for i in picked]
+        truth = [f.label for f in sub]
+        codes, descs = sift([f.image for f in sub], f"SIFT of {len(sub)} {k} test frames")
+        ta = time.perf_counter()
+        sim = np.array([[hct.similarity(n, c) for n in node_codes] for c in codes])
+        t_loc = (time.perf_counter() - ta) / len(sub)
+        if progress:
+            print(f"[demo {time.perf_counter() - t0:6.1f} s] SIFT matching {len(sub)} {k} frames against "
+                  f"{len(node_frames)} nodes", file=sys.stderr, flush=True)
+        S, t_pair = match_matrix(descs, node_desc)
+        q_hash, t_hash = phash([f.image for f in sub])
+        ph = np.argmin(hamming_matrix(q_hash, node_hash), axis=1)
+        results[k].update({
+            "polar census, baseline frames": np.mean([results[k]["_recs"][i].correct for i in picked]),
+            "HCT (hull census)": np.mean([node_labels[int(j)] == t for j, t in zip(np.argmax(sim, axis=1), truth)]),
+            "SIFT ratio-test matching": np.mean([node_labels[int(j)] == t for j, t in zip(np.argmax(S, axis=1), truth)]),
+            "pHash 64 bit": np.mean([node_labels[int(j)] == t for j, t in zip(ph, truth)]),
+            "_t_loc": t_loc, "_t_pair": t_pair, "_t_hash": t_hash,
+        })
+    _log(progress, t0, f"baselines on {len(picked)} of {len(second_tour)} test frames per lighting")
 
     # 5. Pictures and files.
     plot_map(pm, results["night"]["_recs"], out / "map.png",
              title=f"hct demo (seed {seed}): polar-census map from the day tour, localisation at night")
-    ex = node_frames[min(1, len(node_frames) - 1)]
-    kps, desc = hct.extract(mapping[ex].image, detector=settings.detector, mask=mask)
-    save_png(draw_hull(mapping[ex].image, kps, map_fc[ex].code, descriptors=desc, mask=mask), out / "hull.png")
+    which = min(1, len(node_frames) - 1)
+    ex = node_frames[which]
+    kps, desc = hct.extract(mapping[ex].image, detector=hull.detector, mask=mask)
+    save_png(draw_hull(mapping[ex].image, kps, node_codes[which], descriptors=desc, mask=mask), out / "hull.png")
     # the second tour's frame nearest to that mapping pose, at night
     mp = np.array(mapping[ex].pose[:2])
     near = int(np.argmin([np.hypot(*(np.array(f.pose[:2]) - mp)) for f in tests["night"]]))
@@ -235,31 +249,39 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     write_atomic(out / "recognition.csv", table.getvalue().encode("utf-8"))
 
     # 6. Summary.
-    code_bytes = np.mean([len(bytes(n.code)) for n in m.nodes])
+    code_bytes = np.mean([len(bytes(c)) for c in node_codes])
     polar_bytes = np.mean([len(bytes(n.code)) for n in pm.nodes])
+    sift_bytes = np.mean([0 if d is None else d.nbytes for d in node_desc])
     ms_polar = 1000 * (np.mean(t_polar) + results["night"]["_t_ploc"])
-    sift_bytes = np.mean([0 if map_desc[i] is None else map_desc[i].nbytes for i in node_frames])
     ms_hct = 1000 * (np.mean(times["extract"]) + np.mean(times["encode"]) + results["night"]["_t_loc"])
     ms_sift = 1000 * (np.mean(times["extract"]) + results["night"]["_t_pair"] * len(node_frames))
     areas = sorted(set(f.label for f in mapping))
+    n_all, n_sub = len(second_tour), len(picked)
+    polar_map = f"polar map, {len(pm)} nodes"
     lines = [
-        f"hct demo, seed {seed}: {len(mapping)} mapping frames (day) and {len(second_tour)} test frames "
+        f"hct demo, seed {seed}: {len(mapping)} mapping frames (day) and {n_all} test frames "
         f"(a different tour), {size[0]}x{size[1]}, {len(areas)} areas ({', '.join(areas)})",
         f"polar census map (the library's default): {len(pm)} nodes, {polar.options['sectors']} sectors x "
         f"{polar.options['bands']} bands, {pm.nodes[0].code.total_bits} bits",
-        f"HCT map: {len(m)} nodes (criterion 'distance'; the paper's Eq. 10 thresholds give {len(m_paper)}), "
-        f"{settings.detector.upper()}, {settings.layers} layers, strength '{settings.strength}'",
+        f"the slow baselines are measured on {'every test frame' if step == 1 else f'1 test frame in {step}'} "
+        f"({n_sub} per lighting) against the frames of the polar map's {len(pm)} nodes; 'hct eval' has the "
+        "full comparison",
         "",
-        f"{'area-level recognition rate':<38}{'day -> night':>14}{'day -> day':>14}",
+        f"{'area-level recognition rate':<38}{'day -> night':>14}{'day -> day':>14}  {'frames':>6}  map",
     ]
-    for key in ("polar census", "polar census + HMM filter", "polar census, every frame a node", "HCT",
-                "HCT + HMM filter", "HCT, paper's pipeline", "SIFT ratio-test matching", "pHash 64 bit",
-                "majority area", "previous true label"):
-        note = {"HCT, paper's pipeline": "  (Eq. 10 map, min-Psi rule)",
-                "polar census, every frame a node": f"  ({len(pm_all)} nodes)",
-                "SIFT ratio-test matching": "  (HCT map's nodes)", "pHash 64 bit": "  (HCT map's nodes)",
-                "previous true label": "  (temporal oracle)"}.get(key, "")
-        lines.append(f"{key:<38}{_pct(results['night'][key]):>14}{_pct(results['day'][key]):>14}{note}")
+    rows = (
+        ("polar census", n_all, polar_map),
+        ("polar census + HMM filter", n_all, polar_map),
+        ("polar census, every frame a node", n_all, f"every mapping frame a node, {len(pm_all)} nodes"),
+        ("polar census, baseline frames", n_sub, polar_map),
+        ("HCT (hull census)", n_sub, f"polar map's node frames, SIFT, {hull.layers} layers"),
+        ("SIFT ratio-test matching", n_sub, "polar map's node frames"),
+        ("pHash 64 bit", n_sub, "polar map's node frames"),
+        ("majority area", n_all, "-"),
+        ("previous true label", n_all, "- (temporal oracle)"),
+    )
+    for key, n, used in rows:
+        lines.append(f"{key:<38}{_pct(results['night'][key]):>14}{_pct(results['day'][key]):>14}  {n:>6}  {used}")
     lines += [
         f"{'paper (COLD-Freiburg)':<38}{_pct(PAPER_RATE):>14}",
         "",
@@ -267,7 +289,7 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
         f"{sift_bytes:,.0f}",
         f"time per test frame: polar census {ms_polar:.2f} ms (encode + localise), HCT {ms_hct:.1f} ms (extract + "
         f"encode + localise), SIFT matching {ms_sift:.1f} ms (extract + match against {len(node_frames)} nodes)",
-        f"files in {out}: map.png hull.png frames.png map.hctmap hull.hctmap recognition.csv summary.txt",
+        f"files in {out}: map.png hull.png frames.png map.hctmap recognition.csv summary.txt",
         f"({time.perf_counter() - t0:.0f} s)",
     ]
     summary = "\n".join(lines)

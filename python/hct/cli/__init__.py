@@ -82,8 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_doc("""
             typical session:
               hct encode frame.png                      # print the code of one image
-              hct show frame.png -o hull.png            # draw its hull layers and bits
-              hct map run1/ -o run1.hctmap              # build a map from a sequence
+              hct show frame.png -o cells.png           # draw its cells and bits
+              hct map run1/                             # build a map from a sequence -> run1.hctmap
+              hct info run1.hctmap                      # what the map holds
               hct localize run1.hctmap run2/ -o run2.csv
               hct plot run1.hctmap run2.csv -o map.png
               hct demo -o demo/                         # everything on synthetic data
@@ -92,7 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
 
             INPUT (map, localize) is a video file, a folder of images, a COLD sequence
             folder (<seq>/omni_cam + localization/places.lst), a ROS 1/ROS 2 bag or MCAP file
-            (--topic, --odom; 'hct info BAG' lists its topics) or image paths.
+            (--topic, --odom; 'hct info BAG' lists its topics) or image paths; several
+            INPUTs are read in order as one run. A camera without a mirror: --code grid.
             """),
     )
     parser.add_argument("--debug", action="store_true", default=False, help="show the Python traceback on errors")
