@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 import hct
 import hct.demo
 
@@ -29,6 +31,7 @@ def test_small_demo(tmp_path):
     assert len(lines) == 1 + 2 * 16
 
 
+@pytest.mark.slow  # two more renders; test_small_demo covers the pipeline
 def test_demo_is_deterministic(tmp_path):
     a = hct.demo.run(out_dir=tmp_path / "a", frames=8, seed=5, progress=False)
     b = hct.demo.run(out_dir=tmp_path / "b", frames=8, seed=5, progress=False)

@@ -134,6 +134,7 @@ def quick_report(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_writes_report(quick_report):
     md = (quick_report / "results.md").read_text()
     for heading in ("## Recommended defaults", "## Recognition with the paper's protocol",
@@ -148,6 +149,7 @@ def test_quick_eval_writes_report(quick_report):
     assert len(list((quick_report / "img").glob("*.png"))) >= 5
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_has_real_data_sections(quick_report):
     md = (quick_report / "results.md").read_text()
     require("pepper")
@@ -157,6 +159,7 @@ def test_quick_eval_has_real_data_sections(quick_report):
     assert "majority" in md and "previous true label" in md
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_has_a_tsunami_section(quick_report):
     require("tsunami")
     md = (quick_report / "results.md").read_text()
@@ -205,6 +208,7 @@ def test_paired_and_decide():
     assert decide(st, "a")[0] == "b"
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_reports_census_kinds(quick_report):
     md = (quick_report / "results.md").read_text()
     for s in ("polar (true ring)", "polar (estimated ring)", "Issue targets", "spins", "x faster than SIFT",

@@ -104,6 +104,7 @@ def recall(D: np.ndarray, k: int) -> float:
     return float(np.clip((k - better) / (ties + 1.0), 0, 1).mean())
 
 
+@pytest.mark.slow  # 100 places of the real data
 def test_place_recognition_under_random_headings(capsys):
     """t0 as the database, t1 queries turned by a random whole-pixel heading."""
     rng = np.random.default_rng(0)

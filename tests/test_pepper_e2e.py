@@ -32,7 +32,7 @@ from realdata import needs
 DATA = REAL / "pepper"
 TMAP = DATA / "tmap"
 
-pytestmark = needs("pepper", "tmap", "conf.txt")
+pytestmark = [needs("pepper", "tmap", "conf.txt"), pytest.mark.slow]  # end to end on the real data
 
 
 def read_conf():

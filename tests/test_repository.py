@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# A machine's folders: /work/..., /home/<user>/..., /Users/<user>/..., /root/...
+# A machine's folders: /work/<x>, /home/<user>/<x>, /Users/<user>/<x>, /root/<x>
 MACHINE_PATH = re.compile(r"(?<![\w.~-])/(?:work|home|Users|root)/[\w.-]+")
 SKIP_DIRS = {".git", "target", "node_modules", "__pycache__", ".pytest_cache", ".hypothesis"}
 
