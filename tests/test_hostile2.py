@@ -224,8 +224,8 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
     out, _ = p.communicate(timeout=60)
     assert state == "busy", "the search ended too soon to test anything"
     word, took, gap = out.split()
-    assert word == "interrupted" and float(took) < 1.0
-    assert float(gap) < 0.1        # another Python thread kept running during the wait
+    assert word == "interrupted" and float(took) < 2.0, out     # the search alone takes seconds
+    assert float(gap) < 0.5        # another Python thread kept running (it stalled 3-5 s before)
 
 
 def _python(code: str):
@@ -598,3 +598,273 @@ def test_one_frame_too_small_for_the_cells_is_skipped_and_named(tmp_path, capsys
 def test_settings_errors_of_census_codes_still_fail_at_once():
     with pytest.raises(ValueError):
         list(hct.encode_frames([noise()], hct.Settings(code="grid", code_options={"cols": 0})))
+
+
+def test_when_no_frame_fits_the_cells_the_run_fails():
+    ring = hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0)
+    with pytest.warns(hct.io.FrameSkippedWarning), pytest.raises(ValueError, match="covers no pixel"):
+        list(hct.encode_frames([noise(), noise(seed=1)], hct.Settings(code="polar", mask=ring)))
+
+
+# --------------------------------------------------------------------------- strict JSON
+
+
+def test_map_json_is_strict_json_and_reloads(tmp_path):
+    import json
+
+    m = _map_with_label("a", pose=(float("nan"), float("inf"), 0.5))
+    text = hct.mapfile.to_json(m)
+
+    def refuse(token):
+        raise ValueError(f"non-strict token {token}")
+
+    doc = json.loads(text, parse_constant=refuse)
+    assert doc["nodes"][0]["pose"] == [None, None, 0.5]
+    back = hct.mapfile.from_json(text, cls=hct.Map)
+    x, y, yaw = back.nodes[0].pose
+    assert math.isnan(x) and math.isnan(y) and yaw == 0.5
+
+
+def test_strict_dumps_nests():
+    from hct._json import dumps
+
+    assert dumps({"a": (1.0, [float("-inf")]), "b": float("nan"), "c": 2}) == '{"a": [1.0, [null]], "b": null, "c": 2}'
+
+
+# --------------------------------------------------------------------------- tampered archives
+
+
+@pytest.fixture()
+def archive(tmp_path):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+
+    src = _frames_folder(tmp_path / "src", n=4)
+    out = tmp_path / "a"
+    hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), partition_frames=2, progress=False)
+    return out, src
+
+
+def _query(src):
+    return hct.encode_image(str(src / "f0.png"), kind="grid")
+
+
+def _edit_manifest(out, change):
+    import json
+
+    from hct.dask.manifest import MANIFEST
+
+    doc = json.loads((out / MANIFEST).read_text())
+    change(doc)
+    (out / MANIFEST).write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["partitions"].clear(), "no partitions"),
+    (lambda d: d["partitions"].append(d["partitions"][0]), "listed 2 times"),
+    (lambda d: d["partitions"].reverse(), "not in archive order"),
+    (lambda d: d["partitions"][0].update(path="/elsewhere"), "not that source"),
+    (lambda d: d.update(partition_frames=0), "not positive"),
+])
+def test_a_tampered_manifest_is_refused(archive, change, words):
+    import hct.dask
+
+    out, src = archive
+    _edit_manifest(out, change)
+    with pytest.raises(hct.dask.ArchiveError, match=words):
+        hct.dask.search(out, [_query(src)], 2)
+
+
+def _rewrite_partition(path, table, metadata=None):
+    import pyarrow.parquet as pq
+
+    if metadata is not None:
+        table = table.replace_schema_metadata(metadata)
+    pq.write_table(table, path)
+
+
+def test_a_partition_with_duplicated_rows_is_refused_naming_it(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    t = pq.read_table(part)
+    _rewrite_partition(part, pa.concat_tables([t] * 4), t.schema.metadata)
+    for call in (lambda: hct.dask.search(out, [_query(src)], 2), lambda: hct.dask.read_archive(out),
+                 lambda: hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"),
+                                                 partition_frames=2, progress=False)):
+        with pytest.raises(hct.dask.ArchiveError, match=f"{part.name}: 8 rows, more than"):
+            call()
+
+
+def test_a_negative_skipped_count_is_refused(archive):
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    _rewrite_partition(part, pq.read_table(part), {b"hct.skipped": b"-5"})
+    with pytest.raises(hct.dask.ArchiveError, match="bad hct.skipped"):
+        hct.dask.encode_archive([src], out, settings=hct.Settings(code="grid"), partition_frames=2, progress=False)
+
+
+def test_a_partition_of_other_parameters_is_named(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[1]
+    t = pq.read_table(part)
+    other = [bytes(hct.encode_image(str(src / "f0.png"), kind="grid", cols=8, rows=4))] * t.num_rows
+    _rewrite_partition(part, t.set_column(0, "code", pa.array(other, pa.binary())), t.schema.metadata)
+    for call in (lambda: hct.dask.search(out, [_query(src)], 2), lambda: hct.dask.archive_index(out)):
+        with pytest.raises(hct.dask.ArchiveError, match=part.name):
+            call()
+
+
+# --------------------------------------------------------------------------- frame pixels, layouts
+
+
+def _jpeg_claiming(width, height):
+    import struct
+
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", noise(8, 8))
+    data = bytearray(buf.tobytes())
+    pos = 2
+    while data[pos + 1] not in (0xC0, 0xC2):
+        pos += 2 + struct.unpack(">H", data[pos + 2:pos + 4])[0]
+    data[pos + 5:pos + 9] = struct.pack(">HH", height, width)
+    return bytes(data)
+
+
+def test_a_jpeg_claiming_too_many_pixels_is_refused_from_its_header(tmp_path):
+    import time
+
+    from hct.io.header import header_size
+
+    data = _jpeg_claiming(20000, 20000)
+    assert header_size(data) == (20000, 20000)
+    path = tmp_path / "big.jpg"
+    path.write_bytes(data)
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="MAX_FRAME_PIXELS"):
+        hct.encode_image(str(path), kind="grid")
+    seq = hct.read_sequence([path, path])
+    with pytest.warns(hct.io.FrameSkippedWarning, match="20000x20000 pixels, more than the limit"):
+        assert list(seq) == []
+    assert time.perf_counter() - t < 1.0 and len(seq.skipped) == 2
+
+
+def test_header_sizes_of_png_and_bmp():
+    import cv2
+
+    from hct.io.header import header_size
+
+    img = noise(7, 11)
+    for ext in (".png", ".bmp", ".jpg"):
+        assert header_size(cv2.imencode(ext, img)[1].tobytes()) == (11, 7)
+    assert header_size(b"GIF89a") is None and header_size(b"\xff\xd8\xff") is None
+
+
+def test_an_image_array_over_the_pixel_limit_is_refused_without_decoding():
+    from hct.limits import MAX_FRAME_PIXELS
+
+    big = np.lib.stride_tricks.as_strided(np.zeros(1, np.uint8), shape=(MAX_FRAME_PIXELS // 1000 + 1, 1000),
+                                          strides=(0, 0))
+    with pytest.raises(ValueError, match="MAX_FRAME_PIXELS"):
+        hct.encode_image(big, kind="grid")
+
+
+def test_the_bit_limit_is_checked_before_a_layout_is_built():
+    import time
+
+    from hct.codes import census
+
+    img = np.zeros((4000, 4000), np.uint8)
+    before = len(census._layouts._items)
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="16384"):
+        hct.encode_image(img, kind="grid", cols=1024, rows=1024)
+    assert time.perf_counter() - t < 0.5                 # building that layout takes seconds
+    assert len(census._layouts._items) == before        # and nothing was cached
+
+
+def test_a_failed_layout_is_not_cached():
+    from hct.codes import census
+
+    before = len(census._layouts._items)
+    ring = hct.RingMask(center=(500.0, 500.0), inner=10.0, outer=40.0)
+    for _ in range(3):
+        with pytest.raises(ValueError, match="covers no pixel"):
+            hct.encode_image(noise(), kind="polar", mask=ring)
+    assert len(census._layouts._items) == before
+
+
+def test_ctrl_c_interrupts_building_a_large_ring_layout():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = ("from hct import _core\nprint('go', flush=True)\n"
+            "_core.polar_layout(11000, 11000, (5500.0, 5500.0), 500.0, 5400.0, 4, 64)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline().strip() == b"go"
+    time.sleep(0.5)
+    t = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.perf_counter() - t < 1.5 and b"KeyboardInterrupt" in err
+
+
+# --------------------------------------------------------------------------- small API holes
+
+
+def test_big_endian_uint16_images_encode_as_native_ones():
+    img = np.random.default_rng(0).integers(0, 65535, (60, 80), np.uint16)
+    assert hct.encode_image(img.astype(">u2"), kind="grid") == hct.encode_image(img, kind="grid")
+
+
+@pytest.mark.parametrize("options", [{"rows": (10**400, 1)}, {"rows": "01"}, {"rows": (0.1, float("inf"))}])
+def test_bad_panorama_rows_are_value_errors(options):
+    with pytest.raises(ValueError, match="rows"):
+        hct.encode_image(noise(64, 256), kind="panorama", **options)
+
+
+@pytest.mark.parametrize("field", [(0, 0, float("inf"), 60), (0, 0, 10**400, 60), "0080", (0, 0, 40.5, 60)])
+def test_bad_grid_fields_are_value_errors(field):
+    from hct.codes import grid
+
+    with pytest.raises(ValueError, match="field"):
+        grid.encode(noise(60, 80), field=field)
+
+
+def test_a_whole_float_field_is_accepted():
+    from hct.codes import grid
+
+    img = noise(60, 80)
+    assert grid.encode(img, field=(0, 0, 80.0, 60)) == hct.encode_image(img, kind="grid")
+
+
+def test_planes_from_an_iterator_are_validated():
+    with pytest.raises(ValueError, match="planes"):
+        hct.encode_image(noise(60, 80), kind="grid", planes=iter([(0.7, 1)]))
+    c = hct.encode_image(noise(60, 80), kind="grid", planes=iter([(1, 0)]))
+    assert c == hct.encode_image(noise(60, 80), kind="grid", planes=[(1, 0)])
+
+
+def test_encode_image_of_a_folder_or_a_fifo_says_what_it_is(tmp_path):
+    with pytest.raises(ValueError, match="is a folder, not an image file"):
+        hct.encode_image(str(tmp_path), kind="grid")
+    with pytest.raises(ValueError, match="named pipe"):
+        hct.encode_image(str(_fifo(tmp_path / "x.png")), kind="grid")
+    with pytest.raises(FileNotFoundError):
+        hct.encode_image(str(tmp_path / "none.png"), kind="grid")

@@ -137,9 +137,10 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     }
     _log(progress, t0, f"rendered {len(mapping)} mapping + 2 x {len(second_tour)} test frames, rooms: {', '.join(plan.rooms)}")
 
-    # 2. The library's default code, the polar census of the ring, for every frame.
+    # 2. The polar census of the ring for every frame.
     mask = RingMask(center=tuple(ring.center), inner=float(ring.inner), outer=float(ring.outer))
-    polar = Settings(mask=mask, image_size=size)
+    # What the default code="auto" picks for this mirror camera: the polar census of the ring.
+    polar = Settings(code="polar", mask=mask, image_size=size)
     t_polar = []
 
     def polar_run(run_frames):

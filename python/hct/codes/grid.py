@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from .. import _core
 from . import census
+from .base import CensusEncoder
 from .polar import _count
 
-__all__ = ["DEFAULTS", "encode"]
+__all__ = ["DEFAULTS", "GridEncoder", "encode"]
 
 #: Default options, chosen by measurement (docs/design.md, "Census codes").
 DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "opponent"}
@@ -49,6 +50,7 @@ def encode(image, *, cols: int = 24, rows: int = 12, planes=DEFAULTS["planes"], 
     planes = census.check_planes(planes)
     h, w = img.shape[:2]
     fx = field_of(field, w, h)
+    census.check_spec("grid", rows, cols, planes, stat)
     key = ("grid", w, h, fx, rows, cols)
     lay = census.layout(key, lambda: _core.grid_layout(w, h, fx, rows, cols))
     return census.encode_with(lay, img, "grid", planes, stat)
@@ -58,9 +60,24 @@ def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:
     if field is None:
         return (0, 0, w, h)
     try:
-        x0, y0, x1, y1 = (int(v) for v in field)
-    except (TypeError, ValueError):
-        raise ValueError(f"field must be (x0, y0, x1, y1) in pixels, got {field!r}") from None
+        if isinstance(field, (str, bytes)):
+            raise TypeError("a string")
+        x0, y0, x1, y1 = (census.whole(v) for v in field)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"field must be (x0, y0, x1, y1) in whole pixels, got {field!r}") from None
     if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
         raise ValueError(f"field {field!r} is empty or outside the {w}x{h} image")
     return (x0, y0, x1, y1)
+
+
+class GridEncoder(CensusEncoder):
+    """The grid kind's encoder (see :mod:`hct.codes.base`)."""
+
+    kind = "grid"
+    CELLS = ("cols", "rows")
+    DEFAULTS = DEFAULTS
+    encode_image = staticmethod(encode)
+
+    def describe(self) -> str:
+        o = self.options
+        return f"grid census {o['cols']}x{o['rows']} cells, stat {o['stat']}"
