@@ -13,8 +13,8 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
-use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, Mutex, OnceLock, RwLock, TryLockError};
 use std::time::Duration;
 
@@ -851,12 +851,7 @@ impl PyIndex {
 
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
     #[pyo3(signature = (queries, k = Count(1)))]
-    fn search_batch<'py>(
-        &self,
-        py: Python<'py>,
-        queries: &Bound<'py, PyAny>,
-        k: Count,
-    ) -> PyResult<HitRows<'py>> {
+    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: Count) -> PyResult<HitRows<'py>> {
         let k = k.0;
         let qs = codes_of(queries)?;
         let n = qs.len();
@@ -958,7 +953,11 @@ fn grid_layout(
 
 /// `f` with the GIL released: inline when `work` is small, else interruptibly (a
 /// 14000 x 14000 ring layout takes seconds; Ctrl-C must not wait for it).
-fn long_or_inline<T: Send + 'static>(py: Python<'_>, work: usize, f: impl FnOnce() -> T + Send + 'static) -> PyResult<T> {
+fn long_or_inline<T: Send + 'static>(
+    py: Python<'_>,
+    work: usize,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> PyResult<T> {
     if work < INLINE_WORK { Ok(py.detach(f)) } else { interruptible(py, f) }
 }
 
