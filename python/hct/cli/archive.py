@@ -3,14 +3,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 from .common import (
     NEEDS_DASK,
+    choose_code,
     code_options,
     dask_client,
     feature_options,
+    first_frames,
     input_options,
+    mask_choice,
     positive_int,
     resolve_mask,
     ring_sample,
@@ -67,18 +71,23 @@ def _read_options(args) -> dict:
 def run_archive(args) -> int:
     from ..pipeline import Settings
 
-    kw = settings_kw(args)
     for s in args.sources:
         if not os.path.exists(s):
             raise FileNotFoundError(f"{s}: no such file or folder")
-    mask = args.mask
-    if isinstance(mask, str):
-        # --mask auto: the polar kind's ring is estimated by encode_archive (the same way);
-        # the hull kind's here, as 'hct map' does.
-        mask = None if args.code == "polar" else resolve_mask(mask, ring_sample(args.sources[0], args),
-                                                                 f"the frames of {args.sources[0]}")
+    auto = choose_code(args, first_frames(args.sources[0], args), "archive") if args.code == "auto" else None
+    kw = settings_kw(args)
+    choice = mask_choice(args)
+    if auto is not None and auto.mask is not None and args.mask in (None, "auto"):
+        mask = auto.mask  # the ring the choice found, as encode_archive(code="auto") would use
+    elif choice == "auto" and args.code == "polar":
+        mask = None  # encode_archive estimates the polar ring itself, the same way
+    else:
+        mask = resolve_mask(choice, lambda: ring_sample(args.sources[0], args, n=24 if choice == "auto" else 1),
+                            f"the frames of {args.sources[0]}", kind=args.code)
     settings = Settings(**{k: v for k, v in {**kw, "mask": mask, "image_size": args.image_size}.items()
                            if v is not None})
+    if auto is not None:
+        settings = dataclasses.replace(settings, chosen=auto.reason)
     import hct.dask
 
     extra = {} if args.partition_frames is None else {"partition_frames": args.partition_frames}
