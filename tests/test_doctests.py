@@ -33,6 +33,7 @@ MODULES = [
     "hct.io.cold",
     "hct.io.sources",
     "hct.io.header",
+    "hct.io.quiet",
     "hct._json",
     "hct.draw",
     "hct.synth",

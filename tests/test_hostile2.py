@@ -868,3 +868,26 @@ def test_encode_image_of_a_folder_or_a_fifo_says_what_it_is(tmp_path):
         hct.encode_image(str(_fifo(tmp_path / "x.png")), kind="grid")
     with pytest.raises(FileNotFoundError):
         hct.encode_image(str(tmp_path / "none.png"), kind="grid")
+
+
+def _corrupt_jpeg(path):
+    import cv2
+
+    data = bytearray(cv2.imencode(".jpg", noise(32, 32))[1].tobytes())
+    i = data.find(b"\xff\xda")
+    data[i:i] = b"\x00\x11\x22"  # libjpeg: "Corrupt JPEG data: 3 extraneous bytes before marker 0xda"
+    path.write_bytes(bytes(data))
+    return path
+
+
+def test_libjpeg_warnings_do_not_reach_stderr(tmp_path, capfd):
+    import cv2
+
+    path = _corrupt_jpeg(tmp_path / "c.jpg")
+    cv2.imdecode(np.frombuffer(path.read_bytes(), np.uint8), 1)
+    assert "Corrupt JPEG data" in capfd.readouterr().err     # what OpenCV alone prints
+    frames = list(hct.read_sequence([path]))
+    hct.encode_image(str(path), kind="grid")
+    print("python stderr still works", file=__import__("sys").stderr)
+    err = capfd.readouterr().err
+    assert len(frames) == 1 and "Corrupt JPEG" not in err and "python stderr still works" in err

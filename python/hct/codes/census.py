@@ -40,6 +40,7 @@ def as_image(image) -> np.ndarray:
 
         from ..io.sources import check_input
         from ..io.header import check_pixels
+        from ..io.quiet import c_stderr_silenced
 
         path = os.fspath(image)
         if not os.path.exists(path):
@@ -50,7 +51,8 @@ def as_image(image) -> np.ndarray:
         with open(path, "rb") as fh:
             data = fh.read()
         check_pixels(data, path)  # from the header, before decoding
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
+        with c_stderr_silenced():  # libjpeg prints its own warnings to C stderr
+            img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
         if img is None:
             raise ValueError(f"not a decodable image: {path}")
         image = img

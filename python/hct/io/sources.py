@@ -17,6 +17,7 @@ import numpy as np
 from .._lru import LRU
 from . import cold
 from .frames import Frame, FrameSkippedWarning
+from .quiet import c_stderr_silenced
 
 __all__ = ["IMAGE_EXTENSIONS", "Sequence", "natural_key", "read_sequence"]
 
@@ -212,8 +213,9 @@ def decode_bytes(data: bytes, grayscale: bool) -> tuple[np.ndarray | None, str]:
     flag = cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR
     try:
         # imdecode instead of imread: same decoders, but it also handles
-        # non-ASCII paths on every platform.
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), flag)
+        # non-ASCII paths on every platform. libjpeg's own stderr lines silenced.
+        with c_stderr_silenced():
+            img = cv2.imdecode(np.frombuffer(data, np.uint8), flag)
     except cv2.error as exc:
         return None, f"decoder error: {str(exc).strip()}"
     if img is None or img.size == 0:
