@@ -891,3 +891,15 @@ def test_libjpeg_warnings_do_not_reach_stderr(tmp_path, capfd):
     print("python stderr still works", file=__import__("sys").stderr)
     err = capfd.readouterr().err
     assert len(frames) == 1 and "Corrupt JPEG" not in err and "python stderr still works" in err
+
+
+def test_the_panorama_structure_statistic_needs_no_per_pixel_buffer():
+    # It held a gray copy of 8 bytes per pixel: 128 MB for this 16 MB image.
+    r = _python(
+        "import resource, numpy as np, hct\n"
+        "img = np.random.default_rng(0).integers(0, 255, (2048, 8192), np.uint8)\n"
+        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "hct.encode_image(img, kind='panorama', rows=(0, 1))\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) // 1024)\n")
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) < 40, f"{r.stdout.strip()} MB added"

@@ -223,10 +223,11 @@ impl Layout {
     ) -> Result<StructureSums> {
         self.check_pixels(pixels, channels, stride)?;
         let (w, h) = (self.width, self.height);
-        let mut gray = vec![0i64; w * h];
-        for y in 0..h {
+        // Only rows y - 1, y and y + 1 are needed at once: a ring of three gray rows
+        // (row r in slot r % 3), not a whole gray image (8 bytes per pixel: a 64 MB
+        // panorama once added 500 MB).
+        let gray_row = |y: usize, out: &mut [i64]| {
             let row = &pixels[y * stride..];
-            let out = &mut gray[y * w..(y + 1) * w];
             for (x, g) in out.iter_mut().enumerate() {
                 *g = if channels == 1 {
                     (row[x].into() * GRAY_ONE) as i64
@@ -235,11 +236,19 @@ impl Layout {
                     (GRAY_BGR[0] * px[0].into() + GRAY_BGR[1] * px[1].into() + GRAY_BGR[2] * px[2].into()) as i64
                 };
             }
+        };
+        let mut gray = vec![0i64; 3 * w];
+        for y in 0..h.min(2) {
+            gray_row(y, &mut gray[y * w..(y + 1) * w]);
         }
         let n = self.rows * self.cols;
         let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
-        let at = |x: usize, y: usize| gray[y * w + x];
         for y in 0..h {
+            if y >= 1 && y + 1 < h {
+                let slot = (y + 1) % 3;
+                gray_row(y + 1, &mut gray[slot * w..(slot + 1) * w]);
+            }
+            let at = |x: usize, yy: usize| gray[(yy % 3) * w + x];
             let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
             if runs.is_empty() {
                 continue;
