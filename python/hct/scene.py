@@ -186,6 +186,23 @@ class SceneChangeDetector:
         self.frames_seen += 1
         return start
 
+    def rejoin(self, code: _core.Code) -> None:
+        """Continue on an existing node whose code is ``code``, as if it had started at the
+        last frame (a loop closure moved the run back onto that node).
+
+        >>> import hct
+        >>> det = SceneChangeDetector(criterion="distance", min_similarity=0.9, min_gap=1)
+        >>> a, b = hct.Code.from_bits(["0000"]), hct.Code.from_bits(["0101"])
+        >>> det.update(a), det.update(b)
+        (True, True)
+        >>> det.rejoin(a); det.update(a)
+        False
+        """
+        if not isinstance(code, _core.Code):
+            raise TypeError(f"rejoin() expects a hct.Code, got {type(code).__name__}")
+        self.node_code = code
+        self._node_start = max(0, self.frames_seen - 1)
+
     def __repr__(self) -> str:
         p = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
         return f"SceneChangeDetector({p})"

@@ -1,0 +1,199 @@
+"""Loop closure while mapping: does the run pass a place that it has already mapped?
+
+:class:`LoopCloser` takes the mapping run's codes one at a time. For each frame it
+keeps the similarity to every earlier frame outside a window of recent ones (those
+cannot close: a robot is always near where it just was). A frame closes a loop when
+the last ``length`` frames, itself included, agree with a straight run of earlier
+frames -- the robot retracing an earlier stretch, in the same or the opposite
+direction, at the same speed, half of it or twice it -- with a mean similarity of
+at least ``min_similarity``. One look-alike frame is not enough; a run of them has to
+line up, which is what keeps false closures rare (SeqSLAM's idea, Milford & Wyeth 2012,
+used here for detection rather than localisation).
+
+Example
+-------
+>>> import hct
+>>> codes = [hct.Code.from_bits([format(v, "016b")]) for v in (1, 2, 4, 8, 16, 32, 64, 128)]
+>>> loop = LoopCloser(window=2, length=3, min_similarity=0.99)
+>>> hits = [loop.step(c) for c in codes[:6] + codes[:3]]     # the run goes back to its start
+>>> [h.frame for h in hits if h is not None]
+[8]
+>>> hits[8].path        # frames 6, 7, 8 matched earlier frames 0, 1, 2
+(0, 1, 2)
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+
+__all__ = ["Closure", "LoopCloser", "DEFAULT_WINDOW", "DEFAULT_LENGTH", "DEFAULT_CLOSURE_SIMILARITY", "SLOPES"]
+
+#: Recent frames that cannot close (the frame itself not counted).
+DEFAULT_WINDOW = 30
+#: Consecutive frames that must agree on a run of earlier frames.
+DEFAULT_LENGTH = 5
+#: Mean similarity along the run, per code kind.
+DEFAULT_CLOSURE_SIMILARITY = {"hull": 0.8, "polar": 0.72, "panorama": 0.72, "grid": 0.72}
+#: Earlier frames per frame of the run: the earlier pass at half, the same and twice the
+#: speed (both directions are tried).
+SLOPES = (0.5, 1.0, 2.0)
+#: How many standard deviations the run's mean similarity must stand above the frames'
+#: similarity to the rest of the run, to start a closure.
+DEFAULT_MIN_Z = 3.0
+#: Frames either side of the expected next match that a tracked closure may continue on.
+REACH = 2
+
+
+@dataclass(frozen=True)
+class Closure:
+    """A detected loop closure.
+
+    Attributes
+    ----------
+    frame : int
+        Position (0-based count of :meth:`LoopCloser.step` calls) of the closing frame.
+    path : tuple of int
+        The earlier frames matched by frames ``frame - length + 1 .. frame``, in that
+        order (``path[-1]`` is the match of ``frame``).
+    score : float
+        Mean similarity along the path.
+    """
+
+    frame: int
+    path: tuple[int, ...]
+    score: float
+    z: float = 0.0
+
+    @property
+    def match(self) -> int:
+        """The earlier frame matched by :attr:`frame`."""
+        return self.path[-1]
+
+
+def _check_int(name: str, v, low: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+        raise ValueError(f"{name} must be an int >= {low}, got {v!r}")
+    return int(v)
+
+
+class LoopCloser:
+    """Streaming loop-closure detector over a mapping run's codes.
+
+    Parameters
+    ----------
+    window : int >= 0
+        A frame can only match frames more than ``window`` frames before it.
+    length : int >= 1
+        Frames that must agree (the closing frame and the ``length - 1`` before it).
+    min_similarity : float, optional
+        Threshold on the mean similarity along the matched run. Default: the code
+        kind's :data:`DEFAULT_CLOSURE_SIMILARITY`, fixed at the first frame.
+
+    Notes
+    -----
+    Memory: one code per frame plus ``length`` rows of similarities; time: one exact
+    search over the earlier frames per frame (:class:`hct.Index`, in the Rust core).
+    """
+
+    def __init__(self, *, window: int = DEFAULT_WINDOW, length: int = DEFAULT_LENGTH,
+                 min_similarity: float | None = None, min_z: float = DEFAULT_MIN_Z):
+        self.window = _check_int("window", window, 0)
+        self.length = _check_int("length", length, 1)
+        if min_similarity is not None:
+            min_similarity = float(min_similarity)
+            if not 0.0 <= min_similarity <= 1.0:
+                raise ValueError(f"min_similarity must be in [0, 1], got {min_similarity!r}")
+        self.min_similarity = min_similarity
+        self.min_z = float(min_z)
+        if not np.isfinite(self.min_z):
+            raise ValueError(f"min_z must be finite, got {min_z!r}")
+        self._codes: list[_core.Code] = []
+        self._index = _core.Index()
+        self._rows: deque[np.ndarray] = deque(maxlen=self.length)
+        self._last: Closure | None = None
+        self._sign = 1
+
+    @property
+    def frames_seen(self) -> int:
+        return len(self._codes)
+
+    def params(self) -> dict:
+        """The parameters as a plain dict (recorded in maps)."""
+        return {"window": self.window, "length": self.length, "min_similarity": self.min_similarity}
+
+    def _row(self, code: _core.Code) -> np.ndarray:
+        # Similarity to every frame now eligible (frames 0 .. len(index) - 1), as a z-score
+        # against the row's own mean and spread: how far this earlier frame stands out
+        # from the run's other frames, whatever the code kind's level of similarity.
+        n = len(self._index)
+        sim = np.full(n, -1.0)
+        if n:
+            ids, dist = self._index.search(code, k=n)
+            sim[ids] = 1.0 - dist / code.total_bits
+        sd = sim.std() if n >= 2 else 0.0
+        z = (sim - sim.mean()) / sd if sd > 0 else np.zeros(n)
+        return np.stack([sim, z])
+
+    def step(self, code: _core.Code) -> Closure | None:
+        """Consume the next frame's code; a :class:`Closure` when it closes a loop."""
+        if not isinstance(code, _core.Code):
+            raise TypeError(f"step() expects a hct.Code, got {type(code).__name__}")
+        if self.min_similarity is None:
+            self.min_similarity = DEFAULT_CLOSURE_SIMILARITY[code.kind]
+        pos = len(self._codes)
+        if self._codes and self._codes[0].kind != code.kind:
+            raise ValueError(f"frame {pos}: a {code.kind} code in a run of {self._codes[0].kind} codes")
+        self._codes.append(code)
+        eligible = pos - self.window  # frames 0 .. eligible - 1 may be matched by this frame
+        while len(self._index) < eligible:
+            self._index.add(self._codes[len(self._index)])
+        self._rows.append(self._row(code))
+        if len(self._rows) < self.length:
+            self._last = None
+            return None
+        hit = None
+        if self._last is not None:  # tracking an established closure: its continuation only
+            hit = self._best(pos, near=self._last.match + self._sign, z_min=None)
+        if hit is None:
+            hit = self._best(pos, near=None, z_min=self.min_z)
+        self._last = hit
+        return hit
+
+    def _best(self, pos: int, *, near: int | None, z_min: float | None) -> Closure | None:
+        rows = list(self._rows)[::-1]  # rows[q] is frame pos - q
+        n = rows[0].shape[1]
+        if n == 0:
+            return None
+        lens = np.array([r.shape[1] for r in rows])
+        q = np.arange(self.length)
+        ends = np.arange(n) if near is None else np.arange(max(0, near - REACH), min(n, near + REACH + 1))
+        best = None
+        for slope in SLOPES:
+            step = np.rint(slope * q).astype(np.int64)
+            for sign in (1, -1):
+                # Frame pos - q matched earlier frame j - sign * step[q], for every end j.
+                j = ends[:, None] - sign * step[None, :]
+                ok = np.all((j >= 0) & (j < lens[None, :]), axis=1)
+                if not ok.any():
+                    continue
+                jj = j[ok]
+                sim = np.mean(np.stack([rows[k][0, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
+                z = np.mean(np.stack([rows[k][1, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
+                good = sim >= self.min_similarity
+                if z_min is not None:
+                    good &= z >= z_min
+                if not good.any():
+                    continue
+                t = int(np.flatnonzero(good)[np.argmax(sim[good])])
+                if best is None or sim[t] > best[0]:
+                    best = (float(sim[t]), float(z[t]), jj[t], sign)
+        if best is None:
+            return None
+        sim, z, path, sign = best
+        self._sign = sign
+        return Closure(frame=pos, path=tuple(int(p) for p in path[::-1]), score=sim, z=z)
