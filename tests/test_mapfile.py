@@ -111,7 +111,7 @@ def test_round_trip_json(tmp_path, m12):
 
 def test_layout_magic_version_crc(m12):
     data = m12.to_bytes()
-    assert data[:7] == b"HCTMAP\0" and data[7] == 1
+    assert data[:7] == b"HCTMAP\0" and data[7] == mapfile.FORMAT_VERSION == 2
     assert struct.unpack("<I", data[-4:])[0] == zlib.crc32(data[:-4])
     assert data[8:9] == b"S"
 
@@ -183,8 +183,8 @@ def with_crc(body: bytes) -> bytes:
 
 def test_future_and_unknown_versions(tmp_path):
     data = bytearray(small_map().to_bytes())
-    data[7] = 2
-    expect_error(write(tmp_path, "v.hctmap", with_crc(bytes(data[:-4]))), "format version 2", "newer", "upgrade")
+    data[7] = 3
+    expect_error(write(tmp_path, "v.hctmap", with_crc(bytes(data[:-4]))), "format version 3", "newer", "upgrade")
     data[7] = 0
     expect_error(write(tmp_path, "v.hctmap", with_crc(bytes(data[:-4]))), "unknown format version 0")
 

@@ -1,12 +1,12 @@
 """Map files: a compact, versioned, checksummed binary format, and JSON.
 
-Binary layout (format version 1)
---------------------------------
+Binary layout (format version 2; version 1 files still load)
+-------------------------------------------------------------
 All integers are unsigned LEB128 varints ("varint") unless stated; floats are IEEE
 754 float64, little-endian. Offsets in bytes::
 
     0       7   magic  b"HCTMAP\\0"
-    7       1   format version (1)
+    7       1   format version (2)
     8       ...  sections, each:  tag (1 ASCII byte) | payload length (varint) | payload
     end-4   4   CRC-32 (zlib.crc32) of every preceding byte, little-endian uint32
 
@@ -27,13 +27,16 @@ and needs ``S`` and ``N``):
 ``E`` edges
     varint count, then per edge: varint from, varint to.
 ``F`` frames (optional, per mapping frame; large when poses are stored)
-    varint count, then per frame: flags byte (as for nodes), zigzag varint of the
-    frame index minus the previous frame's index (the first against 0), varint node
-    id, then timestamp / pose / label as for nodes.
+    varint count, then per frame: flags byte (as for nodes, plus bit 3 code, bit 4
+    session), zigzag varint of the frame index minus the previous frame's index (the
+    first against 0), varint node id, then timestamp / pose / label as for nodes, then
+    if flagged: varint code length and ``bytes(code)``; varint session (written when
+    not 0). Version 1 had neither bit: its frames have no code and session 0.
 
 A 2-layer map of 12 nodes takes about 300 bytes without its ``F`` section (about 25 of
 them per node, the rest settings); with poses and timestamps every mapping frame adds
-about 37 bytes. :func:`save` reports both parts (:class:`FileSize`).
+about 37 bytes, and its code (kept since version 2) the code's size (100-250 bytes
+for the census kinds). :func:`save` reports both parts (:class:`FileSize`).
 
 Files are written atomically: a temporary file in the same folder, flushed and
 fsync'ed, then ``os.replace`` d over the target; if anything fails the old file is
@@ -49,8 +52,10 @@ JSON
 "detection": {...}, "frames_read": n, "frames_skipped": n, "nodes": [{"id", "kind", "code":
 ["0101...", ...one string per layer or bit row], "code_bytes": hex of ``bytes(code)`` (what
 is read back: it holds a census code's parameters), "frame", "timestamp", "pose", "label"}],
-"edges": [[0, 1], ...], "frames": [{"index", "node", "timestamp", "pose", "label"}]}``
-(``"frames"`` is null when left out). Floats round-trip exactly.
+"edges": [[0, 1], ...], "frames": [{"index", "node", "timestamp", "pose", "label",
+"code_bytes", "session"}]}`` (``"frames"`` is null when left out; a frame's
+``"code_bytes"`` is null when it has no code; version 1 documents have neither key).
+Floats round-trip exactly.
 
 Example
 -------
@@ -101,11 +106,12 @@ __all__ = [
 
 MAGIC = b"HCTMAP\0"
 #: Binary format version written by this library (and the newest it reads).
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _HEADER = len(MAGIC) + 1
 _CRC = 4
 
 _TS, _POSE, _LABEL = 1, 2, 4
+_CODE, _SESSION = 8, 16  # frames only, since version 2
 
 
 class MapFileError(ValueError):
@@ -271,6 +277,13 @@ def _encode_chunks(m: Map, frames: bool) -> Iterator[tuple[str, bytes]]:
         prev = 0
         for info, node in zip(m.frames, m.assignment):
             flags, meta = _meta(info.timestamp, info.pose, info.label, labels)
+            if info.code is not None:
+                flags |= _CODE
+                raw = bytes(info.code)
+                meta += _uvarint(len(raw)) + raw
+            if info.session:
+                flags |= _SESSION
+                meta += _uvarint(info.session)
             payload += bytes([flags]) + _uvarint(_zigzag(info.index - prev)) + _uvarint(node) + meta
             prev = info.index
         yield "F", emit(_section(b"F", bytes(payload)))
@@ -284,7 +297,7 @@ def dumps(m: Map, *, frames: bool = True) -> bytes:
     >>> from hct.topomap import build_map
     >>> data = dumps(build_map([hct.Code.from_bits(["01"])], settings=Settings(code="hull")))
     >>> data[:7], data[7]
-    (b'HCTMAP\\x00', 1)
+    (b'HCTMAP\\x00', 2)
     """
     return b"".join(chunk for _, chunk in _encode_chunks(m, frames))
 
@@ -367,7 +380,9 @@ def _split_sections(data: bytes) -> list[tuple[bytes, bytes]]:
     return out
 
 
-def _read_meta(r: _Reader, flags: int, labels: list[str]):
+def _read_meta(r: _Reader, flags: int, labels: list[str], *, allowed: int = _TS | _POSE | _LABEL):
+    if flags & ~allowed:
+        r._fail(f"unknown flags {flags:#x}")
     ts = r.f64() if flags & _TS else None
     pose = None
     if flags & _POSE:
@@ -381,9 +396,20 @@ def _read_meta(r: _Reader, flags: int, labels: list[str]):
         if k >= len(labels):
             r._fail(f"label number {k} outside the table of {len(labels)}")
         label = labels[k]
-    if flags & ~(_TS | _POSE | _LABEL):
-        r._fail(f"unknown flags {flags:#x}")
     return ts, pose, label
+
+
+def _read_frame_extra(r: _Reader, flags: int, i: int):
+    """A frame's code and session (format version 2)."""
+    code = None
+    if flags & _CODE:
+        raw = r.take(r.uvarint())
+        try:
+            code = _core.Code.from_bytes(raw)
+        except (ValueError, _core.CodeDecodeError) as exc:
+            r._fail(f"frame {i}: bad code: {exc}")
+    session = r.uvarint() if flags & _SESSION else 0
+    return code, session
 
 
 def _check_header(data: bytes) -> None:
@@ -454,6 +480,7 @@ def _json(text: str):
 
 def _decode(data: bytes, cls) -> Map:
     _check_header(data)
+    version = data[len(MAGIC)]
     if len(data) < _HEADER + _CRC:
         raise _Corrupt(f"truncated: {len(data)} bytes, shorter than header and checksum")
     stored = struct.unpack("<I", data[-_CRC:])[0]
@@ -509,12 +536,14 @@ def _decode(data: bytes, cls) -> Map:
     if b"F" in sections:
         r = _Reader(sections[b"F"], "frames section")
         prev = 0
-        for _ in range(r.uvarint()):
+        allowed = _TS | _POSE | _LABEL | (_CODE | _SESSION if version >= 2 else 0)
+        for i in range(r.uvarint()):
             flags = r.byte()
             index = prev + _unzigzag(r.uvarint())
             node = r.uvarint()
-            ts, pose, label = _read_meta(r, flags, labels)
-            infos.append(cls.FrameInfo(index, ts, pose, label))
+            ts, pose, label = _read_meta(r, flags, labels, allowed=allowed)
+            code, session = _read_frame_extra(r, flags, i)
+            infos.append(cls.FrameInfo(index, ts, pose, label, code, session))
             assignment.append(node)
             prev = index
         r.done()
@@ -581,7 +610,8 @@ def _json_doc(m: Map, frames: bool) -> dict:
     if frames:
         doc["frames"] = [
             {"index": f.index, "node": a, "timestamp": f.timestamp,
-             "pose": None if f.pose is None else list(f.pose), "label": f.label}
+             "pose": None if f.pose is None else list(f.pose), "label": f.label,
+             "code_bytes": None if f.code is None else bytes(f.code).hex(), "session": f.session}
             for f, a in zip(m.frames, m.assignment)
         ]
     return doc
@@ -712,6 +742,7 @@ def _map_from_doc(doc: dict, cls) -> Map:
         infos.append(cls.FrameInfo(
             _field(f, "index", what, _as_int, required=True), _field(f, "timestamp", what, _as_float),
             _field(f, "pose", what, _as_pose), _field(f, "label", what, _as_str),
+            _field(f, "code_bytes", what, _as_code_bytes), _field(f, "session", what, _as_int) or 0,
         ))
         assignment.append(_field(f, "node", what, _as_int, required=True))
     try:

@@ -4,7 +4,7 @@ A map is the paper's "nodelist" (Section III-B): every scene change in the mappi
 starts a node, whose code is the code of that frame. Nodes are joined by edges in
 mapping order (node ``i`` to node ``i + 1``). The map also keeps, per mapping frame,
 the node it was assigned to (the node whose start it followed) and its index,
-timestamp, pose and label, plus the :class:`~hct.pipeline.Settings` it was built with,
+timestamp, pose, label and code (for sequence localisation), plus the :class:`~hct.pipeline.Settings` it was built with,
 so that later runs are encoded the same way.
 
 Example
@@ -64,12 +64,33 @@ class Node:
 
 @dataclass(frozen=True)
 class FrameInfo:
-    """What the map keeps of one mapping frame (no image, no code)."""
+    """What the map keeps of one mapping frame (no image).
+
+    Attributes
+    ----------
+    index : int
+        The frame's index in its mapping run.
+    timestamp, pose, label :
+        When known.
+    code : hct.Code or None
+        The frame's own code (for sequence localisation); None in maps written before
+        format version 2 or built from frames whose codes were not kept.
+    session : int
+        Which mapping session the frame came from (0 for a map built in one run).
+    """
 
     index: int
     timestamp: float | None = None
     pose: tuple[float, ...] | None = None
     label: str | None = None
+    code: _core.Code | None = None
+    session: int = 0
+
+    def __post_init__(self) -> None:
+        if self.code is not None and not isinstance(self.code, _core.Code):
+            raise TypeError(f"frame {self.index}: code must be a hct.Code or None, got {type(self.code).__name__}")
+        if isinstance(self.session, bool) or not isinstance(self.session, int) or self.session < 0:
+            raise ValueError(f"frame {self.index}: session must be an int >= 0, got {self.session!r}")
 
 
 @dataclass(frozen=True)
@@ -85,7 +106,8 @@ class Map:
         Node id of each mapping frame, aligned with :attr:`frames`. Empty when the map
         was saved without its per-frame section.
     frames : tuple of FrameInfo
-        Index, timestamp, pose and label of each mapping frame that was read.
+        Index, timestamp, pose, label, code and session of each mapping frame that was
+        read.
     settings : hct.pipeline.Settings
         How the codes were made; later runs must use the same.
     frames_read, frames_skipped : int
@@ -165,6 +187,24 @@ class Map:
         """The node labels, by node id."""
         return tuple(n.label for n in self.nodes)
 
+    @property
+    def has_frame_codes(self) -> bool:
+        """True when every mapping frame keeps its code (and there is at least one frame)."""
+        return bool(self.frames) and all(f.code is not None for f in self.frames)
+
+    @property
+    def frame_codes(self) -> tuple[_core.Code, ...]:
+        """The mapping frames' codes, aligned with :attr:`frames`.
+
+        Raises
+        ------
+        ValueError
+            Some frame has no code (see :attr:`has_frame_codes`).
+        """
+        if not self.has_frame_codes:
+            raise ValueError("this map keeps no code for some of its mapping frames")
+        return tuple(f.code for f in self.frames)
+
     @cached_property
     def index(self) -> _core.Index:
         """A :class:`hct.Index` over the node codes (built once, on first use)."""
@@ -184,7 +224,7 @@ class Map:
         return self._neighbours[node]
 
     def without_frames(self) -> "Map":
-        """The same map without the per-frame section (assignment and frame metadata)."""
+        """The same map without the per-frame section (assignment, frame metadata and codes)."""
         return dataclasses.replace(self, assignment=(), frames=())
 
     # -- files (see hct.mapfile for the formats) ---------------------------------
@@ -336,7 +376,7 @@ def build_map(
         if fc.label is not None:
             counts[node][fc.label] += 1
         assignment.append(node)
-        infos.append(FrameInfo(fc.index, fc.timestamp, fc.pose, fc.label))
+        infos.append(FrameInfo(fc.index, fc.timestamp, fc.pose, fc.label, fc.code))
 
     if not nodes:
         raise ValueError(
