@@ -74,8 +74,9 @@ def test_twelve_node_map_is_a_few_hundred_bytes(m12):
     bare = build_map([random_code(rng) for _ in range(12)], settings=Settings(code="hull"),
                      criterion="distance", min_similarity=1.1, min_gap=1)
     assert len(bare) == 12
-    # About 220 bytes of settings JSON, ~14 bytes per node, 2 per edge.
-    assert mapfile.sizes(bare).map < 450, mapfile.sizes(bare)
+    # About 250 bytes of settings JSON (25 of them the loop-closure parameters), ~14 bytes
+    # per node, 2 per edge.
+    assert mapfile.sizes(bare).map < 500, mapfile.sizes(bare)
     # With a timestamp, a pose and a label per node, a mask and an image size.
     size = mapfile.sizes(m12)
     assert size.map < 1024, size

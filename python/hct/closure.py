@@ -5,16 +5,17 @@ keeps the similarity to every earlier frame outside a window of recent ones (tho
 cannot close: a robot is always near where it just was). A frame closes a loop when
 the last ``length`` frames, itself included, agree with a straight run of earlier
 frames -- the robot retracing an earlier stretch, in the same or the opposite
-direction, at the same speed, half of it or twice it -- with a mean similarity of
-at least ``min_similarity``. One look-alike frame is not enough; a run of them has to
+direction, at the same speed, half of it or twice it -- whose mean similarity stands
+``min_z`` standard deviations above the frames' similarity to the rest of the run. One look-alike frame is not enough; a run of them has to
 line up, which is what keeps false closures rare (SeqSLAM's idea, Milford & Wyeth 2012,
 used here for detection rather than localisation).
 
 Example
 -------
->>> import hct
->>> codes = [hct.Code.from_bits([format(v, "016b")]) for v in (1, 2, 4, 8, 16, 32, 64, 128)]
->>> loop = LoopCloser(window=2, length=3, min_similarity=0.99)
+>>> import hct, numpy as np
+>>> rng = np.random.default_rng(0)
+>>> codes = [hct.Code.from_bits(["".join(rng.choice(["0", "1"], 64))]) for _ in range(8)]
+>>> loop = LoopCloser(window=2, length=3, min_similarity=0.99, min_z=0.0)
 >>> hits = [loop.step(c) for c in codes[:6] + codes[:3]]     # the run goes back to its start
 >>> [h.frame for h in hits if h is not None]
 [8]
@@ -24,27 +25,31 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
+from .scene import DEFAULT_MIN_SIMILARITY
 
-__all__ = ["Closure", "LoopCloser", "DEFAULT_WINDOW", "DEFAULT_LENGTH", "DEFAULT_CLOSURE_SIMILARITY", "SLOPES"]
+__all__ = ["Closure", "LoopCloser", "DEFAULT_WINDOW", "DEFAULT_LENGTH", "DEFAULT_MIN_Z", "SLOPES"]
 
 #: Recent frames that cannot close (the frame itself not counted).
 DEFAULT_WINDOW = 30
 #: Consecutive frames that must agree on a run of earlier frames.
 DEFAULT_LENGTH = 5
-#: Mean similarity along the run, per code kind.
-DEFAULT_CLOSURE_SIMILARITY = {"hull": 0.8, "polar": 0.72, "panorama": 0.72, "grid": 0.72}
 #: Earlier frames per frame of the run: the earlier pass at half, the same and twice the
 #: speed (both directions are tried).
 SLOPES = (0.5, 1.0, 2.0)
 #: How many standard deviations the run's mean similarity must stand above the frames'
 #: similarity to the rest of the run, to start a closure.
-DEFAULT_MIN_Z = 3.0
+DEFAULT_MIN_Z = 3.5
+#: Fraction of ``min_z`` that a tracked closure must keep: less evidence to continue a
+#: closure than to start one (hysteresis), but still a run that stands out.
+TRACK_Z = 0.5
 #: Frames either side of the expected next match that a tracked closure may continue on.
 REACH = 2
 
@@ -62,12 +67,19 @@ class Closure:
         order (``path[-1]`` is the match of ``frame``).
     score : float
         Mean similarity along the path.
+    z : float
+        Mean z-score along the path (similarity against the frame's similarities to the
+        rest of the run, in standard deviations).
+    tracked : bool
+        True when the frame continues the closure of the frame before it (then
+        ``TRACK_Z * min_z`` is asked of it, not ``min_z``).
     """
 
     frame: int
     path: tuple[int, ...]
     score: float
     z: float = 0.0
+    tracked: bool = False
 
     @property
     def match(self) -> int:
@@ -91,8 +103,14 @@ class LoopCloser:
     length : int >= 1
         Frames that must agree (the closing frame and the ``length - 1`` before it).
     min_similarity : float, optional
-        Threshold on the mean similarity along the matched run. Default: the code
-        kind's :data:`DEFAULT_CLOSURE_SIMILARITY`, fixed at the first frame.
+        Floor on the mean similarity along the matched run. Default: the code kind's
+        :data:`hct.scene.DEFAULT_MIN_SIMILARITY`, the similarity that keeps a frame on
+        its node while mapping (fixed at the first frame).
+    min_z : float
+        How far the run's mean similarity must stand above the frames' similarity to the
+        rest of the run, in standard deviations, to start a closure; a closure that is
+        being tracked needs ``TRACK_Z`` times that. This is what carries across code
+        kinds and data sets, whose similarity levels differ (docs/design.md).
 
     Notes
     -----
@@ -106,8 +124,8 @@ class LoopCloser:
         self.length = _check_int("length", length, 1)
         if min_similarity is not None:
             min_similarity = float(min_similarity)
-            if not 0.0 <= min_similarity <= 1.0:
-                raise ValueError(f"min_similarity must be in [0, 1], got {min_similarity!r}")
+            if not math.isfinite(min_similarity):  # above 1: never closes, like the detector
+                raise ValueError(f"min_similarity must be finite, got {min_similarity!r}")
         self.min_similarity = min_similarity
         self.min_z = float(min_z)
         if not np.isfinite(self.min_z):
@@ -116,7 +134,22 @@ class LoopCloser:
         self._index = _core.Index()
         self._rows: deque[np.ndarray] = deque(maxlen=self.length)
         self._last: Closure | None = None
+        self._seeded = 0
         self._sign = 1
+
+    def seed(self, codes) -> None:
+        """Frames of an earlier session, before the first :meth:`step`: all of them can be
+        matched at once (the window is about the same run). Positions in
+        :attr:`Closure.path` count these first."""
+        if self._codes:
+            raise RuntimeError("seed() must come before the first step()")
+        codes = list(codes)
+        for c in codes:
+            if not isinstance(c, _core.Code):
+                raise TypeError(f"seed() expects hct.Code s, got {type(c).__name__}")
+        self._codes.extend(codes)
+        self._index.extend(codes)
+        self._seeded = len(codes)
 
     @property
     def frames_seen(self) -> int:
@@ -124,7 +157,8 @@ class LoopCloser:
 
     def params(self) -> dict:
         """The parameters as a plain dict (recorded in maps)."""
-        return {"window": self.window, "length": self.length, "min_similarity": self.min_similarity}
+        return {"window": self.window, "length": self.length, "min_similarity": self.min_similarity,
+                "min_z": self.min_z}
 
     def _row(self, code: _core.Code) -> np.ndarray:
         # Similarity to every frame now eligible (frames 0 .. len(index) - 1), as a z-score
@@ -144,12 +178,14 @@ class LoopCloser:
         if not isinstance(code, _core.Code):
             raise TypeError(f"step() expects a hct.Code, got {type(code).__name__}")
         if self.min_similarity is None:
-            self.min_similarity = DEFAULT_CLOSURE_SIMILARITY[code.kind]
+            self.min_similarity = DEFAULT_MIN_SIMILARITY[code.kind]
         pos = len(self._codes)
         if self._codes and self._codes[0].kind != code.kind:
             raise ValueError(f"frame {pos}: a {code.kind} code in a run of {self._codes[0].kind} codes")
         self._codes.append(code)
-        eligible = pos - self.window  # frames 0 .. eligible - 1 may be matched by this frame
+        # Frames 0 .. eligible - 1 may be matched by this frame: the seeded ones, and this
+        # session's up to `window` frames back.
+        eligible = self._seeded + max(0, pos - self._seeded - self.window)
         while len(self._index) < eligible:
             self._index.add(self._codes[len(self._index)])
         self._rows.append(self._row(code))
@@ -158,13 +194,15 @@ class LoopCloser:
             return None
         hit = None
         if self._last is not None:  # tracking an established closure: its continuation only
-            hit = self._best(pos, near=self._last.match + self._sign, z_min=None)
+            hit = self._best(pos, near=self._last.match + self._sign, z_min=self.min_z * TRACK_Z)
+            if hit is not None:
+                hit = dataclasses.replace(hit, tracked=True)
         if hit is None:
             hit = self._best(pos, near=None, z_min=self.min_z)
         self._last = hit
         return hit
 
-    def _best(self, pos: int, *, near: int | None, z_min: float | None) -> Closure | None:
+    def _best(self, pos: int, *, near: int | None, z_min: float) -> Closure | None:
         rows = list(self._rows)[::-1]  # rows[q] is frame pos - q
         n = rows[0].shape[1]
         if n == 0:
@@ -184,9 +222,7 @@ class LoopCloser:
                 jj = j[ok]
                 sim = np.mean(np.stack([rows[k][0, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
                 z = np.mean(np.stack([rows[k][1, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
-                good = sim >= self.min_similarity
-                if z_min is not None:
-                    good &= z >= z_min
+                good = (sim >= self.min_similarity) & (z >= z_min)
                 if not good.any():
                     continue
                 t = int(np.flatnonzero(good)[np.argmax(sim[good])])

@@ -26,6 +26,9 @@ and needs ``S`` and ``N``):
     pose length ``d`` and ``d`` float64; varint label number.
 ``E`` edges
     varint count, then per edge: varint from, varint to.
+``C`` loop closures (present when the map has loop-closure edges)
+    varint count, then per loop-closure edge: varint position in the ``E`` list. Readers
+    that predate it skip it (the edges themselves are in ``E``).
 ``F`` frames (optional, per mapping frame; large when poses are stored)
     varint count, then per frame: flags byte (as for nodes, plus bit 3 code, bit 4
     session), zigzag varint of the frame index minus the previous frame's index (the
@@ -52,7 +55,7 @@ JSON
 "detection": {...}, "frames_read": n, "frames_skipped": n, "nodes": [{"id", "kind", "code":
 ["0101...", ...one string per layer or bit row], "code_bytes": hex of ``bytes(code)`` (what
 is read back: it holds a census code's parameters), "frame", "timestamp", "pose", "label"}],
-"edges": [[0, 1], ...], "frames": [{"index", "node", "timestamp", "pose", "label",
+"edges": [[0, 1], ...], "loop_edges": [[5, 0], ...], "frames": [{"index", "node", "timestamp", "pose", "label",
 "code_bytes", "session"}]}`` (``"frames"`` is null when left out; a frame's
 ``"code_bytes"`` is null when it has no code; version 1 documents have neither key).
 Floats round-trip exactly.
@@ -272,6 +275,12 @@ def _encode_chunks(m: Map, frames: bool) -> Iterator[tuple[str, bytes]]:
     for a, b in m.edges:
         payload += _uvarint(a) + _uvarint(b)
     yield "E", emit(_section(b"E", bytes(payload)))
+    if m.loop_edges:
+        position = {e: k for k, e in enumerate(m.edges)}
+        payload = bytearray(_uvarint(len(m.loop_edges)))
+        for e in m.loop_edges:
+            payload += _uvarint(position[e])
+        yield "C", emit(_section(b"C", bytes(payload)))
     if frames:
         payload = bytearray(_uvarint(len(m.frames)))
         prev = 0
@@ -531,6 +540,15 @@ def _decode(data: bytes, cls) -> Map:
         r = _Reader(sections[b"E"], "edges section")
         edges = [(r.uvarint(), r.uvarint()) for _ in range(r.uvarint())]
         r.done()
+    loop_edges = []
+    if b"C" in sections:
+        r = _Reader(sections[b"C"], "loop-closure section")
+        for _ in range(r.uvarint()):
+            k = r.uvarint()
+            if k >= len(edges):
+                r._fail(f"edge number {k} outside the {len(edges)} edges")
+            loop_edges.append(edges[k])
+        r.done()
 
     infos, assignment = [], []
     if b"F" in sections:
@@ -548,7 +566,8 @@ def _decode(data: bytes, cls) -> Map:
             prev = index
         r.done()
     try:
-        return cls(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read, frames_skipped, detection)
+        return cls(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read, frames_skipped,
+                   detection, loop_edges=tuple(loop_edges))
     except (ValueError, TypeError) as exc:
         raise _Corrupt(f"inconsistent content: {exc}") from None
 
@@ -605,6 +624,7 @@ def _json_doc(m: Map, frames: bool) -> dict:
             for n in m.nodes
         ],
         "edges": [list(e) for e in m.edges],
+        "loop_edges": [list(e) for e in m.loop_edges],
         "frames": None,
     }
     if frames:
@@ -736,6 +756,10 @@ def _map_from_doc(doc: dict, cls) -> Map:
             _field(n, "pose", what, _as_pose), _field(n, "label", what, _as_str),
         ))
     edges = [_field({"edge": e}, "edge", f"edge {i}", _as_edge, required=True) for i, e in enumerate(edges_doc)]
+    loop_doc = doc.get("loop_edges") or []
+    if not isinstance(loop_doc, list):
+        raise _Corrupt(f"'loop_edges' must be a list, got {_short(loop_doc)}")
+    loop_edges = [_field({"edge": e}, "edge", f"loop edge {i}", _as_edge, required=True) for i, e in enumerate(loop_doc)]
     infos, assignment = [], []
     for i, f in enumerate(frames_doc):
         what = f"frame {i}"
@@ -747,7 +771,7 @@ def _map_from_doc(doc: dict, cls) -> Map:
         assignment.append(_field(f, "node", what, _as_int, required=True))
     try:
         return cls(tuple(nodes), tuple(edges), tuple(assignment), tuple(infos), settings, frames_read,
-                   frames_skipped, detection)
+                   frames_skipped, detection, loop_edges=tuple(loop_edges))
     except (ValueError, TypeError) as exc:
         raise _Corrupt(f"inconsistent content: {exc}") from None
 

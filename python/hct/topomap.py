@@ -27,6 +27,8 @@ from functools import cached_property
 from typing import Any, ClassVar
 
 from . import _core, mapfile
+from .closure import LoopCloser
+from .mapping import Mapper
 from .pipeline import Settings, encode_frames
 from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY, SceneChangeDetector
 
@@ -101,7 +103,11 @@ class Map:
     ----------
     nodes : tuple of Node
     edges : tuple of (int, int)
-        Consecutive nodes in mapping order: ``(0, 1), (1, 2), ...``.
+        Pairs of nodes that the mapping run went between, each pair once, in the order
+        first travelled. Without loop closures: ``(0, 1), (1, 2), ...``.
+    loop_edges : tuple of (int, int)
+        The edges that loop closures made (a subset of :attr:`edges`): the run went
+        back onto a node that it had mapped before.
     assignment : tuple of int
         Node id of each mapping frame, aligned with :attr:`frames`. Empty when the map
         was saved without its per-frame section.
@@ -114,7 +120,9 @@ class Map:
         Frames of the mapping run that were encoded / could not be read.
     detection : dict
         Parameters of the scene-change detector (criterion, eta1, eta2,
-        min_similarity, min_gap).
+        min_similarity, min_gap) and, under ``"closure"``, of loop closure as one short
+        string ``"window,length,min_similarity,min_z"``, e.g. ``"30,5,0.58,3.5"`` (absent
+        when the map was built without it).
 
     Notes
     -----
@@ -135,12 +143,14 @@ class Map:
     frames_read: int = 0
     frames_skipped: int = 0
     detection: dict[str, Any] = field(default_factory=dict)
+    loop_edges: tuple[tuple[int, int], ...] = ()
 
     __hash__ = None  # type: ignore[assignment]  # holds a dict; maps are values, not keys
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "nodes", tuple(self.nodes))
         object.__setattr__(self, "edges", tuple((int(a), int(b)) for a, b in self.edges))
+        object.__setattr__(self, "loop_edges", tuple((int(a), int(b)) for a, b in self.loop_edges))
         object.__setattr__(self, "assignment", tuple(int(a) for a in self.assignment))
         object.__setattr__(self, "frames", tuple(self.frames))
         n = len(self.nodes)
@@ -152,6 +162,9 @@ class Map:
         for a, b in self.edges:
             if not (0 <= a < n and 0 <= b < n):
                 raise ValueError(f"edge ({a}, {b}) refers to a node outside 0..{n - 1}")
+        missing = set(self.loop_edges) - set(self.edges)
+        if missing:
+            raise ValueError(f"loop edge {sorted(missing)[0]} is not one of the edges")
         if len(self.assignment) != len(self.frames):
             raise ValueError(f"{len(self.assignment)} assignments for {len(self.frames)} frames")
         bad = [a for a in self.assignment if not 0 <= a < n]
@@ -298,6 +311,8 @@ def build_map(
     eta2: float = 0.25,
     min_similarity: float | None = None,
     min_gap: int = DEFAULT_MIN_GAP,
+    loop_closure=True,
+    extend: "Map | None" = None,
     progress: bool = False,
 ) -> Map:
     """Build a topological map from a mapping run, streaming (no image is kept).
@@ -324,6 +339,17 @@ def build_map(
         consecutive frames, eta1=0.75, eta2=0.25; hull codes only). The default is
         "distance" because Eq. 10 never fired on the measured runs
         (docs/results.md), which gives one-node maps.
+    loop_closure : bool or hct.closure.LoopCloser
+        True (default): a frame that the run has mapped before goes back onto that
+        place's node instead of starting a new one (see :mod:`hct.closure`; the
+        detector's defaults). A :class:`~hct.closure.LoopCloser` to set its
+        parameters; False for the paper's chain of nodes.
+    extend : Map, optional
+        Grow this map with a new session: its nodes (ids, codes, labels) and frames
+        are kept as they are, the new frames are encoded with its settings (passing
+        other settings is refused), close onto its frames where they revisit its
+        places (with ``loop_closure``), and start new nodes elsewhere. The new frames
+        are tagged with the next session number.
     progress : bool
         tqdm progress bar on stderr.
 
@@ -334,7 +360,8 @@ def build_map(
     Raises
     ------
     ValueError
-        No frame could be read.
+        No frame could be read; ``extend`` given with settings that differ from the
+        map's, or with a map whose detector settings differ.
     FileNotFoundError
         ``frames`` is a path that does not exist.
 
@@ -351,7 +378,10 @@ def build_map(
         "code": code, "code_options": code_options, "detector": detector, "strength": strength, "layers": layers,
         "max_features": max_features, "mask": mask, "image_size": image_size,
     }
-    if settings is not None:
+    if extend is not None:
+        settings = _extension_settings(extend, settings, given)
+        declared = True
+    elif settings is not None:
         clash = [k for k, v in given.items() if v is not None]
         if clash:
             raise TypeError(f"pass either settings= or {', '.join(clash)}=, not both")
@@ -362,42 +392,104 @@ def build_map(
     if min_similarity is None:
         min_similarity = DEFAULT_MIN_SIMILARITY[settings.code]
     scene = SceneChangeDetector(criterion=criterion, eta1=eta1, eta2=eta2, min_similarity=min_similarity, min_gap=min_gap)
+    closer = _closer(loop_closure, min_similarity)
+    if extend is not None:
+        _check_detection(extend, scene, closer)
+    mapper = Mapper(scene, closer, base=extend)
+    session = 0 if extend is None else 1 + max((f.session for f in extend.frames), default=0)
     stream = encode_frames(frames, settings, progress=progress, allow_codes=declared)
 
-    nodes: list[dict] = []
-    counts: list[Counter] = []
-    assignment: list[int] = []
     infos: list[FrameInfo] = []
     for fc in stream:
-        if scene.update(fc.code):
-            nodes.append({"code": fc.code, "frame": fc.index, "timestamp": fc.timestamp, "pose": fc.pose, "label": fc.label})
-            counts.append(Counter())
-        node = len(nodes) - 1
-        if fc.label is not None:
-            counts[node][fc.label] += 1
-        assignment.append(node)
-        infos.append(FrameInfo(fc.index, fc.timestamp, fc.pose, fc.label, fc.code))
+        mapper.add(fc.code)
+        infos.append(FrameInfo(fc.index, fc.timestamp, fc.pose, fc.label, fc.code, session))
 
-    if not nodes:
+    if not infos:
         raise ValueError(
             f"no frame could be read ({len(stream.skipped)} skipped): cannot build a map from nothing"
         )
-    if settings.image_size is None and stream.image_size is not None:
-        settings = dataclasses.replace(settings, image_size=stream.image_size)
-    if settings.code == "polar" and settings.mask is None and stream.mask is not None:
-        settings = dataclasses.replace(settings, mask=stream.mask)
-    node_objs = tuple(
-        Node(i, d["code"], d["frame"], d["timestamp"], d["pose"], _node_label(counts[i], d["label"]))
-        for i, d in enumerate(nodes)
-    )
-    edges = tuple((i, i + 1) for i in range(len(node_objs) - 1))
+    if extend is None:
+        if settings.image_size is None and stream.image_size is not None:
+            settings = dataclasses.replace(settings, image_size=stream.image_size)
+        if settings.code == "polar" and settings.mask is None and stream.mask is not None:
+            settings = dataclasses.replace(settings, mask=stream.mask)
+    new_nodes = _new_nodes(mapper, infos)
+    detection = scene.params()
+    if closer is not None:
+        detection["closure"] = ",".join(str(v) for v in closer.params().values())  # short: 12 nodes fit in 1 kB
+    if extend is None:
+        return Map(
+            nodes=new_nodes, edges=tuple(mapper.edges()), assignment=tuple(mapper.assignment), frames=tuple(infos),
+            settings=settings, frames_read=stream.read, frames_skipped=len(stream.skipped), detection=detection,
+            loop_edges=tuple(mapper.loop_edges()),
+        )
     return Map(
-        nodes=node_objs,
-        edges=edges,
-        assignment=tuple(assignment),
-        frames=tuple(infos),
-        settings=settings,
-        frames_read=stream.read,
-        frames_skipped=len(stream.skipped),
-        detection=scene.params(),
+        nodes=extend.nodes + new_nodes,
+        edges=tuple(mapper.edges(extend.edges)),
+        assignment=extend.assignment + tuple(mapper.assignment),
+        frames=extend.frames + tuple(infos),
+        settings=extend.settings,
+        frames_read=extend.frames_read + stream.read,
+        frames_skipped=extend.frames_skipped + len(stream.skipped),
+        detection=detection,
+        loop_edges=tuple(mapper.loop_edges(extend.edges, extend.loop_edges)),
     )
+
+
+def _new_nodes(mapper: Mapper, infos: list[FrameInfo]) -> tuple[Node, ...]:
+    counts = [Counter() for _ in mapper.starts]
+    for node, info in zip(mapper.assignment, infos):
+        if node >= mapper.base_nodes and info.label is not None:
+            counts[node - mapper.base_nodes][info.label] += 1
+    out = []
+    for k, start in enumerate(mapper.starts):
+        f = infos[start]
+        out.append(Node(mapper.base_nodes + k, f.code, f.index, f.timestamp, f.pose, _node_label(counts[k], f.label)))
+    return tuple(out)
+
+
+def _closer(loop_closure, min_similarity: float) -> LoopCloser | None:
+    if isinstance(loop_closure, LoopCloser):
+        if loop_closure.frames_seen:
+            raise ValueError("loop_closure: this LoopCloser has already seen frames; pass a new one")
+        return loop_closure
+    if loop_closure is True:  # the run closes on what would keep it on a node
+        return LoopCloser(min_similarity=min_similarity)
+    if loop_closure is False or loop_closure is None:
+        return None
+    raise TypeError(f"loop_closure must be True, False or a hct.closure.LoopCloser, got {loop_closure!r}")
+
+
+def _extension_settings(base: "Map", settings: Settings | None, given: dict) -> Settings:
+    if not isinstance(base, Map):
+        raise TypeError(f"extend must be a hct.Map, got {type(base).__name__}")
+    if not base.frames:
+        raise ValueError("extend: the map was saved without its frames; a map grows from a map that keeps them")
+    if settings is not None and settings != base.settings:
+        raise ValueError(
+            f"extend: the map was made with other settings ({_describe(base.settings)}) than the ones "
+            f"given ({_describe(settings)}); a map only grows with codes of its own kind and settings"
+        )
+    clash = {k: v for k, v in given.items() if v is not None and getattr(base.settings, k) != v}
+    if clash:
+        k, v = next(iter(clash.items()))
+        raise ValueError(
+            f"extend: {k}={v!r} differs from the map's {k}={getattr(base.settings, k)!r}; a map only grows "
+            f"with codes of its own kind and settings"
+        )
+    return base.settings
+
+
+def _describe(s: Settings) -> str:
+    return f"code {s.code!r}" + (f", {s.code_options}" if s.code_options else "")
+
+
+def _check_detection(base: "Map", scene: SceneChangeDetector, closer: LoopCloser | None) -> None:
+    # A map grows with the detector it was built with; detection parameters of another
+    # kind would make nodes of another size.
+    old = {k: base.detection.get(k) for k in ("criterion", "min_similarity", "min_gap")}
+    new = {k: scene.params()[k] for k in old}
+    diff = [k for k in old if old[k] is not None and old[k] != new[k]]
+    if diff:
+        k = diff[0]
+        raise ValueError(f"extend: {k}={new[k]!r} differs from the map's {k}={old[k]!r}")

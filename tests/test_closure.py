@@ -1,0 +1,115 @@
+"""Loop closure while mapping (hct.closure, hct.mapping, build_map(loop_closure=...))."""
+
+import numpy as np
+import pytest
+
+import hct
+from hct.closure import LoopCloser
+from hct.pipeline import Settings
+from hct.topomap import build_map
+
+HULL = Settings(code="hull")
+BITS = 96
+# Random 96-bit codes are about 0.6 similar (rotation-minimised), the hull default: ask
+# for more, as for real codes.
+DET = {"criterion": "distance", "min_similarity": 0.75}
+
+
+def _code(bits: np.ndarray) -> hct.Code:
+    return hct.Code.from_bits(["".join("1" if b else "0" for b in bits)])
+
+
+def walk(rng, n: int, flips: int = 9) -> list[np.ndarray]:
+    """A random walk over bit strings: consecutive frames differ by `flips` bits, so
+    the similarity to a frame decays with the distance travelled, as along a real run."""
+    out = [rng.integers(0, 2, BITS).astype(bool)]
+    for _ in range(n - 1):
+        b = out[-1].copy()
+        b[rng.choice(BITS, flips, replace=False)] ^= True
+        out.append(b)
+    return out
+
+
+def noisy(rng, bits: np.ndarray, flips: int = 9) -> np.ndarray:
+    b = bits.copy()
+    b[rng.choice(BITS, flips, replace=False)] ^= True
+    return b
+
+
+def test_retracing_a_stretch_backwards_goes_back_onto_its_nodes():
+    rng = np.random.default_rng(0)
+    a, b = walk(rng, 60), walk(rng, 60)
+    back = [noisy(rng, x) for x in a[::-1][:40]]  # return along the first stretch
+    m = build_map([_code(x) for x in a + b + back], settings=HULL, **DET)
+    alone = build_map([_code(x) for x in a + b + back], settings=HULL, loop_closure=False, **DET)
+    assert len(m) < len(alone)
+    revisit = m.assignment[120:]
+    first = set(m.assignment[:60])
+    # All but the first frames of the return (before a sequence can agree) are on nodes of
+    # the first stretch, and on the node of the frame they retrace.
+    on_old = [k for k in revisit if k in first]
+    assert len(on_old) >= 35
+    for f in range(125, 160):
+        retraced = 59 - (f - 120)
+        assert m.assignment[f] == m.assignment[retraced]
+    assert m.loop_edges and set(m.loop_edges) <= set(m.edges)
+    assert len(m.nodes) == max(m.assignment) + 1
+
+
+def test_a_run_that_never_comes_back_makes_no_closure():
+    for seed in range(3):
+        rng = np.random.default_rng(10 + seed)
+        codes = [_code(x) for x in walk(rng, 300)]
+        m = build_map(codes, settings=HULL, **DET)
+        assert m.loop_edges == ()
+        assert m.assignment == build_map(codes, settings=HULL, loop_closure=False, **DET).assignment
+
+
+def test_loop_edges_survive_both_file_formats(tmp_path):
+    rng = np.random.default_rng(1)
+    a, b = walk(rng, 60), walk(rng, 60)
+    m = build_map([_code(x) for x in a + b + [noisy(rng, x) for x in a[:40]]], settings=HULL, **DET)
+    assert m.loop_edges
+    m.save(tmp_path / "m.hctmap")
+    assert hct.Map.load(tmp_path / "m.hctmap").loop_edges == m.loop_edges
+    assert hct.Map.from_json(m.to_json()).loop_edges == m.loop_edges
+    assert hct.Map.load(tmp_path / "m.hctmap") == m
+
+
+def test_a_loop_edge_must_be_an_edge():
+    m = build_map([_code(x) for x in walk(np.random.default_rng(2), 40)], settings=HULL, **DET)
+    with pytest.raises(ValueError, match="loop edge"):
+        type(m)(m.nodes, m.edges, m.assignment, m.frames, m.settings, loop_edges=((0, 0),))
+
+
+def test_window_keeps_recent_frames_from_closing():
+    # A robot standing still: every frame equals the last, but nothing older than the
+    # window exists, so nothing closes.
+    loop = LoopCloser(window=30, length=5)
+    c = _code(np.random.default_rng(3).integers(0, 2, BITS).astype(bool))
+    assert all(loop.step(c) is None for _ in range(31))
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"window": -1}, "window"), ({"length": 0}, "length"), ({"window": 1.5}, "window"),
+    ({"min_similarity": float("inf")}, "min_similarity"), ({"min_z": float("nan")}, "min_z"),
+])
+def test_bad_parameters_are_refused(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        LoopCloser(**kw)
+
+
+def test_bad_loop_closure_argument():
+    with pytest.raises(TypeError, match="loop_closure"):
+        build_map([_code(np.zeros(BITS, bool))], settings=HULL, loop_closure="yes")
+    used = LoopCloser()
+    used.step(_code(np.zeros(BITS, bool)))
+    with pytest.raises(ValueError, match="already seen"):
+        build_map([_code(np.zeros(BITS, bool))], settings=HULL, loop_closure=used)
+
+
+def test_step_refuses_other_kinds_and_non_codes():
+    loop = LoopCloser()
+    loop.step(_code(np.zeros(BITS, bool)))
+    with pytest.raises(TypeError):
+        loop.step("0101")
