@@ -44,7 +44,7 @@ def small_map(codes=None):
 
 def with_sections(**replace: bytes) -> bytes:
     """A map file with a valid CRC whose sections named in ``replace`` are swapped."""
-    out = mapfile.MAGIC + bytes([1])
+    out = mapfile.MAGIC + bytes([mapfile.FORMAT_VERSION])
     for tag, payload in mapfile._split_sections(mapfile.dumps(small_map())):
         out += mapfile._section(tag, replace.get(tag.decode(), payload))
     return out + struct.pack("<I", zlib.crc32(out))
