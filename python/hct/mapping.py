@@ -31,7 +31,7 @@ from . import _core
 from .closure import LoopCloser
 from .scene import SceneChangeDetector
 
-__all__ = ["Mapper"]
+__all__ = ["Mapper", "reentries"]
 
 
 class Mapper:
@@ -155,3 +155,25 @@ class Mapper:
             if not fresh:
                 out.append((a, b))
         return out
+
+
+def reentries(m) -> list[int]:
+    """Positions in ``m.frames`` where the run moved back onto a node it had been on
+    before (not from the frame just before): the closures that the map records, one per
+    return, whichever session made them.
+
+    >>> import hct
+    >>> from hct.pipeline import Settings
+    >>> from hct.topomap import build_map
+    >>> a, b = hct.Code.from_bits(["00000000"]), hct.Code.from_bits(["01010101"])
+    >>> m = build_map([a, a, b, b], settings=Settings(code="hull"), criterion="distance", min_gap=1)
+    >>> reentries(m)
+    []
+    """
+    first: dict[int, int] = {}
+    out = []
+    for f, node in enumerate(m.assignment):
+        if f and node != m.assignment[f - 1] and node in first:
+            out.append(f)
+        first.setdefault(node, f)
+    return out

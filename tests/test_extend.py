@@ -1,0 +1,145 @@
+"""Maps that grow: build_map(frames, extend=old) and hct map --extend."""
+
+import os
+
+import numpy as np
+import pytest
+
+import hct
+from cli_run import run
+from hct.pipeline import Settings
+from hct.topomap import build_map
+from test_closure import DET, HULL, _code, noisy, walk
+
+
+def _codes(bits):
+    return [_code(x) for x in bits]
+
+
+def test_a_map_extended_with_its_own_run_adds_no_node():
+    rng = np.random.default_rng(4)
+    codes = _codes(walk(rng, 120))
+    old = build_map(codes, settings=HULL, **DET)
+    new = build_map(codes, extend=old, **DET)
+    assert len(new) == len(old)
+    assert new.nodes == old.nodes
+    assert new.assignment[len(codes):] == old.assignment
+    assert [f.session for f in new.frames] == [0] * 120 + [1] * 120
+    assert new.frames[:120] == old.frames
+
+
+def test_old_nodes_are_kept_bit_exact_and_new_places_make_new_nodes():
+    rng = np.random.default_rng(5)
+    a, b = walk(rng, 80), walk(rng, 80)
+    labelled = [hct.pipeline.FrameCode(i, c, label=f"a{i // 20}") for i, c in enumerate(_codes(a))]
+    old = build_map(labelled, settings=HULL, **DET)
+    # The second session drives the first stretch again (with noise), then somewhere new.
+    second = [noisy(rng, x) for x in a[:50]] + b
+    new = build_map(_codes(second), extend=old, **DET)
+    assert new.nodes[:len(old)] == old.nodes
+    assert [bytes(n.code) for n in new.nodes[:len(old)]] == [bytes(n.code) for n in old.nodes]
+    assert new.labels[:len(old)] == old.labels
+    assert set(old.edges) <= set(new.edges)
+    on = new.assignment[len(a):]
+    assert all(k < len(old) for k in on[5:50])          # the known stretch: old nodes
+    assert all(k >= len(old) for k in on[60:])          # the new stretch: new nodes
+    assert len(new) > len(old)
+    assert new.frames_read == old.frames_read + len(second)
+    # A map that grew loads back the same, sessions included.
+    assert hct.Map.from_bytes(new.to_bytes()) == new
+    assert hct.Map.from_json(new.to_json()) == new
+
+
+def test_a_map_grows_session_after_session():
+    rng = np.random.default_rng(6)
+    a = walk(rng, 60)
+    m = build_map(_codes(a), settings=HULL, **DET)
+    for _ in range(2):
+        m = build_map(_codes([noisy(rng, x) for x in a]), extend=m, **DET)
+    assert sorted({f.session for f in m.frames}) == [0, 1, 2]
+
+
+def test_other_settings_or_detection_are_refused():
+    rng = np.random.default_rng(7)
+    old = build_map(_codes(walk(rng, 20)), settings=HULL, **DET)
+    with pytest.raises(ValueError, match="code='grid' differs from the map's code='hull'"):
+        build_map(_codes(walk(rng, 5)), extend=old, code="grid", **DET)
+    with pytest.raises(ValueError, match="other settings"):
+        build_map(_codes(walk(rng, 5)), extend=old, settings=Settings(code="hull", layers=3), **DET)
+    with pytest.raises(ValueError, match="min_similarity"):
+        build_map(_codes(walk(rng, 5)), extend=old, criterion="distance", min_similarity=0.5)
+    with pytest.raises(ValueError, match="without its frames"):
+        build_map(_codes(walk(rng, 5)), extend=old.without_frames(), **DET)
+    with pytest.raises(TypeError, match="extend must be a hct.Map"):
+        build_map(_codes(walk(rng, 5)), extend="old.hctmap", **DET)
+
+
+def test_codes_of_another_kind_are_refused():
+    rng = np.random.default_rng(8)
+    old = build_map(_codes(walk(rng, 20)), settings=HULL, **DET)
+    grid = hct.encode_image(rng.integers(0, 255, (48, 64), dtype=np.uint8), kind="grid")
+    with pytest.raises(ValueError):
+        build_map([grid] * 3, extend=old, **DET)
+
+
+# --------------------------------------------------------------------------- CLI
+
+@pytest.fixture(scope="module")
+def frames_dir(tmp_path_factory):
+    from hct.synth import FloorPlan, Lighting, Tour, render_tour, write_sequence
+
+    root = tmp_path_factory.mktemp("grow")
+    plan = FloorPlan.generate(seed=2)
+    write_sequence(render_tour(plan, Tour.mapping(plan, frames=50), size=(192, 144), lighting=Lighting.day(), seed=0),
+                   root / "run")
+    return root / "run"
+
+
+def assert_one_line_error(rc, err):
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and lines[0].startswith("hct: error: "), err
+
+
+def test_cli_extend_with_its_own_run(capsys, tmp_path, frames_dir):
+    old = tmp_path / "old.hctmap"
+    rc, _, err = run(capsys, "map", frames_dir, "-o", old, "--code", "grid")
+    assert rc == 0, err
+    assert "loop closure" in err
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old, "-o", tmp_path / "new.hctmap")
+    assert rc == 0, err
+    a, b = hct.Map.load(old), hct.Map.load(tmp_path / "new.hctmap")
+    assert len(b) == len(a) and b.nodes == a.nodes
+    assert "0 new nodes" in err and f"{len(b.frames) // 2} of {len(b.frames) // 2} frames on old nodes" in err
+    # Replacing the old map in place: allowed when -o names it, and atomic.
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old, "-o", old)
+    assert rc == 0, err
+    assert {f.session for f in hct.Map.load(old).frames} == {0, 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.hctmap", "old.hctmap"]
+
+
+def test_cli_extend_bad_input(capsys, tmp_path, frames_dir):
+    old = tmp_path / "old.hctmap"
+    assert run(capsys, "map", frames_dir, "-o", old, "--code", "grid")[0] == 0
+    before = sorted(p.name for p in tmp_path.iterdir())
+    out = tmp_path / "new.hctmap"
+    # a map of another kind
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old, "--code", "polar", "-o", out)
+    assert_one_line_error(rc, err)
+    assert "code" in err and "grid" in err
+    # a corrupt map
+    bad = tmp_path / "bad.hctmap"
+    bad.write_bytes(old.read_bytes()[:-9] + b"garbage!!")
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", bad, "-o", out)
+    assert_one_line_error(rc, err)
+    # -o reaching the old map through a link
+    link = tmp_path / "link.hctmap"
+    os.symlink(old, link)
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old, "-o", link)
+    assert_one_line_error(rc, err)
+    assert "another path" in err
+    # --json naming the old map
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old, "-o", out, "--json", old)
+    assert_one_line_error(rc, err)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(before + ["bad.hctmap", "link.hctmap"])
+    assert hct.Map.load(old).frames[-1].session == 0
