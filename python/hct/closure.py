@@ -47,9 +47,6 @@ SLOPES = (0.5, 1.0, 2.0)
 #: How many standard deviations the run's mean similarity must stand above the frames'
 #: similarity to the rest of the run, to start a closure.
 DEFAULT_MIN_Z = 3.5
-#: Fraction of ``min_z`` that a tracked closure must keep: less evidence to continue a
-#: closure than to start one (hysteresis), but still a run that stands out.
-TRACK_Z = 0.5
 #: Frames either side of the expected next match that a tracked closure may continue on.
 REACH = 2
 
@@ -71,8 +68,9 @@ class Closure:
         Mean z-score along the path (similarity against the frame's similarities to the
         rest of the run, in standard deviations).
     tracked : bool
-        True when the frame continues the closure of the frame before it (then
-        ``TRACK_Z * min_z`` is asked of it, not ``min_z``).
+        True when the frame continues the closure of the frame before it along the
+        same run of earlier frames (that continuation is preferred to any other match;
+        it needs the same evidence).
     """
 
     frame: int
@@ -108,8 +106,9 @@ class LoopCloser:
         its node while mapping (fixed at the first frame).
     min_z : float
         How far the run's mean similarity must stand above the frames' similarity to the
-        rest of the run, in standard deviations, to start a closure; a closure that is
-        being tracked needs ``TRACK_Z`` times that. This is what carries across code
+        rest of the run, in standard deviations, for a frame to close (a closure being
+        tracked needs it too: with less, tracks wandered onto look-alike places of the
+        demo, docs/design.md). This is what carries across code
         kinds and data sets, whose similarity levels differ (docs/design.md).
 
     Notes
@@ -194,7 +193,7 @@ class LoopCloser:
             return None
         hit = None
         if self._last is not None:  # tracking an established closure: its continuation only
-            hit = self._best(pos, near=self._last.match + self._sign, z_min=self.min_z * TRACK_Z)
+            hit = self._best(pos, near=self._last.match + self._sign, z_min=self.min_z)
             if hit is not None:
                 hit = dataclasses.replace(hit, tracked=True)
         if hit is None:

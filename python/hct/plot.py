@@ -162,17 +162,78 @@ def _pose_axes(ax):
     ax.grid(True, color="0.9", linewidth=0.6)
 
 
+#: Loop-closure edges: drawn over the graph's other edges, in a colour no node gets.
+LOOP_COLOUR = "#e6007e"
+
+
+def sessions_of(m) -> list[int]:
+    """The session of each node: that of the first mapping frame on it (0 without frames).
+
+    >>> from types import SimpleNamespace as NS
+    >>> sessions_of(NS(nodes=[0, 1], assignment=[0, 0, 1], frames=[NS(session=0), NS(session=0), NS(session=1)]))
+    [0, 1]
+    """
+    out = [None] * len(m.nodes)
+    for node, f in zip(m.assignment, m.frames):
+        if out[node] is None:
+            out[node] = f.session
+    return [0 if s is None else s for s in out]
+
+
+def _graph_edges(ax, m) -> int:
+    """The map's edges between node poses; loop closures thick and dashed. Returns how
+    many loop-closure edges were drawn."""
+    loops = set(m.loop_edges)
+    drawn = 0
+    for a, b in m.edges:
+        pa, pb = m.nodes[a].pose, m.nodes[b].pose
+        if pa is None or pb is None:
+            continue
+        if (a, b) in loops:
+            ax.plot([pa[0], pb[0]], [pa[1], pb[1]], "--", color=LOOP_COLOUR, linewidth=2.2, zorder=3)
+            drawn += 1
+        else:
+            ax.plot([pa[0], pb[0]], [pa[1], pb[1]], "-", color="0.35", linewidth=0.9, alpha=0.6, zorder=3)
+    return drawn
+
+
 def _mapping_poses(ax, m, colours):
+    from matplotlib.lines import Line2D
+
     poses = [f.pose for f in m.frames]
     xy, ok = _xy(poses)
     assign = np.asarray(m.assignment, int)
-    ax.plot(xy[ok, 0], xy[ok, 1], "-", color="0.75", linewidth=0.8, zorder=1)
-    cols = np.array([colours[a] for a in assign]).reshape(-1, 3)
+    frame_sessions = np.array([f.session for f in m.frames], int)
+    sessions = sorted(set(frame_sessions.tolist()))
+    if len(sessions) > 1:  # a map that grew: colour by session, frames and nodes alike
+        scol = node_colors(max(sessions) + 1)
+        colours = [scol[s] for s in sessions_of(m)]
+        cols = np.array([scol[s] for s in frame_sessions]).reshape(-1, 3)
+        for sess in sessions:
+            on = ok & (frame_sessions == sess)
+            ax.plot(xy[on, 0], xy[on, 1], "-", color=scol[sess], alpha=0.35, linewidth=0.8, zorder=1)
+    else:
+        ax.plot(xy[ok, 0], xy[ok, 1], "-", color="0.75", linewidth=0.8, zorder=1)
+        cols = np.array([colours[a] for a in assign]).reshape(-1, 3)
     ax.scatter(xy[ok, 0], xy[ok, 1], s=9, c=cols[ok], linewidths=0, zorder=2)
+    loops = _graph_edges(ax, m)
     _big_nodes(ax, m.nodes, colours)
     _pose_axes(ax)
-    ax.set_title(f"mapping run: {len(m.frames)} frames, {len(m.nodes)} nodes", fontsize="medium")
-    _node_legend(ax, m.nodes, colours)
+    what = f"{len(m.frames)} frames, {len(m.nodes)} nodes, {loops} loop closure{'s' if loops != 1 else ''}"
+    if len(sessions) > 1:
+        ax.set_title(f"map of {len(sessions)} sessions: {what}", fontsize="medium")
+        handles = [Line2D([], [], marker="o", linestyle="", markersize=8, markerfacecolor=scol[s], markeredgecolor="k",
+                          label=f"session {s} ({int(np.sum(frame_sessions == s))} frames)") for s in sessions]
+    else:
+        ax.set_title(f"mapping run: {what}", fontsize="medium")
+        _node_legend(ax, m.nodes, colours)
+        handles = []
+    if loops:
+        handles.append(Line2D([], [], linestyle="--", color=LOOP_COLOUR, linewidth=2.2, label="loop closure"))
+    if handles:
+        if ax.get_legend() is not None:  # keep the node legend next to this one
+            ax.add_artist(ax.get_legend())
+        ax.legend(handles=handles, loc="lower left", fontsize="small", frameon=True, framealpha=0.85)
 
 
 def _result_poses(ax, m, records, colours):
