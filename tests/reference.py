@@ -301,3 +301,64 @@ def knn(codes: Sequence[Sequence[str]], query: Sequence[str], k: int) -> tuple[l
     d.sort()
     d = d[:k]
     return [i for _, i in d], [x for x, _ in d]
+
+
+# --------------------------------------------------------------------------- sequences
+# From docs/design.md, "Sequence localisation": z-scored rows, monotone forward or
+# backward steps of at most max_step * gap frames inside a session's run, jumps between
+# passes of one node and along map edges that no consecutive frames realise. Written as
+# explicit m x m transition matrices, not as windows and hubs.
+
+
+def seq_normalise(d) -> np.ndarray:
+    d = np.asarray(d, dtype=np.float64)
+    sd = d.std()
+    if not sd > 1e-9:
+        return np.zeros_like(d)
+    return (d - d.mean()) / sd
+
+
+def seq_transitions(nodes, sessions, edges):
+    """(segment id, jump matrix): jump[i, j] when a path may jump from frame i to frame j."""
+    nodes, sessions = np.asarray(nodes), np.asarray(sessions)
+    m = len(nodes)
+    seg = np.concatenate([[0], np.cumsum(sessions[1:] != sessions[:-1])])
+    new_pass = (sessions[1:] != sessions[:-1]) | (nodes[1:] != nodes[:-1])
+    passes = np.concatenate([[0], np.cumsum(new_pass)])
+    realised = {frozenset((int(nodes[j - 1]), int(nodes[j]))) for j in range(1, m)
+                if sessions[j] == sessions[j - 1] and nodes[j] != nodes[j - 1]}
+    linked = {frozenset((int(a), int(b))) for a, b in edges if a != b} - realised
+    jump = np.zeros((m, m), dtype=bool)
+    for i in range(m):
+        for j in range(m):
+            same_node = nodes[i] == nodes[j] and passes[i] != passes[j]
+            jump[i, j] = same_node or frozenset((int(nodes[i]), int(nodes[j]))) in linked
+    return seg, jump
+
+
+def sequence_costs(dists, gaps, nodes, sessions, edges, *, length: int, max_step: int) -> np.ndarray:
+    """Cost of the best path over the last ``length`` rows ending at each mapping frame.
+
+    ``dists``: one row of distances per query frame; ``gaps[k]``: query frames elapsed
+    before row k (``gaps[0]`` unused).
+    """
+    m = len(nodes)
+    seg, jump = seq_transitions(nodes, sessions, edges)
+    rows = [seq_normalise(d) for d in dists][-length:]
+    gaps = list(gaps)[-length:]
+    fwd = rows[0].copy()
+    bwd = rows[0].copy()
+    idx = np.arange(m)
+    for k in range(1, len(rows)):
+        w = min(max_step * gaps[k], m)
+        step = idx[None, :] - idx[:, None]  # step[i, j] = j - i
+        same = seg[:, None] == seg[None, :]
+        f_ok = same & (step >= 0) & (step <= w)
+        b_ok = same & (step <= 0) & (step >= -w)
+        best = np.minimum(fwd, bwd)
+        j_in = np.where(jump, best[:, None], np.inf).min(axis=0)
+        f_in = np.where(f_ok, fwd[:, None], np.inf).min(axis=0)
+        b_in = np.where(b_ok, bwd[:, None], np.inf).min(axis=0)
+        fwd = rows[k] + np.minimum(f_in, j_in)
+        bwd = rows[k] + np.minimum(b_in, j_in)
+    return np.minimum(fwd, bwd)

@@ -14,6 +14,7 @@ pub mod census;
 pub mod cpu;
 pub mod error;
 pub mod hull;
+pub mod sequence;
 mod topk;
 
 pub use error::{DecodeError, HctError, Result};

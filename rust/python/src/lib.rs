@@ -17,6 +17,8 @@ use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
+mod sequence;
+
 create_exception!(hct, CodeDecodeError, PyValueError, "A serialised HCT code could not be decoded.");
 create_exception!(
     hct,
@@ -1004,6 +1006,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCode>()?;
     m.add_class::<PyIndex>()?;
     m.add_class::<PyLayout>()?;
+    m.add_class::<sequence::PySequenceFilter>()?;
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
     m.add("IncompatibleCodesError", m.py().get_type::<IncompatibleCodesError>())?;
     m.add("MAX_CENSUS_BITS", census::spec::MAX_BITS)?;

@@ -1,0 +1,267 @@
+//! The accumulation: exact best-path costs over the last `length` query frames.
+
+use super::graph::SequenceGraph;
+use crate::error::{HctError, Result};
+use std::collections::VecDeque;
+
+/// Below this spread a row carries no information and is all zeros.
+const FLAT: f64 = 1e-9;
+/// Windows up to this width are scanned directly; wider ones with a monotone deque.
+const DIRECT: usize = 8;
+
+/// Z-scores of one query frame's distances to all mapping frames (population
+/// standard deviation, sums in index order); all zeros when the spread is below 1e-9.
+pub fn normalise(d: &[f64]) -> Result<Vec<f64>> {
+    if let Some(j) = d.iter().position(|x| !x.is_finite()) {
+        return Err(HctError::InvalidArgument(format!("distance to mapping frame {j} is not finite")));
+    }
+    let m = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / m;
+    let var = d.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / m;
+    let sd = var.sqrt();
+    if !(sd > FLAT) {
+        return Ok(vec![0.0; d.len()]);
+    }
+    Ok(d.iter().map(|x| (x - mean) / sd).collect())
+}
+
+/// Streaming sequence filter: push each query frame's distances, read the cost of the
+/// best path ending at each mapping frame.
+///
+/// ```
+/// use hct_core::sequence::{SequenceFilter, SequenceGraph};
+/// let g = SequenceGraph::new(&[0, 0, 1, 1], &[0; 4], &[(0, 1)], 2).unwrap();
+/// let mut f = SequenceFilter::new(g, 3, 1).unwrap();
+/// for q in 0..3 {
+///     let d: Vec<f64> = (0..4).map(|j| if j == q { 0.0 } else { 1.0 }).collect();
+///     f.push(&d, 1).unwrap();
+/// }
+/// let best = (0..4).min_by(|&a, &b| f.costs()[a].total_cmp(&f.costs()[b])).unwrap();
+/// assert_eq!(best, 2);
+/// ```
+#[derive(Debug, Clone)]
+pub struct SequenceFilter {
+    graph: SequenceGraph,
+    length: usize,
+    max_step: usize,
+    rows: VecDeque<Vec<f64>>,
+    /// `gaps[k]`: query frames elapsed between row `k - 1` and row `k` (`gaps[0]` unused).
+    gaps: VecDeque<usize>,
+    costs: Vec<f64>,
+}
+
+impl SequenceFilter {
+    /// `length` >= 1 query frames per path; `max_step` >= 1 mapping frames per elapsed query frame.
+    pub fn new(graph: SequenceGraph, length: usize, max_step: usize) -> Result<SequenceFilter> {
+        if length == 0 {
+            return Err(HctError::InvalidArgument("sequence length must be >= 1".into()));
+        }
+        if max_step == 0 {
+            return Err(HctError::InvalidArgument("max_step must be >= 1".into()));
+        }
+        let m = graph.len();
+        Ok(SequenceFilter {
+            graph,
+            length,
+            max_step,
+            rows: VecDeque::with_capacity(length + 1),
+            gaps: VecDeque::with_capacity(length + 1),
+            costs: vec![0.0; m],
+        })
+    }
+
+    /// Forget the query frames seen so far.
+    pub fn reset(&mut self) {
+        self.rows.clear();
+        self.gaps.clear();
+        self.costs.iter_mut().for_each(|c| *c = 0.0);
+    }
+
+    /// Query frames the current costs sum over (0 after a reset).
+    pub fn rows(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn len(&self) -> usize {
+        self.graph.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.graph.is_empty()
+    }
+
+    /// The cost of the best path ending at each mapping frame (all 0 before any push).
+    pub fn costs(&self) -> &[f64] {
+        &self.costs
+    }
+
+    /// Fold in one query frame: its distances to every mapping frame, and `gap` >= 1,
+    /// the query frames elapsed since the previous one (widens the step bound).
+    pub fn push(&mut self, distances: &[f64], gap: usize) -> Result<()> {
+        let m = self.graph.len();
+        if distances.len() != m {
+            return Err(HctError::LengthMismatch { what: "distances", expected: m, got: distances.len() });
+        }
+        if gap == 0 {
+            return Err(HctError::InvalidArgument("gap must be >= 1".into()));
+        }
+        self.rows.push_back(normalise(distances)?);
+        self.gaps.push_back(gap);
+        if self.rows.len() > self.length {
+            self.rows.pop_front();
+            self.gaps.pop_front();
+        }
+        self.accumulate();
+        Ok(())
+    }
+
+    fn accumulate(&mut self) {
+        let m = self.graph.len();
+        let mut fwd = self.rows[0].clone();
+        let mut bwd = fwd.clone();
+        let mut nf = vec![0.0; m];
+        let mut nb = vec![0.0; m];
+        let mut any = vec![0.0; m];
+        for k in 1..self.rows.len() {
+            let w = self.max_step.saturating_mul(self.gaps[k]).min(m);
+            for j in 0..m {
+                any[j] = fwd[j].min(bwd[j]);
+            }
+            let jump = self.jumps(&any);
+            window_min(&fwd, w, &self.graph, true, &mut nf);
+            window_min(&bwd, w, &self.graph, false, &mut nb);
+            let row = &self.rows[k];
+            for j in 0..m {
+                let j_cost = jump.as_ref().map_or(f64::INFINITY, |v| v[j]);
+                nf[j] = row[j] + nf[j].min(j_cost);
+                nb[j] = row[j] + nb[j].min(j_cost);
+            }
+            std::mem::swap(&mut fwd, &mut nf);
+            std::mem::swap(&mut bwd, &mut nb);
+        }
+        for j in 0..m {
+            self.costs[j] = fwd[j].min(bwd[j]);
+        }
+    }
+
+    /// Per frame, the cheapest frame it can jump from (None when the graph has no junctions).
+    fn jumps(&self, any: &[f64]) -> Option<Vec<f64>> {
+        let g = &self.graph;
+        if !g.junctions {
+            return None;
+        }
+        let n_pass = *g.pass.last().unwrap() as usize + 1;
+        let mut pass_min = vec![f64::INFINITY; n_pass];
+        for (j, &c) in any.iter().enumerate() {
+            let p = g.pass[j] as usize;
+            pass_min[p] = pass_min[p].min(c);
+        }
+        // Per node: best pass cost, which pass, and the best cost among its other passes.
+        let mut best = vec![(f64::INFINITY, u32::MAX, f64::INFINITY); g.n_nodes];
+        let mut first_frame = 0usize;
+        for (p, &c) in pass_min.iter().enumerate() {
+            while g.pass[first_frame] as usize != p {
+                first_frame += 1;
+            }
+            let b = &mut best[g.node[first_frame] as usize];
+            if c < b.0 {
+                *b = (c, p as u32, b.0);
+            } else if c < b.2 {
+                b.2 = c;
+            }
+        }
+        let out = (0..any.len())
+            .map(|j| {
+                let a = g.node[j] as usize;
+                let (c1, p1, c2) = best[a];
+                let mut c = if p1 == g.pass[j] { c2 } else { c1 };
+                for &b in &g.links[g.link_start[a] as usize..g.link_start[a + 1] as usize] {
+                    c = c.min(best[b as usize].0);
+                }
+                c
+            })
+            .collect();
+        Some(out)
+    }
+}
+
+/// `out[j]` = min of `v` over the `w + 1` frames ending (`trailing`) or starting at `j`,
+/// clipped to `j`'s segment.
+fn window_min(v: &[f64], w: usize, g: &SequenceGraph, trailing: bool, out: &mut [f64]) {
+    let m = v.len();
+    if w <= DIRECT {
+        for j in 0..m {
+            let (lo, hi) = if trailing {
+                (j.saturating_sub(w).max(g.seg_lo[j] as usize), j)
+            } else {
+                (j, (j + w).min(g.seg_hi[j] as usize))
+            };
+            out[j] = v[lo..=hi].iter().copied().fold(f64::INFINITY, f64::min);
+        }
+        return;
+    }
+    let mut dq: VecDeque<usize> = VecDeque::new();
+    let mut start = 0;
+    while start < m {
+        let end = g.seg_hi[start] as usize;
+        dq.clear();
+        if trailing {
+            for j in start..=end {
+                while dq.back().is_some_and(|&b| v[b] >= v[j]) {
+                    dq.pop_back();
+                }
+                dq.push_back(j);
+                while dq.front().is_some_and(|&f| f + w < j) {
+                    dq.pop_front();
+                }
+                out[j] = v[dq[0]];
+            }
+        } else {
+            for j in (start..=end).rev() {
+                while dq.back().is_some_and(|&b| v[b] >= v[j]) {
+                    dq.pop_back();
+                }
+                dq.push_back(j);
+                while dq.front().is_some_and(|&f| f > j + w) {
+                    dq.pop_front();
+                }
+                out[j] = v[dq[0]];
+            }
+        }
+        start = end + 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deque_and_direct_windows_agree() {
+        let sessions: Vec<u32> = (0..40).map(|j| u32::from(j >= 25)).collect();
+        let g = SequenceGraph::new(&vec![0; 40], &sessions, &[], 1).unwrap();
+        let v: Vec<f64> = (0..40).map(|j| ((j * 37 % 11) as f64).sin()).collect();
+        for trailing in [true, false] {
+            for w in [DIRECT + 1, DIRECT + 5, 60] {
+                let mut a = vec![0.0; 40];
+                window_min(&v, w, &g, trailing, &mut a);
+                for j in 0..40 {
+                    let (lo, hi) = (g.seg_lo[j] as usize, g.seg_hi[j] as usize);
+                    let (lo, hi) = if trailing { (j.saturating_sub(w).max(lo), j) } else { (j, (j + w).min(hi)) };
+                    let want = v[lo..=hi].iter().copied().fold(f64::INFINITY, f64::min);
+                    assert_eq!(a[j], want, "w={w} j={j} trailing={trailing}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn flat_rows_are_zero_and_bad_rows_refused() {
+        assert_eq!(normalise(&[0.3, 0.3, 0.3]).unwrap(), vec![0.0; 3]);
+        assert!(normalise(&[0.3, f64::NAN]).is_err());
+        let g = SequenceGraph::new(&[0, 1], &[0, 0], &[], 2).unwrap();
+        let mut f = SequenceFilter::new(g, 2, 1).unwrap();
+        assert!(f.push(&[0.0], 1).is_err());
+        assert!(f.push(&[0.0, 1.0], 0).is_err());
+    }
+}
