@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import cv2
@@ -137,9 +139,7 @@ def test_hmm_is_causal_and_restarts_per_run():
     assert loc.localize_codes(seq, settings=m.settings) == full  # fresh belief each run
     # Online use: step() keeps the belief between calls.
     loc.reset()
-    assert [loc.step(c) for c in seq[:17]] == [
-        Recognition(0, r.node, r.score, r.label, r.top_k, raw_node=r.raw_node, raw_score=r.raw_score) for r in prefix
-    ]
+    assert [loc.step(c) for c in seq[:17]] == [dataclasses.replace(r, frame=0) for r in prefix]
 
 
 def test_hmm_transition_keeps_probability_mass():

@@ -37,6 +37,22 @@ probability; the per-frame answer of the rule is kept in ``raw_node`` / ``raw_sc
 A wrong frame that resembles a *non-neighbouring* node is outvoted by the belief; a
 causal filter cannot tell a one-frame glitch towards a neighbour from a real move.
 
+Sequence filter (``filter="sequence"``)
+---------------------------------------
+The last ``length`` frames are matched against runs of the map's mapping frames
+(:class:`hct.sequence.SequenceMatcher`; SeqSLAM-class, with a range of speeds, stops,
+runs in either direction and jumps at the map's junctions). The answer is the mapping
+frame where the cheapest path ends, and its node; a node's score is minus the mean
+z-scored distance along its cheapest path (higher is better). Frame indices set the
+elapsed time (a gap of ``g`` frames lets a path move ``g`` times as far); timestamps
+are not used, so repeated or decreasing timestamps change nothing, and a repeated or
+decreasing index counts as the next frame. Maps without frame codes match their nodes.
+
+Every filter sets ``map_frame`` (the matched mapping frame, the nearest one of the
+answer's node for single frames and the HMM; None when the map keeps no frame codes),
+``confidence`` (:func:`hct.confidence.confidence`, calibrated on the dev data) and
+``new_place`` (:func:`hct.confidence.new_place`).
+
 Example
 -------
 >>> import hct
@@ -59,13 +75,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
+from .confidence import confidence as _confidence
+from .confidence import new_place as _new_place
 from .pipeline import FrameCode, Settings, encode_frames
+from .sequence import DEFAULT_LENGTH, DEFAULT_MAX_STEP, SequenceMatcher, UnitDistances
 from .topomap import Map
 
 __all__ = ["FILTERS", "RULES", "HMMFilter", "Localizer", "Recognition", "Recognitions"]
 
 RULES = ("hamming", "paper")
-FILTERS = (None, "hmm")
+FILTERS = (None, "hmm", "sequence")
 
 
 @dataclass(frozen=True)
@@ -91,6 +110,17 @@ class Recognition:
         Of the frame, when known.
     raw_node, raw_score :
         The rule's own per-frame answer (equal to ``node`` / ``score`` without a filter).
+    map_frame : int or None
+        Index in ``map.frames`` of the matched mapping frame (None when the map keeps
+        no frame codes).
+    confidence : float or None
+        Calibrated probability that ``node`` is right (see :mod:`hct.confidence`).
+    new_place : bool or None
+        True when no known place is likely (``confidence`` below
+        :data:`hct.confidence.NEW_PLACE_BELOW`).
+    margin : float or None
+        What ``confidence`` was computed from: how far ``node`` is ahead of the best
+        other node.
     """
 
     frame: int
@@ -104,6 +134,10 @@ class Recognition:
     path: str | None = None
     raw_node: int | None = None
     raw_score: float | None = None
+    map_frame: int | None = None
+    confidence: float | None = None
+    new_place: bool | None = None
+    margin: float | None = None
 
     @property
     def correct(self) -> bool | None:
@@ -234,12 +268,16 @@ class Localizer:
     map : hct.topomap.Map
     rule : {"hamming", "paper"}
         See the module docstring.
-    filter : None or "hmm"
-        Per-frame answers (the paper), or the causal HMM sequence filter.
+    filter : None, "hmm" or "sequence"
+        Per-frame answers (the paper), the causal HMM filter over nodes, or sequence
+        matching against the mapping frames.
     k : int >= 1
         Number of alternatives in :attr:`Recognition.top_k` (capped at the map size).
     p_stay, p_jump, beta : float
         HMM parameters (used with ``filter="hmm"``); see :class:`HMMFilter`.
+    length, max_step : int
+        Sequence parameters (used with ``filter="sequence"``); see
+        :class:`hct.sequence.SequenceMatcher`.
 
     Examples
     --------
@@ -253,7 +291,8 @@ class Localizer:
     """
 
     def __init__(self, map: Map, *, rule: str = "hamming", filter: str | None = None, k: int = 3,
-                 p_stay: float = 0.9, p_jump: float = 0.01, beta: float = 10.0):
+                 p_stay: float = 0.9, p_jump: float = 0.01, beta: float = 10.0,
+                 length: int = DEFAULT_LENGTH, max_step: int = DEFAULT_MAX_STEP):
         if not isinstance(map, Map):
             raise TypeError(f"expected a hct.topomap.Map, got {type(map).__name__}")
         if len(map) == 0:
@@ -261,7 +300,7 @@ class Localizer:
         if rule not in RULES:
             raise ValueError(f"rule must be one of {', '.join(RULES)}, got {rule!r}")
         if filter not in FILTERS:
-            raise ValueError(f"filter must be None or 'hmm', got {filter!r}")
+            raise ValueError(f"filter must be None, 'hmm' or 'sequence', got {filter!r}")
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise ValueError(f"k must be an int >= 1, got {k!r}")
         if rule == "paper" and map.settings.code != "hull":
@@ -279,11 +318,20 @@ class Localizer:
         for i, c in enumerate(self._codes):
             self._lengths[i, : c.num_layers] = c.lengths
         self._hmm = HMMFilter(len(map), map.edges, p_stay=p_stay, p_jump=p_jump, beta=beta) if filter == "hmm" else None
+        self._seq = SequenceMatcher(map, length=length, max_step=max_step) if filter == "sequence" else None
+        self._frames: UnitDistances | None = None
+        if self._seq is not None and self._seq.uses_frames:
+            self._frames = self._seq.distances
+        elif self._seq is None and map.has_frame_codes:
+            self._frames = UnitDistances(map.frame_codes)
+        self._assignment = np.asarray(map.assignment, dtype=np.intp)
 
     def reset(self) -> None:
-        """Forget the sequence (the HMM belief goes back to uniform)."""
+        """Forget the sequence (the HMM belief goes back to uniform, the sequence is emptied)."""
         if self._hmm is not None:
             self._hmm.reset()
+        if self._seq is not None:
+            self._seq.reset()
 
     # -- per-frame scores ----------------------------------------------------------
     def _distances(self, code: _core.Code) -> np.ndarray:
@@ -350,19 +398,43 @@ class Localizer:
             fc = FrameCode(0, fc)
         order, score = self.scores(fc.code)
         raw, raw_score = int(order[0]), float(score[order[0]])
-        if self._hmm is None:
-            top = tuple((int(j), float(score[j])) for j in order[: self.k])
+        map_frame = None
+        if self._seq is not None:
+            unit, costs = self._seq.push(fc.code, index=fc.index)
+            node_cost = np.full(len(self.map), np.inf)
+            np.minimum.at(node_cost, self._seq.node_of, costs)
+            value = -node_cost / max(self._seq.rows, 1)
+            best = int(self._seq.node_of[unit])
+            # the node of the cheapest path first, then the others by cost
+            rest = [int(j) for j in np.lexsort((np.arange(len(value)), -value)) if j != best]
+            ranked = [best] + rest
+            top = tuple((j, float(value[j])) for j in ranked[: self.k])
+            margin = float(value[best] - value[rest[0]]) if rest else math.inf
+            map_frame = unit if self._seq.uses_frames else None
         else:
-            post = self._hmm.step(score)
-            ids = np.arange(len(post))
-            porder = np.lexsort((ids, -post))
-            top = tuple((int(j), float(post[j])) for j in porder[: self.k])
+            if self._hmm is None:
+                value, ranked = score, order
+            else:
+                value = self._hmm.step(score)
+                ranked = np.lexsort((np.arange(len(value)), -value))
+            top = tuple((int(j), float(value[j])) for j in ranked[: self.k])
+            margin = float(value[ranked[0]] - value[ranked[1]]) if len(ranked) > 1 else math.inf
+            if self._frames is not None:
+                map_frame = self._nearest_frame(fc.code, top[0][0])
         node, s = top[0]
+        conf = _confidence(margin, filter=self.filter, kind=self.map.settings.code)
         return Recognition(
             frame=fc.index, node=node, score=s, label=self.map.nodes[node].label, top_k=top,
             true_label=fc.label, timestamp=fc.timestamp, pose=fc.pose, path=fc.path,
-            raw_node=raw, raw_score=raw_score,
+            raw_node=raw, raw_score=raw_score, map_frame=map_frame, confidence=conf,
+            new_place=_new_place(conf), margin=margin,
         )
+
+    def _nearest_frame(self, code: _core.Code, node: int) -> int:
+        """The mapping frame of ``node`` nearest to ``code`` (ties to the first)."""
+        d = self._frames(code)
+        d = np.where(self._assignment == node, d, np.inf)
+        return int(np.argmin(d))
 
     # -- runs ------------------------------------------------------------------------
     def localize_iter(self, frames, *, settings: Settings | None = None, progress: bool = False, reset: bool = True) -> Iterator[Recognition]:

@@ -23,9 +23,11 @@ def add_localize(sub, common, fmt):
                     help="recognise the map node of every frame of a sequence",
                     description="Encode every frame of INPUT with the map's settings and give it the most\n"
                                 "similar node of MAP (rotation-minimised Hamming similarity, or the paper's Psi\n"
-                                "rule), optionally smoothed along the sequence by an HMM filter.\n\n"
+                                "rule), optionally smoothed by an HMM filter over the nodes, or matched as\n"
+                                "a sequence against the map's mapping frames (--filter sequence).\n\n"
                                 "Output: one row per frame (frame, node, score, label of the node, true label\n"
-                                "when the input has labels, timestamp, pose, top-k nodes) as CSV or JSON to\n"
+                                "when the input has labels, timestamp, pose, top-k nodes, matched mapping frame,\n"
+                                "calibrated confidence, new-place flag) as CSV or JSON to\n"
                                 "FILE or stdout; a progress bar and a summary line (frames, rate of correct\n"
                                 "labels when true labels are known) on stderr.",
                     example="hct localize seq1.hctmap cold/seq2_cloudy1 --filter hmm -o seq2.csv")
@@ -33,14 +35,22 @@ def add_localize(sub, common, fmt):
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("--rule", choices=("hamming", "paper"), default="hamming",
                    help="node choice: best Hamming similarity (default) or the paper's Eq. 11")
-    p.add_argument("--filter", choices=("none", "hmm"), default="none",
+    p.add_argument("--filter", choices=("none", "hmm", "sequence"), default="none",
                    help="temporal filter over the sequence (default none)")
+    p.add_argument("--length", type=positive_int, default=None, metavar="N",
+                   help="with --filter sequence: query frames a matched path spans (default %d)" % _default_length())
     p.add_argument("--k", type=positive_int, default=3, help="number of best nodes listed per frame (default 3)")
     p.add_argument("--format", choices=("csv", "json"), default=None,
                    help="output format (default: from the -o suffix, else csv)")
     p.add_argument("-o", "--output", default=None, metavar="FILE", help="output file (default stdout)")
     input_options(p)
     p.set_defaults(func=run_localize)
+
+
+def _default_length() -> int:
+    from ..sequence import DEFAULT_LENGTH
+
+    return DEFAULT_LENGTH
 
 
 def run_localize(args) -> int:
@@ -55,7 +65,10 @@ def run_localize(args) -> int:
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
     seq = open_input(source_of(args.input), args)
-    loc = Localizer(m, rule=args.rule, filter=None if args.filter == "none" else args.filter, k=args.k)
+    extra = {} if args.length is None else {"length": args.length}
+    if extra and args.filter != "sequence":
+        raise ValueError("--length applies to --filter sequence only")
+    loc = Localizer(m, rule=args.rule, filter=None if args.filter == "none" else args.filter, k=args.k, **extra)
     t0 = time.perf_counter()
     results = loc.localize(seq, progress=show_progress(args))
     elapsed = time.perf_counter() - t0

@@ -26,9 +26,10 @@ from .._read import open_regular
 __all__ = ["FIELDS", "format_records", "read_records_text", "read_results", "to_record"]
 
 #: Keys of a record, in CSV column order (``pose`` is written as x, y, heading).
-FIELDS = ("frame", "node", "score", "label", "true_label", "correct", "timestamp", "pose", "top_k", "path")
+FIELDS = ("frame", "node", "score", "label", "true_label", "correct", "timestamp", "pose", "top_k", "path",
+          "map_frame", "confidence", "new_place")
 _CSV_COLUMNS = ("frame", "node", "score", "label", "true_label", "correct", "timestamp",
-                "x", "y", "heading", "top_k", "path")
+                "x", "y", "heading", "top_k", "path", "map_frame", "confidence", "new_place")
 
 
 def _get(obj, name, default=None):
@@ -104,6 +105,9 @@ def to_record(result) -> dict:
         "pose": pose,
         "top_k": [_pair(e) for e in (_get(result, "top_k") or ())],
         "path": None if _get(result, "path") is None else str(_get(result, "path")),
+        "map_frame": _int(_get(result, "map_frame")),
+        "confidence": _num(_get(result, "confidence")),
+        "new_place": None if _get(result, "new_place") is None else bool(_get(result, "new_place")),
     }
 
 
@@ -117,7 +121,7 @@ def format_records(results, fmt: str = "csv") -> str:
     Examples
     --------
     >>> print(format_records([{"frame": 0, "node": 1, "score": 0.5}], "csv").splitlines()[1])
-    0,1,0.5,,,,,,,,,
+    0,1,0.5,,,,,,,,,,,,
     """
     records = [to_record(r) for r in results]
     if fmt == "json":
@@ -147,6 +151,9 @@ def format_records(results, fmt: str = "csv") -> str:
             _fmt_float(pose[0]), _fmt_float(pose[1]), _fmt_float(pose[2]),
             " ".join(f"{n}:{'' if s is None else format(s, '.6g')}" for n, s in r["top_k"]),
             r["path"] or "",
+            "" if r["map_frame"] is None else r["map_frame"],
+            _fmt_float(r["confidence"]),
+            "" if r["new_place"] is None else int(r["new_place"]),
         ])
     return buf.getvalue()
 
@@ -216,6 +223,9 @@ def _read_csv(text: str, name: str) -> list[dict]:
                 "pose": None if xs[0] is None or xs[1] is None else [xs[0], xs[1], xs[2] or 0.0],
                 "top_k": top,
                 "path": _opt(row.get("path", ""), str),
+                "map_frame": _opt(row.get("map_frame", ""), int),
+                "confidence": _opt(row.get("confidence", ""), float),
+                "new_place": _opt(row.get("new_place", ""), lambda t: bool(int(t))),
             }))
         except (TypeError, ValueError) as e:
             raise ValueError(f"{name}: line {line}: bad value ({e})") from None

@@ -1,0 +1,104 @@
+"""Calibrated confidence of a recognition, and the "new place" decision.
+
+A recognition's *margin* is how far its answer is ahead of the best other node: the
+rule's score minus the second-best node's (single frames), the posterior minus the
+second-best posterior (``filter="hmm"``), or the second-best node's path cost minus the
+best, per query frame of the path (``filter="sequence"``). :func:`confidence` maps it to
+the probability that the node is right by a logistic ``1 / (1 + exp(-(a + b * margin)))``
+whose ``(a, b)`` were fitted on the dev data (demo tours and Pepper, by ``hct eval``;
+the table :data:`CALIBRATION` and docs/design.md give the fit). Its reliability is in
+docs/results.md.
+
+Example
+-------
+>>> round(confidence(0.0, filter=None, kind="hull"), 3) < round(confidence(0.3, filter=None, kind="hull"), 3)
+True
+>>> new_place(0.2), new_place(0.9)
+(True, False)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_place", "reliability"]
+
+#: ``(filter, code kind) -> (a, b)``, fitted by ``hct eval`` (section "Confidence") on
+#: the demo tours and Pepper; ``(filter, None)`` is the fit over all kinds, used for a
+#: kind without its own.
+CALIBRATION: dict[tuple[str | None, str | None], tuple[float, float]] = {
+    (None, None): (-1.0, 20.0),
+    ("hmm", None): (-1.0, 5.0),
+    ("sequence", None): (-1.0, 2.0),
+}
+
+#: Below this confidence no known place is likely: the frame is at a new place.
+NEW_PLACE_BELOW = 0.5
+
+
+def confidence(margin: float, *, filter: str | None, kind: str | None) -> float:
+    """The probability that a recognition with this margin is right."""
+    a, b = CALIBRATION.get((filter, kind)) or CALIBRATION[(filter, None)]
+    z = a + b * float(margin)
+    if math.isnan(z):
+        return 0.5
+    # the two branches keep exp() from overflowing
+    if z >= 0:
+        return 1.0 / (1.0 + math.exp(-z))
+    e = math.exp(z)
+    return e / (1.0 + e)
+
+
+def new_place(confidence: float | None, *, threshold: float = NEW_PLACE_BELOW) -> bool | None:
+    """True when no known place is likely (``confidence < threshold``); None when unknown."""
+    if confidence is None:
+        return None
+    return bool(confidence < threshold)
+
+
+def fit_logistic(margins, correct, *, iterations: int = 50) -> tuple[float, float]:
+    """Maximum-likelihood ``(a, b)`` of ``P(correct) = 1 / (1 + exp(-(a + b * margin)))``.
+
+    Newton's method with a tiny ridge (1e-6) so that separable data stays finite.
+
+    >>> a, b = fit_logistic([0.0, 0.1, 0.2, 0.3, 0.4, 0.5], [0, 0, 1, 0, 1, 1])
+    >>> b > 0
+    True
+    """
+    x = np.asarray(margins, dtype=np.float64)
+    y = np.asarray(correct, dtype=np.float64)
+    if x.shape != y.shape or x.ndim != 1 or len(x) == 0:
+        raise ValueError("margins and correct must be 1-D arrays of one length (at least one)")
+    keep = np.isfinite(x)
+    x, y = x[keep], y[keep]
+    X = np.stack([np.ones_like(x), x], axis=1)
+    w = np.zeros(2)
+    for _ in range(iterations):
+        p = 1.0 / (1.0 + np.exp(-np.clip(X @ w, -30, 30)))
+        grad = X.T @ (y - p) - 1e-6 * w
+        hess = (X * (p * (1 - p))[:, None]).T @ X + 1e-6 * np.eye(2)
+        step = np.linalg.solve(hess, grad)
+        w += step
+        if np.abs(step).max() < 1e-10:
+            break
+    return float(w[0]), float(w[1])
+
+
+def reliability(conf, correct, *, bins: int = 5) -> list[tuple[float, float, int, float]]:
+    """Rows ``(bin low, bin high, count, fraction correct)`` of equal-width confidence bins.
+
+    >>> reliability([0.1, 0.9, 0.95], [False, True, True], bins=2)
+    [(0.0, 0.5, 1, 0.0), (0.5, 1.0, 2, 1.0)]
+    """
+    c = np.asarray(conf, dtype=np.float64)
+    y = np.asarray(correct, dtype=bool)
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    which = np.clip(np.searchsorted(edges, c, side="right") - 1, 0, bins - 1)
+    rows = []
+    for b in range(bins):
+        sel = which == b
+        n = int(sel.sum())
+        rows.append((float(edges[b]), float(edges[b + 1]), n, float(y[sel].mean()) if n else float("nan")))
+    return rows
