@@ -27,6 +27,8 @@ Example
 
 from __future__ import annotations
 
+import numpy as np
+
 from . import _core
 from .closure import LoopCloser
 from .scene import SceneChangeDetector
@@ -100,14 +102,17 @@ class Mapper:
         self._codes.append(code)
         started = self.scene.update(code)
         hit = self.closer.step(code) if self.closer is not None else None
-        if started:
+        known = self._known_start(code) if i == 0 else None
+        if known is not None:
+            # A session that starts at a mapped place starts on that place's node, by the
+            # detector's own rule (similar enough to stay on it).
+            self.assignment.append(known)
+            self.scene.rejoin(self._node_code(known))
+        elif started:
             self.starts.append(i)
             self.assignment.append(self.base_nodes + len(self.starts) - 1)
-        elif self.assignment:
+        else:  # (the detector starts a node at the first frame)
             self.assignment.append(self.assignment[-1])
-        else:  # the first frame of a session always starts a node
-            self.starts.append(i)
-            self.assignment.append(self.base_nodes + len(self.starts) - 1)
         self._closed.append(False)
         if hit is None:
             return
@@ -124,6 +129,13 @@ class Mapper:
         if not hit.tracked:
             self.closures.append(hit)
         self.scene.rejoin(self._node_code(self.assignment[i]))
+
+    def _known_start(self, code: _core.Code) -> int | None:
+        if not self.base_nodes or self.scene.min_similarity is None:
+            return None
+        sims = [_core.similarity(code, c) for c in self._base_codes]
+        best = int(np.argmax(sims))
+        return best if sims[best] >= self.scene.min_similarity else None
 
     def _drop_empty_tail(self) -> None:
         used = set(self.assignment)

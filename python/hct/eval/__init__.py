@@ -16,6 +16,8 @@ Experiments (one module each):
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
 - :mod:`hct.eval.tsunami` -- TSUNAMI panoramas under a random heading (R@1, R@5, AUC);
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
+- :mod:`hct.eval.loops` -- loop closure while mapping, maps that grow, known place or
+  new place (issue 17);
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
 - :mod:`hct.eval.scene_change` -- scene-change detection against known transitions;
@@ -68,6 +70,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     import hct
 
     from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage, tsunami
+    from . import loops
     from .common import Context
     from .datasets import default_data_dir
 
@@ -86,7 +89,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     sections = []
     for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
                       ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
-                      ("storage", storage)):
+                      ("storage", storage),
+                      ("loop closure", loops)):
         log(f"experiment: {name}")
         t = time.perf_counter()
         sections.append(mod.run(ctx))
