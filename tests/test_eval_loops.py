@@ -16,10 +16,11 @@ def test_closure_recall_precision_by_hand():
     assert r["revisits"] == 4 and r["recall"] == 0.0 and r["entries"] == 0 and np.isnan(r["precision"])
     closed = [0, 1, 2, 3, 4, 5, 6, 3, 2, 1, 0]  # frames 7..10 back on the nodes of x = 3..0
     r = L.closure_recall_precision(closed, poses, gap=3)
-    assert r["recall"] == 1.0 and r["entries"] == 1 and r["precision"] == 1.0
+    # each of frames 7..10 is put onto a node it left at least 3 frames before
+    assert r["recall"] == 1.0 and r["entries"] == 4 and r["precision"] == 1.0
     wrong = [0, 1, 2, 3, 4, 5, 6, 0, 8, 9, 10]  # frame 7 (x = 3) put onto node 0 (x = 0): 3 m off
     r = L.closure_recall_precision(wrong, poses, gap=3)
-    assert r["entries"] == 1 and r["precision"] == 0.0 and r["recall"] == 0.25
+    assert r["entries"] == 1 and r["precision"] == 0.0 and r["recall"] == 0.0
 
 
 def test_average_precision_and_recall_at_full_precision():

@@ -170,22 +170,24 @@ class Mapper:
 
 
 def reentries(m) -> list[int]:
-    """Positions in ``m.frames`` where the run moved back onto a node it had been on
-    before (not from the frame just before): the closures that the map records, one per
-    return, whichever session made them.
+    """Positions in ``m.frames`` where the run went back onto a node it had left: the
+    loop closures that the map records, one per return (a stretch of frames on nodes
+    mapped before counts once, however many of those nodes it passes), whichever
+    session made them.
 
-    >>> import hct
-    >>> from hct.pipeline import Settings
-    >>> from hct.topomap import build_map
-    >>> a, b = hct.Code.from_bits(["00000000"]), hct.Code.from_bits(["01010101"])
-    >>> m = build_map([a, a, b, b], settings=Settings(code="hull"), criterion="distance", min_gap=1)
-    >>> reentries(m)
-    []
+    >>> from types import SimpleNamespace as NS
+    >>> reentries(NS(assignment=[0, 0, 1, 2, 1, 0, 3, 3, 1]))
+    [4, 8]
     """
-    first: dict[int, int] = {}
+    seen: set[int] = set()
     out = []
+    back = False  # on nodes mapped before, since the last return
+    prev = None
     for f, node in enumerate(m.assignment):
-        if f and node != m.assignment[f - 1] and node in first:
-            out.append(f)
-        first.setdefault(node, f)
+        if node != prev:
+            if node in seen and not back:
+                out.append(f)
+            back = node in seen
+        seen.add(node)
+        prev = node
     return out

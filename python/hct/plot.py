@@ -389,8 +389,14 @@ def plot_map(m, results=None, path=None, *, title: str | None = None, dpi: int =
     else:
         x = [f.index for f in m.frames]
         starts = [(n.frame, n.id) for n in m.nodes]
+        from .mapping import reentries
+
+        back = reentries(m)
         _timeline(areas[0], x, m.assignment, colours, m.nodes, [f.label for f in m.frames], lcolours,
-                  f"mapping run: {len(m.frames)} frames, {len(m.nodes)} nodes", starts=starts)
+                  f"mapping run: {len(m.frames)} frames, {len(m.nodes)} nodes, {len(back)} loop closures "
+                  f"(dashed)", starts=starts)
+        for f in back:  # where the run went back onto an earlier node
+            areas[0].axes[0].axvline(x[f], color=LOOP_COLOUR, linestyle="--", linewidth=1.2, zorder=0)
 
     if records is not None:
         if res_poses:

@@ -157,7 +157,8 @@ def _closure_part(ctx: Context, sec: Section, runs) -> None:
         f"Recall: of those, the frames on a node holding a frame at least {GAP} frames earlier within {NEAR} m "
         f"(without closure -> with it). Precision: of the frames put back onto a node they had left at least "
         f"{GAP} frames before (their number in brackets), those within {NEAR} m of one of its earlier frames. "
-        f"Closures: returns onto an earlier node (`hct.mapping.reentries`). Purity: mapping frames whose "
+        f"Closures: returns onto nodes mapped before (`hct.mapping.reentries`: a stretch on such nodes counts "
+        f"once). Purity: mapping frames whose "
         f"label is their node's label. Issue 17's target: recall >= 0.6 and precision >= 0.95; the worst "
         f"seed here has recall {worst['recall']:.2f} and precision {worst['precision']:.2f}."
     )
