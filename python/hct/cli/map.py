@@ -129,8 +129,6 @@ def run_map(args) -> int:
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
     rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
     detail = f" ({written.map} for the nodes)" if written.frames else ""
-    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
-               f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     closed = [f for f in reentries(m) if base is None or f >= len(base.frames)]
     loops = m.loop_edges[len(base.loop_edges):] if base is not None else m.loop_edges
     say(args, f"hct map: {len(closed)} loop closure{'s' if len(closed) != 1 else ''} (the run went back onto an "
@@ -141,4 +139,6 @@ def run_map(args) -> int:
         on_old = sum(1 for a in m.assignment[len(base.frames):] if a < len(base.nodes))
         say(args, f"hct map: extended {args.extend} ({len(base.nodes)} nodes) with session {new[0].session}: "
                    f"{len(m.nodes) - len(base.nodes)} new nodes, {on_old} of {len(new)} frames on old nodes")
+    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
+               f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0
