@@ -25,6 +25,9 @@ from .report import Section, pct
 GAP, REVISIT, NEAR = 30, 0.5, 1.5
 #: A node of a grown map is "where the old map had not been" at this distance (m).
 NEW_PLACE_M = 1.0
+#: The maps of the real runs in the known-place test: the defaults (which make one-node
+#: grid maps of some runs, issue 18), and every frame a node.
+MAPS = (("", {}), (", every frame a node", {"min_similarity": 1.1, "min_gap": 1}))
 #: Held-out demo seeds, after the run's own.
 HELD_OUT = 3
 
@@ -200,7 +203,7 @@ def _growth_part(ctx: Context, sec: Section, runs) -> None:
     from hct.topomap import build_map
 
     rows = []
-    fracs = []
+    fracs, far_all = [], []
     for seed, st, fcs in runs:
         half = len(fcs) // 2
         old = build_map(fcs[:half], settings=st)
@@ -214,6 +217,7 @@ def _growth_part(ctx: Context, sec: Section, runs) -> None:
         frac = float(np.mean(far)) if far else float("nan")
         if far:
             fracs.append(frac)
+            far_all += far
         on_old = sum(1 for a in new.assignment[len(old.frames):] if a < len(old))
         rows.append([seed, f"{half} + {len(fcs) - half}", len(old), len(added), f"{frac:.2f}" if far else "n/a",
                      f"{on_old} / {len(fcs) - half}", "yes" if exact else "NO", len(same) - len(old)])
@@ -223,11 +227,12 @@ def _growth_part(ctx: Context, sec: Section, runs) -> None:
             plot_map(build_map(fcs, settings=st), None, ctx.img_dir / "loops_closure.png",
                      title=f"demo seed {seed}: mapping tour with loop closure")
     sec.data["growth_far"] = min(fracs) if fracs else float("nan")
+    pooled = f"{np.mean(far_all):.2f} of {len(far_all)}" if far_all else "n/a"
     sec.text(
         f"Map growth: the first half of each demo mapping tour is mapped, then `build_map(rest, extend=old)` "
         f"adds the second half as session 1. Far: the share of the new nodes whose start frame is at least "
-        f"{NEW_PLACE_M} m from every old mapping frame (target >= 0.90; worst here "
-        f"{sec.data['growth_far']:.2f}). On old nodes: session-1 frames that attached to old nodes. Kept: every "
+        f"{NEW_PLACE_M} m from every old mapping frame (target >= 0.90; worst seed "
+        f"{sec.data['growth_far']:.2f}, all seeds together {pooled}). On old nodes: session-1 frames that attached to old nodes. Kept: every "
         f"old node (id, code bytes, label, pose) unchanged. Self: nodes added when the old map is extended "
         f"with its own mapping frames (must be 0)."
     )
@@ -334,18 +339,20 @@ def _known_place_rows(ctx: Context, runs) -> list[list]:
         groups = list(dict.fromkeys(i.group for i in fwd))
         mapped = groups[:len(groups) // 2]
         known = {i.label for i in fwd if i.group in mapped}
-        m = build_map([FrameCode(k, hct.encode_image(i.image, kind="grid")) for k, i in enumerate(fwd)
-                       if i.group in mapped], settings=grid)
+        mf = [FrameCode(k, hct.encode_image(i.image, kind="grid")) for k, i in enumerate(fwd) if i.group in mapped]
         q = [FrameCode(k, hct.encode_image(i.image, kind="grid")) for k, i in enumerate(rev)]
-        row("Pepper: half the forward loop -> reverse loop", m, q, [i.label in known for i in rev], grid)
+        for how, kw in MAPS:
+            row(f"Pepper: half the forward loop -> reverse loop{how}", build_map(mf, settings=grid, **kw), q,
+                [i.label in known for i in rev], grid)
     if (ctx.data_dir / "nordland" / "summer").is_dir():
         nl = load_nordland(ctx.data_dir, limit=40 if ctx.quick else None)
         half = len(nl.summer) // 2
-        m = build_map([FrameCode(k, hct.encode_image(im, kind="grid")) for k, im in enumerate(nl.summer[:half])],
-                      settings=grid)
+        mf = [FrameCode(k, hct.encode_image(im, kind="grid")) for k, im in enumerate(nl.summer[:half])]
         keep = [k for k in range(len(nl.winter)) if abs(k - half) > 2]  # the +-2 tolerance at the edge: neither
         q = [FrameCode(k, hct.encode_image(nl.winter[k], kind="grid")) for k in keep]
-        row("Nordland: summer first half -> winter", m, q, [k < half for k in keep], grid)
+        for how, kw in MAPS:
+            row(f"Nordland: summer first half -> winter{how}", build_map(mf, settings=grid, **kw), q,
+                [k < half for k in keep], grid)
     return rows
 
 
