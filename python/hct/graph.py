@@ -5,8 +5,10 @@ Needs the optional extra ``pip install 'hull-census[graph]'`` (networkx).
 Nodes are keyed by node id and carry ``label``, ``pose`` (``(x, y, yaw)`` or ``None``),
 ``timestamp``, ``frame`` and ``code`` (``bytes(code)``, the code's own binary form).
 Edges carry ``transitions``: how many times the mapping run moved between the two
-nodes (counted from the per-frame assignment; one per map edge when the map was saved
-without it), and ``distance`` in metres when both nodes have poses.
+nodes (counted from the per-frame assignment, within each session; one per map edge
+when the map was saved without it), ``loop_closure`` (True for the edges that loop
+closures made, :attr:`hct.Map.loop_edges`), and ``distance`` in metres when both nodes
+have poses.
 
 In the files, which hold only plain values, a node's ``pose`` becomes ``x``, ``y``,
 ``yaw``, its ``code`` the hex string ``code_hex`` plus the readable ``bits`` (layers
@@ -44,8 +46,9 @@ def _nx():
 
 def _transitions(m) -> Counter:
     counts: Counter = Counter()
-    for a, b in zip(m.assignment, m.assignment[1:]):
-        if a != b:
+    sessions = [f.session for f in m.frames]
+    for k, (a, b) in enumerate(zip(m.assignment, m.assignment[1:])):
+        if a != b and sessions[k] == sessions[k + 1]:  # a new session is a new run, not a move
             counts[(min(a, b), max(a, b))] += 1
     for a, b in m.edges:
         key = (min(a, b), max(a, b))
@@ -65,8 +68,9 @@ def to_networkx(m):
     for n in m.nodes:
         g.add_node(n.id, label=n.label, pose=None if n.pose is None else tuple(n.pose),
                    timestamp=n.timestamp, frame=n.frame, code=bytes(n.code))
+    loops = {(min(a, b), max(a, b)) for a, b in m.loop_edges}
     for (a, b), count in sorted(_transitions(m).items()):
-        attrs = {"transitions": count}
+        attrs = {"transitions": count, "loop_closure": (a, b) in loops}
         pa, pb = m.nodes[a].pose, m.nodes[b].pose
         if pa is not None and pb is not None and len(pa) >= 2 and len(pb) >= 2:
             attrs["distance"] = math.hypot(pb[0] - pa[0], pb[1] - pa[1])
