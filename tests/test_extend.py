@@ -143,3 +143,18 @@ def test_cli_extend_bad_input(capsys, tmp_path, frames_dir):
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(before + ["bad.hctmap", "link.hctmap"])
     assert hct.Map.load(old).frames[-1].session == 0
+
+
+def test_cli_extend_refuses_the_default_output_when_it_is_the_old_map(capsys, tmp_path, frames_dir, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert run(capsys, "map", frames_dir, "--code", "grid")[0] == 0  # -> run.hctmap, the default name
+    before = (tmp_path / "run.hctmap").read_bytes()
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", "run.hctmap")
+    assert_one_line_error(rc, err)
+    assert "default output" in err
+    assert (tmp_path / "run.hctmap").read_bytes() == before
+    # another existing file still needs --force
+    (tmp_path / "other.hctmap").write_bytes(before)
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", "run.hctmap", "-o", "other.hctmap")
+    assert_one_line_error(rc, err)
+    assert run(capsys, "map", frames_dir, "--extend", "run.hctmap", "-o", "other.hctmap", "--force")[0] == 0

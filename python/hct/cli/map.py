@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 
+from ..scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 from .common import (
     CLIError,
+    check_new_output,
     check_output,
     code_options,
+    default_output,
     feature_options,
+    force_option,
     input_options,
     mask_choice,
     nonneg_int,
+    plural,
     open_input,
     resolve_mask,
     ring_sample,
@@ -33,16 +39,24 @@ def add_map(sub, common, fmt):
                                 "to the current node drops below --min-similarity; --criterion paper for Eq. 10:\n"
                                 "Omega >= eta1 and Phi >= eta2), at least --min-gap frames apart, and save the map:\n"
                                 "one node per scene, each mapping frame assigned to a node.\n\n"
-                                "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
-                                "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
-                                "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
+                                "INPUT: a video file, a folder of images, a COLD sequence folder, a ROS bag / MCAP\n"
+                                "file or image paths; several INPUTs are read in order as one run (frame indices\n"
+                                "run on from one input to the next). Output: the binary map file MAP (default\n"
+                                "<first INPUT's name>.hctmap; an existing file only with --force) and JSON with\n"
+                                "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
+                                "written, frames/s) on stderr. A warning names the threshold to change when the\n"
+                                "map has one node from many frames, or a node as often as --min-gap allows.",
+                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json\n"
+                            "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
-    p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
+    p.add_argument("-o", "--output", default=None, metavar="MAP",
+                   help="map file to write (default: <name of the first INPUT>.hctmap here)")
+    force_option(p)
     p.add_argument("--extend", metavar="OLD", default=None,
                    help="grow the map OLD (binary or JSON) with this run as a new session: its nodes stay as "
                         "they are, frames at its places attach to them, frames elsewhere make new nodes; the "
-                        "run is encoded with OLD's settings. -o may name OLD itself (replaced atomically)")
+                        "run is encoded with OLD's settings. -o OLD replaces it in place (atomically); the "
+                        "default output never does")
     code_options(p)
     feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     # With --extend the map's settings apply: tell options given from defaults (None here,
@@ -52,14 +66,15 @@ def add_map(sub, common, fmt):
     g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
     g.add_argument("--eta2", type=unit_float, default=0.25, help="threshold on Phi (default 0.25)")
     g.add_argument("--min-gap", type=nonneg_int, default=None, metavar="N",
-                   help="at least N frames between two scene changes (default: the library's)")
+                   help=f"at least N frames between two scene changes (default {DEFAULT_MIN_GAP})")
     g.add_argument("--criterion", choices=("paper", "distance"), default=None,
                    help="scene change rule: 'distance' (similarity to the current node below "
                         "--min-similarity; the default) or 'paper' (Eq. 10 between consecutive frames, "
                         "which never fired on the measured runs: see docs/results.md)")
     g.add_argument("--min-similarity", type=unit_float, default=None, metavar="S",
                    help="for --criterion distance: start a node when the similarity to the current "
-                        "node drops below S (default: the library's)")
+                        "node drops below S (default: the code kind's, " + ", ".join(
+                        f"{v} {k}" for k, v in DEFAULT_MIN_SIMILARITY.items()) + ")")
     g.add_argument("--image-size", type=size_arg, default=None, metavar="WxH",
                    help="resize every frame to W x H pixels before detection (default: as they come)")
     g = p.add_argument_group("loop closure")
@@ -67,8 +82,33 @@ def add_map(sub, common, fmt):
                    help="never put a frame back onto an earlier node (the paper's chain of nodes); by default a "
                         "run of frames that retraces an earlier stretch goes back onto its nodes")
     input_options(p)
-    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON")
+    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON (default: no JSON)")
     p.set_defaults(func=run_map)
+
+
+#: Fewer frames than this make no suspicious node count: short runs may be one place.
+SUSPICIOUS_FROM = 20
+
+
+def suspicious_node_count(m) -> str | None:
+    """A warning when the map has one node for many frames, or a node as often as
+    --min-gap allows (about one per frame with --min-gap 1), naming the threshold."""
+    det, n, frames = m.detection, len(m.nodes), m.frames_read
+    if frames < SUSPICIOUS_FROM:
+        return None
+    gap = max(int(det.get("min_gap") or 1), 1)
+    if det.get("criterion") == "paper":
+        knob, value, more, fewer = "--eta1/--eta2", f"{det.get('eta1')}/{det.get('eta2')}", "lower", "raise"
+    else:
+        knob, value, more, fewer = "--min-similarity", det.get("min_similarity"), "raise", "lower"
+    if n == 1:
+        return (f"1 node from {frames} frames: no frame's code was far enough from the first to start a node "
+                f"at {knob} {value}; {more} {knob} for more nodes (for the census kinds, unrelated frames "
+                "can be more than 0.8 similar)")
+    if n * gap >= 0.9 * frames:
+        return (f"{n} nodes from {frames} frames, a new node as often as --min-gap {gap} allows: nearly every "
+                f"frame fired the scene-change rule at {knob} {value}; {fewer} {knob} (or raise --min-gap) for fewer nodes")
+    return None
 
 
 def _load_base(path: str):
@@ -79,34 +119,44 @@ def _load_base(path: str):
     return Map.load_json(path) if head.lstrip()[:1] == b"{" else Map.load(path)
 
 
-def _check_outputs(args) -> None:
+def _check_outputs(args, named: bool) -> None:
+    """Output checks before any work. ``named``: -o was given (not the default name)."""
     if args.json and check_output(args.json) == check_output(args.output):
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
+    base = os.path.realpath(args.extend) if args.extend else None
     out = check_output(args.output)
-    if not args.extend:
-        return
-    base = os.path.realpath(args.extend)
-    if args.json and check_output(args.json) == base:
-        raise CLIError(f"--json {args.json} is the map to extend; give the JSON its own name")
-    # Replacing the map being extended is allowed when -o names it; not through a link
-    # or another path to the same file, which is too easy to do by mistake.
-    if out == base and os.path.abspath(args.output) != os.path.abspath(args.extend):
-        raise CLIError(f"-o {args.output} leads to the map to extend ({args.extend}) by another path; "
-                       f"name it as -o {args.extend} to replace it in place")
+    if base is not None:
+        if args.json and check_output(args.json) == base:
+            raise CLIError(f"--json {args.json} is the map to extend; give the JSON its own name")
+        # Replacing the map being extended is allowed when -o names it; not by the default
+        # name or through a link to it, which is too easy to do by mistake.
+        if out == base and not named:
+            raise CLIError(f"the default output {args.output} is the map to extend; give -o {args.extend} to "
+                           f"replace it in place, or another name")
+        if out == base and os.path.abspath(args.output) != os.path.abspath(args.extend):
+            raise CLIError(f"-o {args.output} leads to the map to extend ({args.extend}) by another path; "
+                           f"name it as -o {args.extend} to replace it in place")
+    for path in (args.output, args.json):
+        if path and not (base is not None and check_output(path) == base):
+            check_new_output(path, force=args.force)
 
 
 def run_map(args) -> int:
     from ..mapping import reentries
     from ..topomap import build_map
 
-    _check_outputs(args)
+    named = args.output is not None
+    if not named:
+        args.output = default_output(args.input[0], ".hctmap")
+    _check_outputs(args, named)
     base = _load_base(args.extend) if args.extend else None
     if args.code is None:
         args.code = base.settings.code if base is not None else args.code_default
     source = source_of(args.input)
-    mask = args.mask if base is not None else mask_choice(args)
-    if isinstance(mask, str):
-        mask = resolve_mask(mask, ring_sample(source, args), "the input frames")
+    choice = args.mask if base is not None else mask_choice(args)
+    mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
+                        "the input frames", kind=args.code)
+    if isinstance(choice, str) and mask is not None:
         say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                    f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = open_input(source, args)
@@ -129,16 +179,19 @@ def run_map(args) -> int:
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
     rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
     detail = f" ({written.map} for the nodes)" if written.frames else ""
+    advice = suspicious_node_count(m)
+    if advice:
+        warnings.warn(advice, stacklevel=1)
     closed = [f for f in reentries(m) if base is None or f >= len(base.frames)]
     loops = m.loop_edges[len(base.loop_edges):] if base is not None else m.loop_edges
-    say(args, f"hct map: {len(closed)} loop closure{'s' if len(closed) != 1 else ''} (the run went back onto an "
-               f"earlier node), {len(loops)} loop-closure edge{'s' if len(loops) != 1 else ''}"
-               + ("" if args.loop_closure else " (--no-loop-closure)"))
+    say(args, f"hct map: {plural(len(closed), 'loop closure')} (the run went back onto an earlier node), "
+               f"{plural(len(loops), 'loop-closure edge')}" + ("" if args.loop_closure else " (--no-loop-closure)"))
     if base is not None:
         new = m.frames[len(base.frames):]
         on_old = sum(1 for a in m.assignment[len(base.frames):] if a < len(base.nodes))
-        say(args, f"hct map: extended {args.extend} ({len(base.nodes)} nodes) with session {new[0].session}: "
-                   f"{len(m.nodes) - len(base.nodes)} new nodes, {on_old} of {len(new)} frames on old nodes")
-    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
+        say(args, f"hct map: extended {args.extend} ({plural(len(base.nodes), 'node')}) with session "
+                   f"{new[0].session}: {plural(len(m.nodes) - len(base.nodes), 'new node')}, {on_old} of "
+                   f"{len(new)} frames on old nodes")
+    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0
