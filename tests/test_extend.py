@@ -158,3 +158,17 @@ def test_cli_extend_refuses_the_default_output_when_it_is_the_old_map(capsys, tm
     rc, _, err = run(capsys, "map", frames_dir, "--extend", "run.hctmap", "-o", "other.hctmap")
     assert_one_line_error(rc, err)
     assert run(capsys, "map", frames_dir, "--extend", "run.hctmap", "-o", "other.hctmap", "--force")[0] == 0
+
+
+def test_a_map_without_frame_codes_grows_from_its_node_codes():
+    from pathlib import Path
+
+    old = hct.Map.load(Path(__file__).parent / "fixtures" / "v1-grid-frames.hctmap")  # format 1: no frame codes
+    assert not old.has_frame_codes
+    codes = [c for c in old.codes for _ in range(3)]
+    det = {k: old.detection[k] for k in ("criterion", "min_similarity", "min_gap")}
+    new = build_map(codes, extend=old, **det)
+    assert new.nodes[:len(old)] == old.nodes and new.frames[:len(old.frames)] == old.frames
+    assert [f.session for f in new.frames[len(old.frames):]] == [1] * len(codes)
+    # The first frame is an old node's code: the session starts on that node.
+    assert new.assignment[len(old.frames)] == 0
