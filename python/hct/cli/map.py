@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import warnings
@@ -11,9 +12,11 @@ from .common import (
     CLIError,
     check_new_output,
     check_output,
+    choose_code,
     code_options,
     default_output,
     feature_options,
+    first_frames,
     force_option,
     input_options,
     mask_choice,
@@ -46,7 +49,8 @@ def add_map(sub, common, fmt):
                                 "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
                                 "written, frames/s) on stderr. A warning names the threshold to change when the\n"
                                 "map has one node from many frames, or a node as often as --min-gap allows.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json\n"
+                    example="hct map pepper/tmap/Edge_01 -o edge.hctmap    # the code kind chosen from the frames\n"
+                            "hct map cold/seq1_cloudy1 -o seq1.hctmap --code polar --stride 2 --json seq1.json\n"
                             "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("-o", "--output", default=None, metavar="MAP",
@@ -141,6 +145,44 @@ def _check_outputs(args, named: bool) -> None:
             check_new_output(path, force=args.force)
 
 
+def _settings(args, source):
+    """The Settings of a new map: the code kind (chosen from the first frames with
+    ``--code auto``), its options and the ring."""
+    from ..pipeline import Settings
+
+    auto = choose_code(args, first_frames(source, args), "map") if args.code == "auto" else None
+    if auto is not None and auto.mask is not None and args.mask in (None, "auto"):
+        mask = auto.mask  # the ring the choice found, as build_map(code="auto") would use
+    else:
+        choice = mask_choice(args)
+        mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
+                            "the input frames", kind=args.code)
+        if isinstance(choice, str) and mask is not None:
+            say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
+                       f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
+    fields = {**settings_kw(args), "mask": mask, "image_size": args.image_size}
+    settings = Settings(**{k: v for k, v in fields.items() if v is not None})
+    if auto is not None:
+        settings = dataclasses.replace(settings, chosen=auto.reason)
+    return settings
+
+
+def _given_settings(args, base) -> dict:
+    """With --extend: the settings options that were given, for build_map to check
+    against the map's (the map's own apply)."""
+    given = {k: v for k, v in settings_kw(args).items() if v is not None}
+    if not args.code_given or args.code == base.settings.code:
+        given.pop("code", None)
+    if args.detector is None:
+        given.pop("detector", None)
+    if args.mask is not None:
+        given["mask"] = resolve_mask(args.mask, lambda: ring_sample(source_of(args.input), args), "the input frames",
+                                     kind=base.settings.code)
+    if args.image_size is not None:
+        given["image_size"] = args.image_size
+    return given
+
+
 def run_map(args) -> int:
     from ..mapping import reentries
     from ..topomap import build_map
@@ -150,29 +192,21 @@ def run_map(args) -> int:
         args.output = default_output(args.input[0], ".hctmap")
     _check_outputs(args, named)
     base = _load_base(args.extend) if args.extend else None
-    if args.code is None:
+    # --code auto with --extend: the map's kind is the one that fits.
+    args.code_given = args.code is not None and not (base is not None and args.code == "auto")
+    if args.code is None or not args.code_given:
         args.code = base.settings.code if base is not None else args.code_default
     source = source_of(args.input)
-    choice = args.mask if base is not None else mask_choice(args)
-    mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
-                        "the input frames", kind=args.code)
-    if isinstance(choice, str) and mask is not None:
-        say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
-                   f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
-    seq = open_input(source, args)
-    kw = {
-        **settings_kw(args), "mask": mask, "image_size": args.image_size,
-        "criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
-        "min_similarity": args.min_similarity, "min_gap": args.min_gap,
-        "loop_closure": args.loop_closure, "extend": base,
-    }
+    kw = {"criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
+          "min_similarity": args.min_similarity, "min_gap": args.min_gap, "loop_closure": args.loop_closure}
     # Options not given keep the library's defaults.
     kw = {k: v for k, v in kw.items() if v is not None}
+    if base is not None:
+        kw.update(_given_settings(args, base), extend=base)
+    else:
+        kw["settings"] = _settings(args, source)
+    seq = open_input(source, args)
     t0 = time.perf_counter()
-    if base is not None:  # only what was given is checked against the map's settings
-        kw = {k: v for k, v in kw.items() if k not in ("code", "detector") or getattr(args, k, None) is not None}
-        if args.code == base.settings.code:
-            kw.pop("code", None)
     m = build_map(seq, progress=show_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
