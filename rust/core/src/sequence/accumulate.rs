@@ -124,18 +124,17 @@ impl SequenceFilter {
         let mut any = vec![0.0; m];
         for k in 1..self.rows.len() {
             let w = self.max_step.saturating_mul(self.gaps[k]).min(m);
-            for j in 0..m {
-                any[j] = fwd[j].min(bwd[j]);
-            }
-            let jump = self.jumps(&any);
             window_min(&fwd, w, &self.graph, true, &mut nf);
             window_min(&bwd, w, &self.graph, false, &mut nb);
-            let row = &self.rows[k];
-            for j in 0..m {
-                let j_cost = jump.as_ref().map_or(f64::INFINITY, |v| v[j]);
-                nf[j] = row[j] + nf[j].min(j_cost);
-                nb[j] = row[j] + nb[j].min(j_cost);
+            if self.graph.junctions {
+                any.iter_mut().zip(fwd.iter().zip(&bwd)).for_each(|(a, (&f, &b))| *a = f.min(b));
+                let jump = self.jumps(&any);
+                nf.iter_mut().zip(&jump).for_each(|(x, &c)| *x = x.min(c));
+                nb.iter_mut().zip(&jump).for_each(|(x, &c)| *x = x.min(c));
             }
+            let row = &self.rows[k];
+            nf.iter_mut().zip(row).for_each(|(x, &r)| *x += r);
+            nb.iter_mut().zip(row).for_each(|(x, &r)| *x += r);
             std::mem::swap(&mut fwd, &mut nf);
             std::mem::swap(&mut bwd, &mut nb);
         }
@@ -144,12 +143,9 @@ impl SequenceFilter {
         }
     }
 
-    /// Per frame, the cheapest frame it can jump from (None when the graph has no junctions).
-    fn jumps(&self, any: &[f64]) -> Option<Vec<f64>> {
+    /// Per frame, the cheapest frame it can jump from (infinite where none).
+    fn jumps(&self, any: &[f64]) -> Vec<f64> {
         let g = &self.graph;
-        if !g.junctions {
-            return None;
-        }
         let n_pass = *g.pass.last().unwrap() as usize + 1;
         let mut pass_min = vec![f64::INFINITY; n_pass];
         for (j, &c) in any.iter().enumerate() {
@@ -170,7 +166,7 @@ impl SequenceFilter {
                 b.2 = c;
             }
         }
-        let out = (0..any.len())
+        (0..any.len())
             .map(|j| {
                 let a = g.node[j] as usize;
                 let (c1, p1, c2) = best[a];
@@ -180,8 +176,7 @@ impl SequenceFilter {
                 }
                 c
             })
-            .collect();
-        Some(out)
+            .collect()
     }
 }
 
@@ -190,13 +185,21 @@ impl SequenceFilter {
 fn window_min(v: &[f64], w: usize, g: &SequenceGraph, trailing: bool, out: &mut [f64]) {
     let m = v.len();
     if w <= DIRECT {
-        for j in 0..m {
-            let (lo, hi) = if trailing {
-                (j.saturating_sub(w).max(g.seg_lo[j] as usize), j)
-            } else {
-                (j, (j + w).min(g.seg_hi[j] as usize))
-            };
-            out[j] = v[lo..=hi].iter().copied().fold(f64::INFINITY, f64::min);
+        // w shifted passes over each segment: straight slices, which the compiler vectorises
+        out.copy_from_slice(v);
+        let mut lo = 0;
+        while lo < m {
+            let hi = g.seg_hi[lo] as usize + 1;
+            for s in 1..=w.min(hi - lo - 1) {
+                if trailing {
+                    let (dst, src) = (&mut out[lo + s..hi], &v[lo..hi - s]);
+                    dst.iter_mut().zip(src).for_each(|(o, &x)| *o = o.min(x));
+                } else {
+                    let (dst, src) = (&mut out[lo..hi - s], &v[lo + s..hi]);
+                    dst.iter_mut().zip(src).for_each(|(o, &x)| *o = o.min(x));
+                }
+            }
+            lo = hi;
         }
         return;
     }
@@ -237,16 +240,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn deque_and_direct_windows_agree() {
+    fn windows_equal_brute_force() {
         let sessions: Vec<u32> = (0..40).map(|j| u32::from(j >= 25)).collect();
         let g = SequenceGraph::new(&vec![0; 40], &sessions, &[], 1).unwrap();
         let v: Vec<f64> = (0..40).map(|j| ((j * 37 % 11) as f64).sin()).collect();
         for trailing in [true, false] {
-            for w in [DIRECT + 1, DIRECT + 5, 60] {
+            for w in [0, 1, 2, DIRECT, DIRECT + 1, DIRECT + 5, 60] {
                 let mut a = vec![0.0; 40];
                 window_min(&v, w, &g, trailing, &mut a);
                 for j in 0..40 {
-                    let (lo, hi) = (g.seg_lo[j] as usize, g.seg_hi[j] as usize);
+                    let (lo, hi) = (if j >= 25 { 25 } else { 0 }, g.seg_hi[j] as usize);
                     let (lo, hi) = if trailing { (j.saturating_sub(w).max(lo), j) } else { (j, (j + w).min(hi)) };
                     let want = v[lo..=hi].iter().copied().fold(f64::INFINITY, f64::min);
                     assert_eq!(a[j], want, "w={w} j={j} trailing={trailing}");

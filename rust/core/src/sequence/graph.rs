@@ -14,8 +14,7 @@ use crate::error::{HctError, Result};
 #[derive(Debug, Clone)]
 pub struct SequenceGraph {
     pub(crate) node: Vec<u32>,
-    /// Per frame, the first and last frame of its segment.
-    pub(crate) seg_lo: Vec<u32>,
+    /// Per frame, the last frame of its segment.
     pub(crate) seg_hi: Vec<u32>,
     pub(crate) pass: Vec<u32>,
     pub(crate) n_nodes: usize,
@@ -46,19 +45,11 @@ impl SequenceGraph {
         if let Some(&(a, b)) = edges.iter().find(|&&(a, b)| a as usize >= n_nodes || b as usize >= n_nodes) {
             return Err(HctError::InvalidArgument(format!("edge ({a}, {b}) refers to a node outside 0..{n_nodes}")));
         }
-        let mut seg_lo = vec![0u32; m];
         let mut seg_hi = vec![0u32; m];
         let mut pass = vec![0u32; m];
-        let mut lo = 0usize;
-        for j in 0..m {
-            if j > 0 && session[j] != session[j - 1] {
-                lo = j;
-            }
-            seg_lo[j] = lo as u32;
-            if j > 0 {
-                let same = session[j] == session[j - 1] && node[j] == node[j - 1];
-                pass[j] = pass[j - 1] + u32::from(!same);
-            }
+        for j in 1..m {
+            let same = session[j] == session[j - 1] && node[j] == node[j - 1];
+            pass[j] = pass[j - 1] + u32::from(!same);
         }
         let mut hi = m - 1;
         for j in (0..m).rev() {
@@ -90,8 +81,7 @@ impl SequenceGraph {
             links.extend(v);
             link_start.push(links.len() as u32);
         }
-        let mut g =
-            SequenceGraph { node: node.to_vec(), seg_lo, seg_hi, pass, n_nodes, link_start, links, junctions: false };
+        let mut g = SequenceGraph { node: node.to_vec(), seg_hi, pass, n_nodes, link_start, links, junctions: false };
         g.junctions = g.find_junctions();
         Ok(g)
     }
