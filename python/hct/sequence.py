@@ -141,6 +141,7 @@ class UnitDistances:
         self.codes = tuple(codes)
         self.index = _core.Index(list(self.codes))
         self._lengths = _lengths(self.codes)
+        self._denoms: dict[tuple[int, ...], np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self.codes)
@@ -149,7 +150,17 @@ class UnitDistances:
         ids, dists = self.index.search(code, len(self.codes))
         d = np.empty(len(self.codes), dtype=np.int64)
         d[np.asarray(ids)] = np.asarray(dists)
-        return 1.0 - _similarity(code, d, self._lengths)
+        # the denominators depend on the query's layer lengths only (one for census codes)
+        key = tuple(code.lengths)
+        denom = self._denoms.get(key)
+        if denom is None:
+            if len(self._denoms) > 256:
+                self._denoms.clear()
+            denom = self._denoms[key] = _denominators(code, self._lengths)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sim = 1.0 - d.astype(np.float64) / denom
+        sim[denom == 0] = 1.0
+        return 1.0 - sim
 
 
 def _lengths(codes) -> np.ndarray:
@@ -160,15 +171,11 @@ def _lengths(codes) -> np.ndarray:
     return out
 
 
-def _similarity(code: _core.Code, dist: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """hct.similarity from precomputed distances (the same float operations)."""
+def _denominators(code: _core.Code, lengths: np.ndarray) -> np.ndarray:
+    """hct.similarity's denominator against every unit: the summed longer layer lengths."""
     width = max(lengths.shape[1], code.num_layers)
     units = np.zeros((len(lengths), width), dtype=np.int64)
     units[:, : lengths.shape[1]] = lengths
     q = np.zeros(width, dtype=np.int64)
     q[: code.num_layers] = code.lengths
-    denom = np.maximum(units, q).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sim = 1.0 - dist.astype(np.float64) / denom.astype(np.float64)
-    sim[denom == 0] = 1.0
-    return sim
+    return np.maximum(units, q).sum(axis=1).astype(np.float64)
