@@ -22,6 +22,8 @@ MODULES = [
     "hct.scene",
     "hct.topomap",
     "hct.localize",
+    "hct.sequence",
+    "hct.confidence",
     "hct.pipeline",
     "hct.mapfile",
     "hct.mask",

@@ -160,6 +160,14 @@ def test_cli_localize_sequence(capsys, tmp_path):
     m = hct.Map.load(mp)
     assert len(recs) == 20 and all(m.assignment[r["map_frame"]] == r["node"] for r in recs)
     assert all(0 <= r["confidence"] <= 1 and r["new_place"] == (r["confidence"] < 0.5) for r in recs)
+    png = tmp_path / "matrix.png"
+    rc, _, err = run(capsys, "plot", mp, res, "--matrix", tmp_path / "test", "-o", png, "-q")
+    assert rc == 0, err
+    import cv2
+
+    assert cv2.imread(str(png)).shape[2] == 3
+    rc, _, err = run(capsys, "plot", mp, "--matrix", tmp_path / "test", "-o", tmp_path / "x.png")
+    assert rc == 2 and "needs RESULTS" in err and not (tmp_path / "x.png").exists()
     # --length without --filter sequence, and a bad length: one line, status 2
     for extra in (("--length", "5"), ("--filter", "sequence", "--length", "0")):
         rc, _, err = run(capsys, "localize", mp, tmp_path / "test", *extra)

@@ -11,7 +11,7 @@ docs/results.md.
 
 Example
 -------
->>> round(confidence(0.0, filter=None, kind="hull"), 3) < round(confidence(0.3, filter=None, kind="hull"), 3)
+>>> confidence(0.0, filter=None) < confidence(0.3, filter=None)
 True
 >>> new_place(0.2), new_place(0.9)
 (True, False)
@@ -25,22 +25,21 @@ import numpy as np
 
 __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_place", "reliability"]
 
-#: ``(filter, code kind) -> (a, b)``, fitted by ``hct eval`` (section "Confidence") on
-#: the demo tours and Pepper; ``(filter, None)`` is the fit over all kinds, used for a
-#: kind without its own.
-CALIBRATION: dict[tuple[str | None, str | None], tuple[float, float]] = {
-    (None, None): (-1.0, 20.0),
-    ("hmm", None): (-1.0, 5.0),
-    ("sequence", None): (-1.0, 2.0),
+#: ``filter -> (a, b)``, fitted by ``hct eval`` (section "Sequence localisation") on the
+#: demo tours and Pepper together, one fit per filter for all code kinds.
+CALIBRATION: dict[str | None, tuple[float, float]] = {
+    None: (-1.0, 20.0),
+    "hmm": (-1.0, 5.0),
+    "sequence": (-1.0, 2.0),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.
 NEW_PLACE_BELOW = 0.5
 
 
-def confidence(margin: float, *, filter: str | None, kind: str | None) -> float:
+def confidence(margin: float, *, filter: str | None) -> float:
     """The probability that a recognition with this margin is right."""
-    a, b = CALIBRATION.get((filter, kind)) or CALIBRATION[(filter, None)]
+    a, b = CALIBRATION[filter]
     z = a + b * float(margin)
     if math.isnan(z):
         return 0.5

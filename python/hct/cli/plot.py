@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from .common import check_output, say, verb_parser
+from .common import check_output, input_options, open_input, say, show_progress, source_of, verb_parser
 
 
 def add_plot(sub, common, fmt):
@@ -14,13 +14,18 @@ def add_plot(sub, common, fmt):
                                 "the nodes as big dots (paper Fig. 3a/5), and, given RESULTS (the CSV/JSON of\n"
                                 "'hct localize'), a second panel with the test path coloured by recognised node,\n"
                                 "wrong labels crossed out. Without poses, a timeline of node assignments per\n"
-                                "frame, with the true labels as a band when known. Output: the PNG given with -o.",
+                                "frame, with the true labels as a band when known. With --matrix INPUT (the run\n"
+                                "that RESULTS localised), the query-by-map distance matrix with the matched path\n"
+                                "instead (as in SeqSLAM's figures). Output: the PNG given with -o.",
                     example="hct plot seq1.hctmap seq2.csv -o map.png")
     p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
     p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
                    help="results of 'hct localize' (CSV or JSON)")
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
     p.add_argument("--title", default=None, help="figure title")
+    p.add_argument("--matrix", nargs="+", default=None, metavar="INPUT",
+                   help="draw the distance matrix of this query run (as given to 'hct localize') against the map")
+    input_options(p)
     p.set_defaults(func=run_plot)
 
 
@@ -34,6 +39,16 @@ def run_plot(args) -> int:
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = Map.load(args.map)
     results = read_results(args.results) if args.results else None
-    plot_map(m, results, args.output, title=args.title)
+    if args.matrix:
+        from ..matrixplot import plot_matrix
+        from ..pipeline import encode_frames
+
+        if results is None:
+            raise ValueError("--matrix needs RESULTS (the output of 'hct localize' on that input)")
+        seq = open_input(source_of(args.matrix), args)
+        codes = list(encode_frames(seq, m.settings, progress=show_progress(args)))
+        plot_matrix(m, results, codes, args.output, title=args.title)
+    else:
+        plot_map(m, results, args.output, title=args.title)
     say(args, f"hct plot: {os.path.getsize(args.output)} bytes written to {args.output}")
     return 0

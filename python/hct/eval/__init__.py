@@ -13,6 +13,9 @@ Experiments (one module each):
   of the camera type (polar / grid), next to trivial baselines;
 - :mod:`hct.eval.hmm` -- the HMM sequence filter re-run on those scores over a grid of
   its parameters (why the defaults hurt, which parameters help);
+- :mod:`hct.eval.sequence` -- sequence localisation by sequence length against single
+  frames and the HMM (demo, Pepper, Corridor, Nordland), a SeqSLAM baseline, the
+  calibration of ``confidence`` and "known place" precision-recall;
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
 - :mod:`hct.eval.tsunami` -- TSUNAMI panoramas under a random heading (R@1, R@5, AUC);
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
@@ -67,7 +70,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, storage, tsunami
+    from . import conditions, hmm, recognition, recommend, report, retrieval, scene_change, sequence, storage, tsunami
     from .common import Context
     from .datasets import default_data_dir
 
@@ -84,7 +87,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
 
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
     sections = []
-    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
+    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("sequence", sequence), ("retrieval", retrieval),
                       ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
                       ("storage", storage)):
         log(f"experiment: {name}")
