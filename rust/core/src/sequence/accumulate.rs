@@ -122,15 +122,20 @@ impl SequenceFilter {
         let mut nf = vec![0.0; m];
         let mut nb = vec![0.0; m];
         let mut any = vec![0.0; m];
+        let mut jump = Vec::new();
         for k in 1..self.rows.len() {
             let w = self.max_step.saturating_mul(self.gaps[k]).min(m);
             window_min(&fwd, w, &self.graph, true, &mut nf);
             window_min(&bwd, w, &self.graph, false, &mut nb);
             if self.graph.junctions {
                 any.iter_mut().zip(fwd.iter().zip(&bwd)).for_each(|(a, (&f, &b))| *a = f.min(b));
-                let jump = self.jumps(&any);
-                nf.iter_mut().zip(&jump).for_each(|(x, &c)| *x = x.min(c));
-                nb.iter_mut().zip(&jump).for_each(|(x, &c)| *x = x.min(c));
+                self.jumps(&any, &mut jump);
+                let starts = &self.graph.pass_start;
+                for (p, &c) in jump.iter().enumerate().filter(|(_, c)| c.is_finite()) {
+                    let range = starts[p] as usize..starts[p + 1] as usize;
+                    nf[range.clone()].iter_mut().for_each(|x| *x = x.min(c));
+                    nb[range].iter_mut().for_each(|x| *x = x.min(c));
+                }
             }
             let row = &self.rows[k];
             nf.iter_mut().zip(row).for_each(|(x, &r)| *x += r);
@@ -143,40 +148,32 @@ impl SequenceFilter {
         }
     }
 
-    /// Per frame, the cheapest frame it can jump from (infinite where none).
-    fn jumps(&self, any: &[f64]) -> Vec<f64> {
+    /// Per pass, the cheapest unit a path can jump from into it (infinite where none).
+    fn jumps(&self, any: &[f64], out: &mut Vec<f64>) {
         let g = &self.graph;
-        let n_pass = *g.pass.last().unwrap() as usize + 1;
-        let mut pass_min = vec![f64::INFINITY; n_pass];
-        for (j, &c) in any.iter().enumerate() {
-            let p = g.pass[j] as usize;
-            pass_min[p] = pass_min[p].min(c);
-        }
+        let n_pass = g.pass_node.len();
         // Per node: best pass cost, which pass, and the best cost among its other passes.
         let mut best = vec![(f64::INFINITY, u32::MAX, f64::INFINITY); g.n_nodes];
-        let mut first_frame = 0usize;
-        for (p, &c) in pass_min.iter().enumerate() {
-            while g.pass[first_frame] as usize != p {
-                first_frame += 1;
-            }
-            let b = &mut best[g.node[first_frame] as usize];
+        for p in 0..n_pass {
+            let range = g.pass_start[p] as usize..g.pass_start[p + 1] as usize;
+            let c = any[range].iter().copied().fold(f64::INFINITY, f64::min);
+            let b = &mut best[g.pass_node[p] as usize];
             if c < b.0 {
                 *b = (c, p as u32, b.0);
             } else if c < b.2 {
                 b.2 = c;
             }
         }
-        (0..any.len())
-            .map(|j| {
-                let a = g.node[j] as usize;
-                let (c1, p1, c2) = best[a];
-                let mut c = if p1 == g.pass[j] { c2 } else { c1 };
-                for &b in &g.links[g.link_start[a] as usize..g.link_start[a + 1] as usize] {
-                    c = c.min(best[b as usize].0);
-                }
-                c
-            })
-            .collect()
+        out.clear();
+        out.extend((0..n_pass).map(|p| {
+            let a = g.pass_node[p] as usize;
+            let (c1, p1, c2) = best[a];
+            let mut c = if p1 == p as u32 { c2 } else { c1 };
+            for &b in &g.links[g.link_start[a] as usize..g.link_start[a + 1] as usize] {
+                c = c.min(best[b as usize].0);
+            }
+            c
+        }));
     }
 }
 

@@ -17,6 +17,9 @@ pub struct SequenceGraph {
     /// Per frame, the last frame of its segment.
     pub(crate) seg_hi: Vec<u32>,
     pub(crate) pass: Vec<u32>,
+    /// Per pass, its first unit (and one past the last pass's end) and its node.
+    pub(crate) pass_start: Vec<u32>,
+    pub(crate) pass_node: Vec<u32>,
     pub(crate) n_nodes: usize,
     /// Per node, the nodes joined to it by an edge that no consecutive frames realise (CSR).
     pub(crate) link_start: Vec<u32>,
@@ -81,7 +84,26 @@ impl SequenceGraph {
             links.extend(v);
             link_start.push(links.len() as u32);
         }
-        let mut g = SequenceGraph { node: node.to_vec(), seg_hi, pass, n_nodes, link_start, links, junctions: false };
+        let mut pass_start = vec![0u32];
+        let mut pass_node = vec![node[0]];
+        for j in 1..m {
+            if pass[j] != pass[j - 1] {
+                pass_start.push(j as u32);
+                pass_node.push(node[j]);
+            }
+        }
+        pass_start.push(m as u32);
+        let mut g = SequenceGraph {
+            node: node.to_vec(),
+            seg_hi,
+            pass,
+            pass_start,
+            pass_node,
+            n_nodes,
+            link_start,
+            links,
+            junctions: false,
+        };
         g.junctions = g.find_junctions();
         Ok(g)
     }
