@@ -1,17 +1,17 @@
 """Calibrated confidence of a recognition, and the "new place" decision.
 
-A recognition's *margin* is how far its answer is ahead of the best other node: the
-rule's score minus the second-best node's (single frames), the posterior minus the
-second-best posterior (``filter="hmm"``), or the second-best node's path cost minus the
-best, per query frame of the path (``filter="sequence"``). :func:`confidence` maps it to
-the probability that the node is right by a logistic ``1 / (1 + exp(-(a + b * margin)))``
-whose ``(a, b)`` were fitted on the dev data (demo tours and Pepper, by ``hct eval``;
-the table :data:`CALIBRATION` and docs/design.md give the fit). Its reliability is in
+A recognition has a *score* (how good its answer is: the rule's similarity, the HMM
+posterior, or minus the mean z-scored distance along the matched path) and a *margin*
+(how far the answer is ahead of the best other node, in the same units).
+:func:`confidence` maps them to the probability that the node is right by a logistic
+``1 / (1 + exp(-(a + b * margin + c * score)))`` whose ``(a, b, c)`` were fitted per
+filter on the dev data (demo tours and Pepper, by ``hct eval``; the table
+:data:`CALIBRATION` and docs/design.md give the fit). Its reliability is in
 docs/results.md.
 
 Example
 -------
->>> confidence(0.0, filter=None) < confidence(0.3, filter=None)
+>>> confidence(0.0, 0.5, filter=None) < confidence(0.3, 0.5, filter=None)
 True
 >>> new_place(0.2), new_place(0.9)
 (True, False)
@@ -25,22 +25,23 @@ import numpy as np
 
 __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_place", "reliability"]
 
-#: ``filter -> (a, b)``, fitted by ``hct eval`` (section "Sequence localisation") on the
+#: ``filter -> (a, b, c)``, fitted by ``hct eval`` (section "Sequence localisation") on the
 #: demo tours and Pepper together, one fit per filter for all code kinds.
-CALIBRATION: dict[str | None, tuple[float, float]] = {
-    None: (-1.0, 20.0),
-    "hmm": (-1.0, 5.0),
-    "sequence": (-1.0, 2.0),
+CALIBRATION: dict[str | None, tuple[float, float, float]] = {
+    None: (-1.0, 20.0, 0.0),
+    "hmm": (-1.0, 5.0, 0.0),
+    "sequence": (-1.0, 2.0, 0.0),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.
 NEW_PLACE_BELOW = 0.5
 
 
-def confidence(margin: float, *, filter: str | None) -> float:
-    """The probability that a recognition with this margin is right."""
-    a, b = CALIBRATION[filter]
-    z = a + b * float(margin)
+def confidence(margin: float, score: float, *, filter: str | None) -> float:
+    """The probability that a recognition with this margin and score is right."""
+    a, b, c = CALIBRATION[filter]
+    # an infinite margin (a one-node map) counts as a large one
+    z = a + b * min(float(margin), 1e3) + c * float(score)
     if math.isnan(z):
         return 0.5
     # the two branches keep exp() from overflowing
@@ -57,32 +58,36 @@ def new_place(confidence: float | None, *, threshold: float = NEW_PLACE_BELOW) -
     return bool(confidence < threshold)
 
 
-def fit_logistic(margins, correct, *, iterations: int = 50) -> tuple[float, float]:
-    """Maximum-likelihood ``(a, b)`` of ``P(correct) = 1 / (1 + exp(-(a + b * margin)))``.
+def fit_logistic(features, correct, *, iterations: int = 50) -> tuple[float, ...]:
+    """Maximum-likelihood ``(a, b, ...)`` of ``P(correct) = 1 / (1 + exp(-(a + b * x1 + ...)))``.
 
-    Newton's method with a tiny ridge (1e-6) so that separable data stays finite.
+    ``features``: one row of numbers per case (or a 1-D array: one feature). Newton's
+    method with a tiny ridge (1e-6) so that separable data stays finite; rows with a
+    non-finite feature are left out.
 
     >>> a, b = fit_logistic([0.0, 0.1, 0.2, 0.3, 0.4, 0.5], [0, 0, 1, 0, 1, 1])
     >>> b > 0
     True
     """
-    x = np.asarray(margins, dtype=np.float64)
+    x = np.asarray(features, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
     y = np.asarray(correct, dtype=np.float64)
-    if x.shape != y.shape or x.ndim != 1 or len(x) == 0:
-        raise ValueError("margins and correct must be 1-D arrays of one length (at least one)")
-    keep = np.isfinite(x)
+    if x.ndim != 2 or y.shape != (len(x),) or len(x) == 0:
+        raise ValueError("features (rows) and correct must have one entry per case (at least one)")
+    keep = np.isfinite(x).all(axis=1)
     x, y = x[keep], y[keep]
-    X = np.stack([np.ones_like(x), x], axis=1)
-    w = np.zeros(2)
+    X = np.concatenate([np.ones((len(x), 1)), x], axis=1)
+    w = np.zeros(X.shape[1])
     for _ in range(iterations):
         p = 1.0 / (1.0 + np.exp(-np.clip(X @ w, -30, 30)))
         grad = X.T @ (y - p) - 1e-6 * w
-        hess = (X * (p * (1 - p))[:, None]).T @ X + 1e-6 * np.eye(2)
+        hess = (X * (p * (1 - p))[:, None]).T @ X + 1e-6 * np.eye(X.shape[1])
         step = np.linalg.solve(hess, grad)
         w += step
         if np.abs(step).max() < 1e-10:
             break
-    return float(w[0]), float(w[1])
+    return tuple(float(v) for v in w)
 
 
 def reliability(conf, correct, *, bins: int = 5) -> list[tuple[float, float, int, float]]:

@@ -422,7 +422,7 @@ class Localizer:
             if self._frames is not None:
                 map_frame = self._nearest_frame(fc.code, top[0][0])
         node, s = top[0]
-        conf = _confidence(margin, filter=self.filter)
+        conf = _confidence(margin, s, filter=self.filter)
         return Recognition(
             frame=fc.index, node=node, score=s, label=self.map.nodes[node].label, top_k=top,
             true_label=fc.label, timestamp=fc.timestamp, pose=fc.pose, path=fc.path,

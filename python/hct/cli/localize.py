@@ -23,8 +23,8 @@ def add_localize(sub, common, fmt):
                     help="recognise the map node of every frame of a sequence",
                     description="Encode every frame of INPUT with the map's settings and give it the most\n"
                                 "similar node of MAP (rotation-minimised Hamming similarity, or the paper's Psi\n"
-                                "rule), optionally smoothed by an HMM filter over the nodes, or matched as\n"
-                                "a sequence against the map's mapping frames (--filter sequence).\n\n"
+                                "rule), matched as a sequence against the map's mapping frames (the default,\n"
+                                "--filter sequence), smoothed by an HMM over the nodes, or frame by frame.\n\n"
                                 "Output: one row per frame (frame, node, score, label of the node, true label\n"
                                 "when the input has labels, timestamp, pose, top-k nodes, matched mapping frame,\n"
                                 "calibrated confidence, new-place flag) as CSV or JSON to\n"
@@ -35,8 +35,9 @@ def add_localize(sub, common, fmt):
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("--rule", choices=("hamming", "paper"), default="hamming",
                    help="node choice: best Hamming similarity (default) or the paper's Eq. 11")
-    p.add_argument("--filter", choices=("none", "hmm", "sequence"), default="none",
-                   help="temporal filter over the sequence (default none)")
+    p.add_argument("--filter", choices=("none", "hmm", "sequence"), default="sequence",
+                   help="temporal filter: sequence matching against the mapping frames (default; chosen by\n"
+                        "hct eval's paired rule, docs/design.md), an HMM over the nodes, or none (single frames)")
     p.add_argument("--length", type=positive_int, default=None, metavar="N",
                    help="with --filter sequence: query frames a matched path spans (default %d)" % _default_length())
     p.add_argument("--k", type=positive_int, default=3, help="number of best nodes listed per frame (default 3)")

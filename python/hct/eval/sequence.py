@@ -123,7 +123,7 @@ def run_case(case: Case, kw) -> dict:
     judged = [(case.judge(r, i), r) for i, r in enumerate(recs)]
     judged = [(bool(ok), r) for ok, r in judged if ok is not None]
     return dict(rate=float(np.mean([ok for ok, _ in judged])) if judged else float("nan"),
-                ok=[ok for ok, _ in judged], margin=[r.margin for _, r in judged],
+                ok=[ok for ok, _ in judged], margin=[r.margin for _, r in judged], score=[r.score for _, r in judged],
                 conf=[r.confidence for _, r in judged], fps=len(recs) / dt if dt > 0 else float("inf"),
                 frames=[r.map_frame for r in recs])
 
@@ -276,7 +276,7 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
         # one fit over all dev tests: Pepper alone is too small and too hard to fit the grid kind on
         dev = [results[(c.test, c.code, name)] for c in cs if c.dev]
         if dev:
-            x = np.concatenate([np.minimum(r["margin"], 1e3) for r in dev])
+            x = np.concatenate([np.stack([np.minimum(r["margin"], 1e3), r["score"]], axis=1) for r in dev])
             y = np.concatenate([r["ok"] for r in dev])
             fits[filt] = C.fit_logistic(x, y)
     rel_rows = []
@@ -287,25 +287,25 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
                 if not sel(c):
                     continue
                 r = results[(c.test, c.code, name)]
-                a, b = fits[filt]
-                conf += [1 / (1 + np.exp(-(a + b * min(mg, 1e3)))) for mg in r["margin"]]
+                a, b, cc = fits[filt]
+                conf += [1 / (1 + np.exp(-(a + b * min(mg, 1e3) + cc * sc))) for mg, sc in zip(r["margin"], r["score"])]
                 ok += r["ok"]
             if not ok:
                 continue
             for lo, hi, n, acc in C.reliability(conf, ok, bins=5):
                 rel_rows.append([name, part, f"{lo:.1f}-{hi:.1f}", n, pct(acc) if n else "-",
                                  f"{np.mean([x for x in conf if lo <= x < hi or (hi == 1.0 and x == 1.0)]):.2f}" if n else "-"])
-    fit_rows = [[str(f), f"{a:.3f}", f"{b:.3f}"] for f, (a, b) in fits.items()]
+    fit_rows = [[str(f), f"{a:.3f}", f"{b:.3f}", f"{cc:.3f}"] for f, (a, b, cc) in fits.items()]
     stored = {k: v for k, v in C.CALIBRATION.items()}
-    agree = all(k in stored and abs(stored[k][0] - a) < 5e-3 and abs(stored[k][1] - b) < 5e-3 for k, (a, b) in fits.items())
+    agree = all(k in stored and np.allclose(stored[k], v, atol=5e-3) for k, v in fits.items())
     sec.data["fits"] = fits
     sec.text(f"""
-**Confidence.** `confidence = 1 / (1 + exp(-(a + b * margin)))` per filter (margin: see
-`hct.confidence`), fitted by maximum likelihood on the dev tests (demo tours, Pepper)
+**Confidence.** `confidence = 1 / (1 + exp(-(a + b * margin + c * score)))` per filter
+(margin and score: see `hct.confidence`), fitted by maximum likelihood on the dev tests (demo tours, Pepper)
 together, one fit per filter for all code kinds. `hct.confidence.CALIBRATION` holds {'this fit' if agree else
 '**another fit than this run** (update it from the table)'}.
 """)
-    sec.table(["filter", "a", "b"], fit_rows, title="Fitted calibration")
+    sec.table(["filter", "a", "b (margin)", "c (score)"], fit_rows, title="Fitted calibration")
     sec.table(["filter", "tests", "confidence", "frames", "right", "mean confidence"], rel_rows,
               title="Reliability: in each confidence bin, how often the answer is right")
 
