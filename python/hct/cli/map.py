@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import time
+import warnings
 
+from ..scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 from .common import (
     CLIError,
+    check_new_output,
     check_output,
     code_options,
+    default_output,
     feature_options,
+    force_option,
     input_options,
     mask_choice,
     nonneg_int,
+    plural,
     open_input,
     resolve_mask,
     ring_sample,
@@ -32,43 +38,81 @@ def add_map(sub, common, fmt):
                                 "to the current node drops below --min-similarity; --criterion paper for Eq. 10:\n"
                                 "Omega >= eta1 and Phi >= eta2), at least --min-gap frames apart, and save the map:\n"
                                 "one node per scene, each mapping frame assigned to a node.\n\n"
-                                "INPUT: a video file, a folder of images, a COLD sequence folder or several image\n"
-                                "paths. Output: the binary map file MAP (and JSON with --json); a progress bar and\n"
-                                "a summary (frames read and skipped, nodes, bytes written, frames/s) on stderr.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json")
+                                "INPUT: a video file, a folder of images, a COLD sequence folder, a ROS bag / MCAP\n"
+                                "file or image paths; several INPUTs are read in order as one run (frame indices\n"
+                                "run on from one input to the next). Output: the binary map file MAP (default\n"
+                                "<first INPUT's name>.hctmap; an existing file only with --force) and JSON with\n"
+                                "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
+                                "written, frames/s) on stderr. A warning names the threshold to change when the\n"
+                                "map has one node from many frames, or a node as often as --min-gap allows.",
+                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json\n"
+                            "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
-    p.add_argument("-o", "--output", required=True, metavar="MAP", help="map file to write")
+    p.add_argument("-o", "--output", default=None, metavar="MAP",
+                   help="map file to write (default: <name of the first INPUT>.hctmap here)")
+    force_option(p)
     code_options(p)
     feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     g = p.add_argument_group("scene change detection")
     g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
     g.add_argument("--eta2", type=unit_float, default=0.25, help="threshold on Phi (default 0.25)")
     g.add_argument("--min-gap", type=nonneg_int, default=None, metavar="N",
-                   help="at least N frames between two scene changes (default: the library's)")
+                   help=f"at least N frames between two scene changes (default {DEFAULT_MIN_GAP})")
     g.add_argument("--criterion", choices=("paper", "distance"), default=None,
                    help="scene change rule: 'distance' (similarity to the current node below "
                         "--min-similarity; the default) or 'paper' (Eq. 10 between consecutive frames, "
                         "which never fired on the measured runs: see docs/results.md)")
     g.add_argument("--min-similarity", type=unit_float, default=None, metavar="S",
                    help="for --criterion distance: start a node when the similarity to the current "
-                        "node drops below S (default: the library's)")
+                        "node drops below S (default: the code kind's, " + ", ".join(
+                        f"{v} {k}" for k, v in DEFAULT_MIN_SIMILARITY.items()) + ")")
     g.add_argument("--image-size", type=size_arg, default=None, metavar="WxH",
                    help="resize every frame to W x H pixels before detection (default: as they come)")
     input_options(p)
-    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON")
+    p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON (default: no JSON)")
     p.set_defaults(func=run_map)
+
+
+#: Fewer frames than this make no suspicious node count: short runs may be one place.
+SUSPICIOUS_FROM = 20
+
+
+def suspicious_node_count(m) -> str | None:
+    """A warning when the map has one node for many frames, or a node as often as
+    --min-gap allows (about one per frame with --min-gap 1), naming the threshold."""
+    det, n, frames = m.detection, len(m.nodes), m.frames_read
+    if frames < SUSPICIOUS_FROM:
+        return None
+    gap = max(int(det.get("min_gap") or 1), 1)
+    if det.get("criterion") == "paper":
+        knob, value, more, fewer = "--eta1/--eta2", f"{det.get('eta1')}/{det.get('eta2')}", "lower", "raise"
+    else:
+        knob, value, more, fewer = "--min-similarity", det.get("min_similarity"), "raise", "lower"
+    if n == 1:
+        return (f"1 node from {frames} frames: no frame's code was far enough from the first to start a node "
+                f"at {knob} {value}; {more} {knob} for more nodes (for the census kinds, unrelated frames "
+                "can be more than 0.8 similar)")
+    if n * gap >= 0.9 * frames:
+        return (f"{n} nodes from {frames} frames, a new node as often as --min-gap {gap} allows: nearly every "
+                f"frame fired the scene-change rule at {knob} {value}; {fewer} {knob} (or raise --min-gap) for fewer nodes")
+    return None
 
 
 def run_map(args) -> int:
     from ..topomap import build_map
 
+    if args.output is None:
+        args.output = default_output(args.input[0], ".hctmap")
     if args.json and check_output(args.json) == check_output(args.output):
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
-    check_output(args.output)
+    for out in (args.output, args.json):
+        if out:
+            check_new_output(out, force=args.force)
     source = source_of(args.input)
-    mask = mask_choice(args)
-    if isinstance(mask, str):
-        mask = resolve_mask(mask, ring_sample(source, args), "the input frames")
+    choice = mask_choice(args)
+    mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
+                        "the input frames", kind=args.code)
+    if isinstance(choice, str) and mask is not None:
         say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                    f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = open_input(source, args)
@@ -86,6 +130,9 @@ def run_map(args) -> int:
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
     rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
     detail = f" ({written.map} for the nodes)" if written.frames else ""
-    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {len(m.nodes)} nodes, "
+    advice = suspicious_node_count(m)
+    if advice:
+        warnings.warn(advice, stacklevel=1)
+    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0

@@ -22,7 +22,7 @@ def add_plot(sub, common, fmt):
     p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
                    help="results of 'hct localize' (CSV or JSON)")
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
-    p.add_argument("--title", default=None, help="figure title")
+    p.add_argument("--title", default=None, help="figure title (default: none)")
     p.add_argument("--matrix", nargs="+", default=None, metavar="INPUT",
                    help="draw the distance matrix of this query run (as given to 'hct localize') against the map")
     input_options(p)

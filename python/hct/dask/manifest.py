@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import hct
 
-from .._atomic import write_atomic
+from .._atomic import create_atomic, write_atomic
 from .._read import open_regular
 from ..pipeline import Settings
 from .partition import ArchiveError, Partition
@@ -114,13 +114,30 @@ class Manifest:
             "partitions": [p.to_dict() for p in self.partitions],
         }
 
+    def capacity(self, p: Partition) -> int:
+        """The most rows partition ``p`` can hold: its frames, at most ``partition_frames``."""
+        if p.stop is None:
+            return self.partition_frames
+        return min(self.partition_frames, len(range(p.start, p.stop, p.stride)))
+
     def request(self) -> dict:
         """The fields a re-run must match."""
         d = self.to_dict()
         return {k: d[k] for k in ("requested", "sources", "read_options", "partition_frames", "partitions")}
 
     def write(self, folder: str) -> None:
-        write_atomic(os.path.join(folder, MANIFEST), (json.dumps(self.to_dict(), indent=1) + "\n").encode())
+        write_atomic(os.path.join(folder, MANIFEST), self._bytes())
+
+    def create(self, folder: str) -> bool:
+        """Write the manifest only if there is none yet; False when another run was first."""
+        try:
+            create_atomic(os.path.join(folder, MANIFEST), self._bytes())
+        except FileExistsError:
+            return False
+        return True
+
+    def _bytes(self) -> bytes:
+        return (json.dumps(self.to_dict(), indent=1) + "\n").encode()
 
     @classmethod
     def from_dict(cls, d, where: str) -> "Manifest":
@@ -129,7 +146,7 @@ class Manifest:
         if d.get("version") != VERSION:
             raise ArchiveError(f"{where}: archive format version {d.get('version')!r}; this hct reads {VERSION}")
         try:
-            return cls(
+            m = cls(
                 settings=Settings.from_dict(d["settings"]),
                 requested=dict(d["requested"]),
                 sources=tuple(str(s) for s in d["sources"]),
@@ -141,6 +158,28 @@ class Manifest:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise ArchiveError(f"{where}: bad manifest ({type(exc).__name__}: {exc})") from None
+        m._check(where)
+        return m
+
+    def _check(self, where: str) -> None:
+        # What encode_archive never writes: a tampered manifest would make search
+        # return nothing, or rows twice.
+        if self.partition_frames < 1:
+            raise ArchiveError(f"{where}: partition_frames {self.partition_frames} is not positive")
+        if not self.partitions:
+            raise ArchiveError(f"{where}: no partitions (an archive holds at least one)")
+        files = [p.file for p in self.partitions]
+        if len(set(files)) != len(files):
+            dup = next(f for f in files if files.count(f) > 1)
+            raise ArchiveError(f"{where}: partition {dup} is listed {files.count(dup)} times")
+        if files != sorted(files):
+            raise ArchiveError(f"{where}: the partitions are not in archive order")
+        for p in self.partitions:
+            if not 0 <= p.source < len(self.sources) or self.sources[p.source] != p.path:
+                raise ArchiveError(f"{where}: partition {p.file} names source {p.source} ({p.path!r}), "
+                                   "which is not that source of the manifest")
+            if p.stride < 1 or p.start < 0 or (p.stop is not None and p.stop < p.start):
+                raise ArchiveError(f"{where}: partition {p.file}: not a frame range")
 
 
 def load_manifest(folder) -> Manifest:
