@@ -28,9 +28,9 @@ __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_
 #: ``filter -> (a, b, c)``, fitted by ``hct eval`` (section "Sequence localisation") on the
 #: demo tours and Pepper together, one fit per filter for all code kinds.
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
-    None: (-1.0, 20.0, 0.0),
-    "hmm": (-1.0, 5.0, 0.0),
-    "sequence": (-1.0, 2.0, 0.0),
+    None: (-3.853, 37.061, 7.755),
+    "hmm": (-3.525, -7.694, 14.277),
+    "sequence": (-3.459, 5.019, 1.317),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.

@@ -279,6 +279,10 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
             x = np.concatenate([np.stack([np.minimum(r["margin"], 1e3), r["score"]], axis=1) for r in dev])
             y = np.concatenate([r["ok"] for r in dev])
             fits[filt] = C.fit_logistic(x, y)
+    def fitted(filt, r):
+        a, b, cc = fits[filt]
+        return [1 / (1 + np.exp(-(a + b * min(mg, 1e3) + cc * sc))) for mg, sc in zip(r["margin"], r["score"])]
+
     rel_rows = []
     for filt, name in ((None, "single frame"), ("hmm", "HMM"), ("sequence", seq_name)):
         for part, sel in (("dev (demo, Pepper)", lambda c: c.dev), ("held out (Corridor, Nordland)", lambda c: not c.dev)):
@@ -287,8 +291,7 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
                 if not sel(c):
                     continue
                 r = results[(c.test, c.code, name)]
-                a, b, cc = fits[filt]
-                conf += [1 / (1 + np.exp(-(a + b * min(mg, 1e3) + cc * sc))) for mg, sc in zip(r["margin"], r["score"])]
+                conf += fitted(filt, r)
                 ok += r["ok"]
             if not ok:
                 continue
@@ -312,16 +315,17 @@ together, one fit per filter for all code kinds. `hct.confidence.CALIBRATION` ho
     # known place: precision-recall of accepting an answer by its confidence
     kp = []
     for group in ("demo", "Pepper", "Corridor", "Nordland"):
-        for name in ("single frame", seq_name):
+        for filt, name in ((None, "single frame"), ("sequence", seq_name)):
             sel = [c for c in cs if c.group == group]
             for c in sel:
                 r = results[(c.test, c.code, name)]
                 if not r["ok"]:
                     continue
+                conf = fitted(filt, r)
                 kp.append([c.test, c.code, name, len(r["ok"]), pct(np.mean(r["ok"])),
-                           pct(recall_at_full_precision(r["conf"], r["ok"])), f"{average_precision(r['conf'], r['ok']):.3f}"])
+                           pct(recall_at_full_precision(conf, r["ok"])), f"{average_precision(conf, r['ok']):.3f}"])
     sec.table(["test", "code", "filter", "frames", "right (recall at 0 threshold)", "recall at 100 % precision",
-               "average precision"], kp, title="Known place: accept an answer when its confidence is high enough")
+               "average precision"], kp, title="Known place: accept an answer when its confidence (this run's fit) is high enough")
 
     # generated reading
     lines = []
