@@ -50,7 +50,7 @@ def test_quick_section_end_to_end(tmp_path):
     md = sec.markdown()
     assert md.startswith("## Loop closure and maps that grow")
     for part in ("| seed | frames | revisits |", "| second tour | map |", "| seed | frames (old + new) |",
-                 "| case | map nodes | known |"):
+                 "| case | map nodes | filter | known |"):
         assert part in md, part
     assert (tmp_path / "loops_growth.png").is_file() and (tmp_path / "loops_closure.png").is_file()
     assert "NO" not in [c.strip() for c in md.split("|")]  # every old node kept

@@ -28,6 +28,8 @@ NEW_PLACE_M = 1.0
 #: The maps of the real runs in the known-place test: the defaults (which make one-node
 #: grid maps of some runs, issue 18), and every frame a node.
 MAPS = (("", {}), (", every frame a node", {"min_similarity": 1.1, "min_gap": 1}))
+#: Localisation filters of the known-place test.
+FILTERS = (None, "sequence")
 #: Held-out demo seeds, after the run's own.
 HELD_OUT = 3
 
@@ -312,13 +314,13 @@ def _known_place_rows(ctx: Context, runs) -> list[list]:
     rows = []
 
     def row(name, m, queries, positive, settings):
-        recs = Localizer(m).localize(queries, settings=settings)
-        conf = [r.confidence if getattr(r, "confidence", None) is not None else r.score for r in recs]
-        used = "confidence" if getattr(recs[0], "confidence", None) is not None else "score"
         pos = np.asarray(positive, bool)
-        ap = average_precision(conf, pos)
-        rows.append([name, len(m), int(pos.sum()), int((~pos).sum()), f"{ap:.3f}",
-                     f"{recall_at_full_precision(conf, pos):.3f}", used])
+        for filt in FILTERS:
+            recs = Localizer(m, filter=filt).localize(queries, settings=settings)
+            conf = [r.confidence if getattr(r, "confidence", None) is not None else r.score for r in recs]
+            used = "confidence" if getattr(recs[0], "confidence", None) is not None else "score"
+            rows.append([name, len(m), filt or "single frame", int(pos.sum()), int((~pos).sum()),
+                         f"{average_precision(conf, pos):.3f}", f"{recall_at_full_precision(conf, pos):.3f}", used])
 
     # Demo: the first half of the mapping tour is the map; the second tour at night queries it.
     d = demo(ctx)
@@ -360,14 +362,16 @@ def _known_place_part(ctx: Context, sec: Section, runs) -> None:
     rows = _known_place_rows(ctx, runs)
     sec.text(
         "Known place or new place: a map covers half of a run's places, and every frame of another run is "
-        "localised against it (`hct.Localizer`, single frames). A frame is at a known place when it is within "
+        "localised against it (`hct.Localizer`, single frames and the sequence filter). Unlike the sequence "
+        "section's known-place table, which accepts answers by their confidence when every place is mapped, "
+        "half of the frames here are at places the map has never seen. A frame is at a known place when it is within "
         f"{NEW_PLACE_M} m of a mapping frame (demo), on a route segment the map drove (Pepper), or within the "
         "mapped stretch (Nordland; the 5 frames at its end count as neither). The decision is a threshold on "
         "the recognition's `confidence` (column 'score': `confidence` was not available and the best "
         "similarity was used). AP: average precision; R@100P: the recall of the best threshold with no "
         "new place called known (the loop-closure metric)."
     )
-    sec.table(["case", "map nodes", "known", "new", "AP", "R@100P", "score"], rows)
+    sec.table(["case", "map nodes", "filter", "known", "new", "AP", "R@100P", "score"], rows)
 
 
 def run(ctx: Context) -> Section:
