@@ -172,3 +172,37 @@ def test_a_map_without_frame_codes_grows_from_its_node_codes():
     assert [f.session for f in new.frames[len(old.frames):]] == [1] * len(codes)
     # The first frame is an old node's code: the session starts on that node.
     assert new.assignment[len(old.frames)] == 0
+
+
+def test_cli_extend_from_a_json_map_and_plot_by_session(capsys, tmp_path, frames_dir):
+    old_json = tmp_path / "old.json"
+    assert run(capsys, "map", frames_dir, "-o", tmp_path / "old.hctmap", "--json", old_json, "--code", "grid")[0] == 0
+    rc, _, err = run(capsys, "map", frames_dir, "--extend", old_json, "-o", tmp_path / "new.hctmap")
+    assert rc == 0, err
+    new = hct.Map.load(tmp_path / "new.hctmap")
+    assert {f.session for f in new.frames} == {0, 1}
+    from hct.plot import plot_map
+
+    fig = plot_map(new)
+    assert fig.axes[0].get_title().startswith("map of 2 sessions")
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()][:2] == [
+        "session 0 (50 frames)", "session 1 (50 frames)"]
+    rc, _, err = run(capsys, "plot", tmp_path / "new.hctmap", "-o", tmp_path / "new.png")
+    assert rc == 0 and (tmp_path / "new.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_draws_loop_closure_edges():
+    from hct.plot import LOOP_COLOUR, plot_map
+    from hct.pipeline import FrameCode
+
+    rng = np.random.default_rng(0)
+    a, b = walk(rng, 60), walk(rng, 60)
+    bits = a + b + [noisy(rng, x) for x in a[::-1][:40]]
+    poses = [(i * 0.1, 0.0, 0.0) for i in range(60)] + [(6.0, 0.1 * i, 0.0) for i in range(60)] + \
+            [((59 - i) * 0.1, 0.05, 0.0) for i in range(40)]
+    m = build_map([FrameCode(i, _code(x), pose=p) for i, (x, p) in enumerate(zip(bits, poses))], settings=HULL, **DET)
+    assert m.loop_edges
+    ax = plot_map(m).axes[0]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--" and ln.get_color() == LOOP_COLOUR]
+    assert len(dashed) == len(m.loop_edges)
+    assert "loop closure" in ax.get_title()
