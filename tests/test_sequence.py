@@ -172,3 +172,26 @@ def test_cli_localize_sequence(capsys, tmp_path):
     for extra in (("--filter", "none", "--length", "5"), ("--filter", "sequence", "--length", "0")):
         rc, _, err = run(capsys, "localize", mp, tmp_path / "test", *extra)
         assert rc == 2 and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("kind", ["hull", "grid"])
+def test_index_distances_equal_a_full_search(kind):
+    rng = np.random.default_rng(5)
+    if kind == "hull":
+        codes = route_codes(n=300, seed=5)
+    else:
+        from hct.pipeline import encode_frames
+
+        imgs = [rng.integers(0, 255, (48, 64), dtype=np.uint8) for _ in range(300)]
+        codes = [fc.code for fc in encode_frames(imgs, Settings(code="grid", image_size=(64, 48)))]
+    index = hct.Index(codes)
+    for q in codes[:5]:
+        ids, dists = index.search(q, len(codes))
+        want = np.empty(len(codes), dtype=np.int64)
+        want[ids] = dists
+        assert np.array_equal(index.distances(q), want)
+    assert hct.Index().distances(codes[0]).tolist() == []
+    other = route_codes(n=1)[0] if kind == "grid" else codes[0]
+    if kind == "grid":
+        with pytest.raises(ValueError):
+            index.distances(other)

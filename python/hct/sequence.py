@@ -147,9 +147,7 @@ class UnitDistances:
         return len(self.codes)
 
     def __call__(self, code: _core.Code) -> np.ndarray:
-        ids, dists = self.index.search(code, len(self.codes))
-        d = np.empty(len(self.codes), dtype=np.int64)
-        d[np.asarray(ids)] = np.asarray(dists)
+        d = self.index.distances(code)
         # the denominators depend on the query's layer lengths only (one for census codes)
         key = tuple(code.lengths)
         denom = self._denoms.get(key)

@@ -13,8 +13,8 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyTuple};
 use std::hash::{DefaultHasher, Hash, Hasher};
-use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, Mutex, OnceLock, RwLock, TryLockError};
 use std::time::Duration;
 
@@ -565,6 +565,21 @@ impl Backend {
         }
     }
 
+    fn distances(&self, q: &AnyCode) -> core::Result<Vec<usize>> {
+        match (self, q) {
+            (Backend::Empty, _) => Ok(Vec::new()),
+            (Backend::Census(i), AnyCode::Census(c)) => i.distances(c),
+            (Backend::Hull(i), AnyCode::Hull(c)) => {
+                let mut d = vec![0; i.len()];
+                for h in i.search(c, i.len()) {
+                    d[h.id] = h.distance;
+                }
+                Ok(d)
+            }
+            (b, c) => Err(self.mismatch(b, c)),
+        }
+    }
+
     fn search(&self, q: &AnyCode, k: usize) -> core::Result<Vec<core::Hit>> {
         match (self, q) {
             (Backend::Empty, _) => Ok(Vec::new()),
@@ -851,14 +866,21 @@ impl PyIndex {
         ))
     }
 
+    /// The distance of `query` to every code, by id: ``search(query, len(index))``
+    /// scattered back to id order, without ranking (faster for census codes).
+    ///
+    /// >>> index = hct.Index([hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"])])
+    /// >>> index.distances(hct.Code.from_bits(["0111"])).tolist()
+    /// [1, 0]
+    fn distances<'py>(&self, py: Python<'py>, query: &PyCode) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let q = query.code.clone();
+        let d = self.with_backend(py, 1, move |b| b.distances(&q))?;
+        Ok(PyArray1::from_iter(py, d.iter().map(|&x| x as i64)))
+    }
+
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
     #[pyo3(signature = (queries, k = Count(1)))]
-    fn search_batch<'py>(
-        &self,
-        py: Python<'py>,
-        queries: &Bound<'py, PyAny>,
-        k: Count,
-    ) -> PyResult<HitRows<'py>> {
+    fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: Count) -> PyResult<HitRows<'py>> {
         let k = k.0;
         let qs = codes_of(queries)?;
         let n = qs.len();

@@ -98,6 +98,26 @@ impl CensusIndex {
         Ok(hits)
     }
 
+    /// The distance of `query` to every stored code, by id (no ranking, no pruning),
+    /// on rayon's threads: what a sequence filter needs for each query frame.
+    pub fn distances(&self, query: &CensusCode) -> Result<Vec<usize>> {
+        self.check_query(query)?;
+        let Some(spec) = self.spec.as_ref() else { return Ok(Vec::new()) };
+        let w = spec.words();
+        let q = Rotations::new(query);
+        Ok((0..self.len)
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map_init(
+                || vec![0u32; q.shifts],
+                |acc, id| {
+                    best_shift_dispatch(&q, &self.words[id * w..(id + 1) * w], usize::MAX, acc)
+                        .map_or(usize::MAX, |(d, _)| d)
+                },
+            )
+            .collect())
+    }
+
     /// As `search`, on the calling thread only.
     pub fn search_serial(&self, query: &CensusCode, k: usize) -> Result<Vec<Hit>> {
         self.check_query(query)?;
