@@ -4,7 +4,7 @@ cells, so that consecutive frames look alike and the run never comes back).
 
     python benches/bench_closure.py [--quick]
 
-The closer does one exact search over every earlier frame per frame (``hct.Index``, in
+The closer scans every earlier frame once per frame (``hct.Index.distances``, in
 the Rust core) and a NumPy line search over the last few frames' rows, so its cost per
 frame grows linearly with the run; the rows show by how much. Times are medians of
 ``--repeats`` runs (time.perf_counter). Exit status 1 when a run that never comes back

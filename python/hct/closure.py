@@ -113,8 +113,9 @@ class LoopCloser:
 
     Notes
     -----
-    Memory: one code per frame plus ``length`` rows of similarities; time: one exact
-    search over the earlier frames per frame (:class:`hct.Index`, in the Rust core).
+    Memory: one code per frame plus ``length`` rows of similarities; time: one scan of
+    the earlier frames per frame (:meth:`hct.Index.distances`, in the Rust core) and a
+    NumPy line search over those rows.
     """
 
     def __init__(self, *, window: int = DEFAULT_WINDOW, length: int = DEFAULT_LENGTH,
@@ -164,10 +165,7 @@ class LoopCloser:
         # against the row's own mean and spread: how far this earlier frame stands out
         # from the run's other frames, whatever the code kind's level of similarity.
         n = len(self._index)
-        sim = np.full(n, -1.0)
-        if n:
-            ids, dist = self._index.search(code, k=n)
-            sim[ids] = 1.0 - dist / code.total_bits
+        sim = 1.0 - self._index.distances(code) / code.total_bits if n else np.zeros(0)
         sd = sim.std() if n >= 2 else 0.0
         z = (sim - sim.mean()) / sd if sd > 0 else np.zeros(n)
         return np.stack([sim, z])
