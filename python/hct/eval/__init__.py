@@ -13,6 +13,9 @@ Experiments (one module each):
   of the camera type (polar / grid), next to trivial baselines;
 - :mod:`hct.eval.hmm` -- the HMM sequence filter re-run on those scores over a grid of
   its parameters (why the defaults hurt, which parameters help);
+- :mod:`hct.eval.sequence` -- sequence localisation by sequence length against single
+  frames and the HMM (demo, Pepper, Corridor, Nordland), a SeqSLAM baseline, the
+  calibration of ``confidence`` and "known place" precision-recall;
 - :mod:`hct.eval.retrieval` -- frame retrieval on Corridor (recall@K, PR-AUC);
 - :mod:`hct.eval.tsunami` -- TSUNAMI panoramas under a random heading (R@1, R@5, AUC);
 - :mod:`hct.eval.nordland` -- Nordland winter against summer, single frames (R@1, R@5,
@@ -20,6 +23,8 @@ Experiments (one module each):
 - :mod:`hct.eval.defaults` -- the census defaults chosen across the dev sets
   (:mod:`hct.eval.devsets`) by the rule of docs/design.md, with the per-set tables;
 - :mod:`hct.eval.storage` -- Table I analogue (bytes per node / frame);
+- :mod:`hct.eval.loops` -- loop closure while mapping, maps that grow, known place or
+  new place (issue 17);
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
 - :mod:`hct.eval.scene_change` -- scene-change detection against known transitions;
@@ -71,8 +76,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import (conditions, defaults, hmm, nordland, recognition, recommend, report, retrieval, scene_change,
-                   storage, tsunami)
+    from . import (conditions, defaults, hmm, loops, nordland, recognition, recommend, report, retrieval,
+                   scene_change, sequence, storage, tsunami)
     from .common import Context
     from .datasets import default_data_dir
 
@@ -89,9 +94,10 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
 
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
     sections = []
-    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("retrieval", retrieval),
+    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("sequence", sequence), ("retrieval", retrieval),
                       ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
-                      ("Nordland", nordland), ("defaults", defaults), ("storage", storage)):
+                      ("Nordland", nordland), ("defaults", defaults), ("storage", storage),
+                      ("loop closure", loops)):
         log(f"experiment: {name}")
         t = time.perf_counter()
         sections.append(mod.run(ctx))

@@ -18,6 +18,8 @@ use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, Mutex, OnceLock, RwLock, TryLockError};
 use std::time::Duration;
 
+mod sequence;
+
 create_exception!(hct, CodeDecodeError, PyValueError, "A serialised HCT code could not be decoded.");
 create_exception!(
     hct,
@@ -563,6 +565,21 @@ impl Backend {
         }
     }
 
+    fn distances(&self, q: &AnyCode) -> core::Result<Vec<usize>> {
+        match (self, q) {
+            (Backend::Empty, _) => Ok(Vec::new()),
+            (Backend::Census(i), AnyCode::Census(c)) => i.distances(c),
+            (Backend::Hull(i), AnyCode::Hull(c)) => {
+                let mut d = vec![0; i.len()];
+                for h in i.search(c, i.len()) {
+                    d[h.id] = h.distance;
+                }
+                Ok(d)
+            }
+            (b, c) => Err(self.mismatch(b, c)),
+        }
+    }
+
     fn search(&self, q: &AnyCode, k: usize) -> core::Result<Vec<core::Hit>> {
         match (self, q) {
             (Backend::Empty, _) => Ok(Vec::new()),
@@ -849,6 +866,18 @@ impl PyIndex {
         ))
     }
 
+    /// The distance of `query` to every code, by id: ``search(query, len(index))``
+    /// scattered back to id order, without ranking (faster for census codes).
+    ///
+    /// >>> index = hct.Index([hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"])])
+    /// >>> index.distances(hct.Code.from_bits(["0111"])).tolist()
+    /// [1, 0]
+    fn distances<'py>(&self, py: Python<'py>, query: &PyCode) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let q = query.code.clone();
+        let d = self.with_backend(py, 1, move |b| b.distances(&q))?;
+        Ok(PyArray1::from_iter(py, d.iter().map(|&x| x as i64)))
+    }
+
     /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
     #[pyo3(signature = (queries, k = Count(1)))]
     fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: Count) -> PyResult<HitRows<'py>> {
@@ -1116,6 +1145,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyIndex>()?;
     m.add_function(wrap_pyfunction!(census_check, m)?)?;
     m.add_class::<PyLayout>()?;
+    m.add_class::<sequence::PySequenceFilter>()?;
     m.add("CodeDecodeError", m.py().get_type::<CodeDecodeError>())?;
     m.add("IncompatibleCodesError", m.py().get_type::<IncompatibleCodesError>())?;
     m.add("MAX_CENSUS_BITS", census::spec::MAX_BITS)?;
