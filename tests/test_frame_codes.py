@@ -50,7 +50,8 @@ def test_frame_codes_cost_their_size_and_without_frames_drops_them():
     with_codes = mapfile.sizes(m).frames
     bare = dataclasses.replace(m, frames=tuple(dataclasses.replace(f, code=None) for f in m.frames))
     per_frame = (with_codes - mapfile.sizes(bare).frames) / len(m.frames)
-    assert len(bytes(m.nodes[0].code)) <= per_frame <= len(bytes(m.nodes[0].code)) + 2
+    # the code and its length (2 varint bytes from 128 B on: the grid default is 213 B), and a little framing
+    assert len(bytes(m.nodes[0].code)) <= per_frame <= len(bytes(m.nodes[0].code)) + 3
     w = m.without_frames()
     assert w.frames == () and not w.has_frame_codes and mapfile.sizes(w).frames == 0
     with pytest.raises(ValueError, match="keeps no code"):
