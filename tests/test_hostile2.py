@@ -158,7 +158,7 @@ def test_cli_search_takes_k_beyond_int64(tmp_path, capsys):
     assert [ln.split()[0] for ln in out.splitlines()[2:]] == ["1", "2", "3"]   # every frame
 
 
-def _busy_index():
+def _busy_index(rounds: int = 4):
     """An index, a long batch search on it, and an add queued behind that search."""
     import threading
     import time
@@ -170,7 +170,7 @@ def _busy_index():
     data = np.frombuffer(b"".join(map(bytes, codes)) * 20000, np.uint8)
     size = len(bytes(codes[0]))
     ix = hct.Index.from_packed(data, np.arange(0, len(data) + 1, size, dtype=np.int64))
-    search = threading.Thread(target=lambda: ix.search_batch(codes * 4, 5))
+    search = threading.Thread(target=lambda: ix.search_batch(codes * rounds, 5))
     add = threading.Thread(target=lambda: (time.sleep(0.2), ix.add(codes[0])))
     search.start()
     add.start()
@@ -205,7 +205,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
         "import sys, threading, time, numpy as np\n"
         f"sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r})\n"
         "from test_hostile2 import _busy_index\n"
-        "ix, search, add = _busy_index()\n"
+        "ix, search, add = _busy_index(rounds=12)\n"
         "ticks = []\n"
         "threading.Thread(target=lambda: [ticks.append(time.perf_counter()) or time.sleep(0.01) for _ in range(40)],"
         " daemon=True).start()\n"
@@ -223,6 +223,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=60)
     assert state == "busy", "the search ended too soon to test anything"
+    assert out.startswith("interrupted"), out     # "returned": the wait ignored Ctrl-C until the search ended
     word, took, gap = out.split()
     assert word == "interrupted" and float(took) < 2.0, out     # the search alone takes seconds
     assert float(gap) < 0.5        # another Python thread kept running (it stalled 3-5 s before)
@@ -903,3 +904,9 @@ def test_the_panorama_structure_statistic_needs_no_per_pixel_buffer():
         "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) // 1024)\n")
     assert r.returncode == 0, r.stderr
     assert int(r.stdout) < 40, f"{r.stdout.strip()} MB added"
+
+
+def test_a_fifo_as_a_query_or_an_image_to_encode_is_refused(tmp_path, capsys):
+    fifo = _fifo(tmp_path / "q.jpg")
+    rc, _, err = run(capsys, "encode", "--code", "grid", fifo)
+    assert rc == 2 and "named pipe" in err, err

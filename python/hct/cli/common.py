@@ -326,16 +326,19 @@ def source_of(inputs: list[str]):
 
 
 def read_image(path: str) -> np.ndarray:
-    import cv2
-
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file")
     if os.path.isdir(path):
         raise ValueError(f"{path}: is a folder, expected an image file")
-    data = np.fromfile(path, dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    from ..io.sources import check_input, decode_bytes
+
+    check_input(path)  # a FIFO would block the read
+    with open(path, "rb") as fh:
+        data = fh.read()
+    # The pixel limit from the header, libjpeg's stderr lines silenced.
+    img, reason = decode_bytes(data, False) if data else (None, "empty file")
     if img is None:
-        raise ValueError(f"{path}: not a readable image")
+        raise ValueError(f"{path}: not a readable image ({reason})")
     return img
 
 
