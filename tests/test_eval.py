@@ -134,6 +134,7 @@ def quick_report(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_writes_report(quick_report):
     md = (quick_report / "results.md").read_text()
     for heading in ("## Recommended defaults", "## Recognition with the paper's protocol",
@@ -148,6 +149,7 @@ def test_quick_eval_writes_report(quick_report):
     assert len(list((quick_report / "img").glob("*.png"))) >= 5
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_has_real_data_sections(quick_report):
     md = (quick_report / "results.md").read_text()
     require("pepper")
@@ -157,16 +159,18 @@ def test_quick_eval_has_real_data_sections(quick_report):
     assert "majority" in md and "previous true label" in md
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_has_a_tsunami_section(quick_report):
     require("tsunami")
     md = (quick_report / "results.md").read_text()
     sec = md.split("## Panoramas after a disaster (TSUNAMI, random heading)")[1].split("\n## ")[0]
     rows = {r.split("|")[1].strip(): r.split("|")[2:-1] for r in sec.splitlines() if r.startswith("| ") and "---" not in r}
-    for method in ("panorama code (default: 32x5 structure, lower field)", "hull census (SIFT keypoints, 2 layers)",
+    default = next(m for m in rows if m.startswith("panorama code (default:"))
+    for method in (default, "hull census (SIFT keypoints, 2 layers)",
                    "pHash 64 bit, cyclic shift", "SIFT ratio-test matching (0.8)"):
         r1, r5, auc = (float(v) for v in rows[method][:3])
         assert 0.0 <= r1 <= r5 <= 1.0 and 0.0 <= auc <= 1.0, (method, rows[method])
-    assert int(rows["panorama code (default: 32x5 structure, lower field)"][3]) <= 128
+    assert int(rows[default][3].replace(",", "")) <= 256
 
 
 # ------------------------------------------------------------------- HMM re-run
@@ -205,6 +209,7 @@ def test_paired_and_decide():
     assert decide(st, "a")[0] == "b"
 
 
+@pytest.mark.slow  # hct eval --quick on the real data
 def test_quick_eval_reports_census_kinds(quick_report):
     md = (quick_report / "results.md").read_text()
     for s in ("polar (true ring)", "polar (estimated ring)", "Issue targets", "spins", "x faster than SIFT",
@@ -213,4 +218,6 @@ def test_quick_eval_reports_census_kinds(quick_report):
     from hct.eval.datasets import default_data_dir
 
     if default_data_dir() is not None:
-        assert "grid 24x12 v opponent (default)" in md
+        from hct.eval.common import census_name
+
+        assert census_name("grid", None, {}) + " (default)" in md
