@@ -910,3 +910,24 @@ def test_a_fifo_as_a_query_or_an_image_to_encode_is_refused(tmp_path, capsys):
     fifo = _fifo(tmp_path / "q.jpg")
     rc, _, err = run(capsys, "encode", "--code", "grid", fifo)
     assert rc == 2 and "named pipe" in err, err
+
+
+def test_an_archive_run_where_folder_locks_fail_still_works(tmp_path, monkeypatch):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+    from hct.dask import runlock
+
+    import fcntl
+    from types import SimpleNamespace
+
+    def refuse(fd, op):
+        raise OSError(37, "No locks available")
+
+    # Only the folder lock fails (the atomic writer's own flock on its temporaries stays).
+    monkeypatch.setattr(runlock, "fcntl", SimpleNamespace(flock=refuse, LOCK_SH=fcntl.LOCK_SH,
+                                                          LOCK_EX=fcntl.LOCK_EX, LOCK_NB=fcntl.LOCK_NB))
+    src = _frames_folder(tmp_path / "src", n=3)
+    s = hct.dask.encode_archive([src], tmp_path / "a", settings=hct.Settings(code="grid"), progress=False)
+    assert s.frames == 3
+    with pytest.raises(hct.dask.ArchiveMismatchError):
+        hct.dask.encode_archive([src], tmp_path / "a", settings=hct.Settings(code="panorama"), progress=False)

@@ -33,6 +33,7 @@ class RunLock:
         self.out = out
         self.created = False
         self._fd = None
+        self._locks = fcntl is not None  # False where the file system refuses locks on folders
 
     def __enter__(self) -> "RunLock":
         # The folder may be removed by a failed run between our open and our lock:
@@ -45,8 +46,11 @@ class RunLock:
                 except FileExistsError:
                     pass
             fd = os.open(self.out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-            if fcntl is not None:
-                fcntl.flock(fd, fcntl.LOCK_SH)  # blocks only while a failed run cleans up
+            if self._locks:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_SH)  # blocks only while a failed run cleans up
+                except OSError:  # e.g. NFS without folder locks: runs are then not coordinated
+                    self._locks = False
             try:
                 same = os.path.samestat(os.fstat(fd), os.stat(self.out))
             except FileNotFoundError:
@@ -59,17 +63,17 @@ class RunLock:
 
     def alone(self) -> bool:
         """True when no other run holds the folder (this one then holds it exclusively)."""
-        if fcntl is None:
-            return False
+        if not self._locks:
+            return False  # unknown, so never assumed
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        except OSError:  # BlockingIOError: another run holds it
             return False
         return True
 
     def share(self) -> None:
         """Back to the shared lock, after :meth:`alone`."""
-        if fcntl is not None:
+        if self._locks:
             fcntl.flock(self._fd, fcntl.LOCK_SH)
 
     def __exit__(self, *exc) -> None:
