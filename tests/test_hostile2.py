@@ -931,3 +931,24 @@ def test_an_archive_run_where_folder_locks_fail_still_works(tmp_path, monkeypatc
     assert s.frames == 3
     with pytest.raises(hct.dask.ArchiveMismatchError):
         hct.dask.encode_archive([src], tmp_path / "a", settings=hct.Settings(code="panorama"), progress=False)
+
+
+def test_a_crafted_partition_of_empty_codes_is_refused_not_aborted(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    t = pq.read_table(part)
+    codes = pa.array([t.column("code")[0].as_py(), b""], pa.binary())
+    _rewrite_partition(part, t.set_column(0, "code", codes), t.schema.metadata)
+    with pytest.raises(hct.dask.ArchiveError, match=f"{part.name}: corrupt code column .*code 1"):
+        hct.dask.search(out, [_query(src)], 2)
+    # Millions of rows unfold from a few kB of Parquet: refused from the footer.
+    many = pa.table({n: pa.repeat(t.column(n)[0], 1_000_000) for n in t.column_names}, schema=t.schema)
+    _rewrite_partition(part, many, t.schema.metadata)
+    assert part.stat().st_size < 1_000_000
+    with pytest.raises(hct.dask.ArchiveError, match="1000000 rows, more than the 2 frames"):
+        hct.dask.search(out, [_query(src)], 2)
