@@ -216,6 +216,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
         "    print('returned', flush=True)\n"
         "except KeyboardInterrupt:\n"
         "    print('interrupted', time.perf_counter() - t, max(np.diff(ticks)), flush=True)\n"
+        "import os; os._exit(0)  # not waiting for the search to end\n"
     )
     p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
     state = p.stdout.readline().strip()
