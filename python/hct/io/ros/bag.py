@@ -106,6 +106,8 @@ def _check_files(path: str) -> None:
                     check_input(os.path.join(path, name))
     except ValueError as exc:
         raise BagError(str(exc)) from None
+    except OSError:
+        pass  # missing or unreadable: rosbags' own error says so
 
 
 @contextmanager
