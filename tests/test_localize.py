@@ -12,7 +12,7 @@ import pytest
 
 import hct
 from hct.io import FrameSkippedWarning
-from hct.localize import HMMFilter, Localizer, Recognition, Recognitions
+from hct.localize import HMMFilter, Localizer, Recognitions
 from hct.pipeline import FrameCode, Settings, SettingsMismatchError
 from hct.topomap import build_map
 
