@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 
@@ -10,9 +11,11 @@ from .common import (
     CLIError,
     check_new_output,
     check_output,
+    choose_code,
     code_options,
     default_output,
     feature_options,
+    first_frames,
     force_option,
     input_options,
     mask_choice,
@@ -45,7 +48,8 @@ def add_map(sub, common, fmt):
                                 "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
                                 "written, frames/s) on stderr. A warning names the threshold to change when the\n"
                                 "map has one node from many frames, or a node as often as --min-gap allows.",
-                    example="hct map cold/seq1_cloudy1 -o seq1.hctmap --mask auto --stride 2 --json seq1.json\n"
+                    example="hct map pepper/tmap/Edge_01 -o edge.hctmap    # the code kind chosen from the frames\n"
+                            "hct map cold/seq1_cloudy1 -o seq1.hctmap --code polar --stride 2 --json seq1.json\n"
                             "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("-o", "--output", default=None, metavar="MAP",
@@ -99,6 +103,7 @@ def suspicious_node_count(m) -> str | None:
 
 
 def run_map(args) -> int:
+    from ..pipeline import Settings
     from ..topomap import build_map
 
     if args.output is None:
@@ -109,22 +114,27 @@ def run_map(args) -> int:
         if out:
             check_new_output(out, force=args.force)
     source = source_of(args.input)
-    choice = mask_choice(args)
-    mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
-                        "the input frames", kind=args.code)
-    if isinstance(choice, str) and mask is not None:
-        say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
-                   f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
+    auto = choose_code(args, first_frames(source, args), "map") if args.code == "auto" else None
+    if auto is not None and auto.mask is not None and args.mask in (None, "auto"):
+        mask = auto.mask  # the ring the choice found, as build_map(code="auto") would use
+    else:
+        choice = mask_choice(args)
+        mask = resolve_mask(choice, lambda: ring_sample(source, args, n=24 if choice == "auto" else 1),
+                            "the input frames", kind=args.code)
+        if isinstance(choice, str) and mask is not None:
+            say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
+                       f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
     seq = open_input(source, args)
-    kw = {
-        **settings_kw(args), "mask": mask, "image_size": args.image_size,
-        "criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
-        "min_similarity": args.min_similarity, "min_gap": args.min_gap,
-    }
+    fields = {**settings_kw(args), "mask": mask, "image_size": args.image_size}
+    settings = Settings(**{k: v for k, v in fields.items() if v is not None})
+    if auto is not None:
+        settings = dataclasses.replace(settings, chosen=auto.reason)
+    kw = {"criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
+          "min_similarity": args.min_similarity, "min_gap": args.min_gap}
     # Options not given keep the library's defaults.
     kw = {k: v for k, v in kw.items() if v is not None}
     t0 = time.perf_counter()
-    m = build_map(seq, progress=show_progress(args), **kw)
+    m = build_map(seq, settings=settings, progress=show_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
