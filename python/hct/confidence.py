@@ -28,9 +28,9 @@ __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_
 #: ``filter -> (a, b, c)``, fitted by ``hct eval`` (section "Sequence localisation") on the
 #: demo tours and Pepper together, one fit per filter for all code kinds.
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
-    None: (-3.853, 37.061, 7.755),
-    "hmm": (-3.525, -7.694, 14.277),
-    "sequence": (-3.459, 5.019, 1.317),
+    None: (17.071, 45.904, -26.935),
+    "hmm": (-1.753, -1.472, 6.148),
+    "sequence": (-2.741, 4.416, 1.033),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.
