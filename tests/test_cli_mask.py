@@ -40,9 +40,9 @@ def test_map_with_mask_none_works_for_every_kind(plain_frames, kind, tmp_path, c
 
 def test_encode_polar_mask_none_is_the_inscribed_disc(plain_frames, capsys):
     img = str(sorted(plain_frames.iterdir())[0])
-    rc, none_out, err = run(capsys, "encode", img, "--mask", "none")
+    rc, none_out, err = run(capsys, "encode", img, "--code", "polar", "--mask", "none")
     assert rc == 0, err
-    rc, disc_out, _ = run(capsys, "encode", img, "--mask", "80,60,0,60")
+    rc, disc_out, _ = run(capsys, "encode", img, "--code", "polar", "--mask", "80,60,0,60")
     assert rc == 0 and none_out == disc_out
 
 
@@ -56,7 +56,7 @@ def test_mask_none_for_grid_and_hull(plain_frames, verb, tmp_path, capsys):
 
 
 def test_failed_ring_search_names_the_way_out(plain_frames, tmp_path, capsys):
-    rc, out, err = run(capsys, "map", plain_frames, "-o", tmp_path / "m.hctmap")
+    rc, out, err = run(capsys, "map", plain_frames, "--code", "polar", "-o", tmp_path / "m.hctmap")
     assert rc == 2 and out == "" and err.count("\n") == 1
     assert "--code grid" in err and "--mask none" in err
     assert not (tmp_path / "m.hctmap").exists()

@@ -90,6 +90,8 @@ def describe(m) -> dict[str, Any]:
         "poses": {"with_pose": with_pose, "of": len(items), "counted_over": "frames" if m.frames else "nodes"},
         "labels": sorted({n.label for n in m.nodes if n.label is not None}),
         "version": s.version,
+        # Why code="auto" picked this kind, when it did.
+        "chosen": getattr(s, "chosen", None),
     }
     return _jsonable(doc)
 
@@ -107,6 +109,8 @@ def format_text(doc: dict[str, Any], *, name: str = "map") -> str:
         *([f"  kind chosen by code=auto: {doc['chosen']}"] if doc.get("chosen") else []),
         f"  scene change: criterion {sc['criterion']}, {thr}, min gap {sc['min_gap']} frames",
     ]
+    if doc.get("chosen"):
+        lines.append(f"  chosen by code='auto': {doc['chosen']}")
     if doc["kind"] in ("polar", "hull"):
         r = doc["ring"]
         lines.append("  ring: none (whole image)" if r is None else
