@@ -170,6 +170,10 @@ def _busy_index(rounds: int = 4):
     data = np.frombuffer(b"".join(map(bytes, codes)) * 20000, np.uint8)
     size = len(bytes(codes[0]))
     ix = hct.Index.from_packed(data, np.arange(0, len(data) + 1, size, dtype=np.int64))
+    # Size the batch from a timed one, so it lasts about 3 s on an idle or a loaded machine.
+    t = time.perf_counter()
+    ix.search_batch(codes, 5)
+    rounds = max(rounds, int(3.0 / max(time.perf_counter() - t, 1e-3)))
     search = threading.Thread(target=lambda: ix.search_batch(codes * rounds, 5))
     add = threading.Thread(target=lambda: (time.sleep(0.2), ix.add(codes[0])))
     search.start()

@@ -24,7 +24,7 @@ def add_plot(sub, common, fmt):
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
     p.add_argument("--title", default=None, help="figure title (default: none)")
     p.add_argument("--matrix", nargs="+", default=None, metavar="INPUT",
-                   help="draw the distance matrix of this query run (as given to 'hct localize') against the map")
+                   help="draw the distance matrix of this query run (as given to 'hct localize') against the map (default: none, the map drawing)")
     input_options(p)
     p.set_defaults(func=run_plot)
 
