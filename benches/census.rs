@@ -6,6 +6,11 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use hct_core::census::{self, CensusCode, CensusIndex, Kind, Layout, Plane, Spec, Stat};
 use std::hint::black_box;
 
+// The structure pass before the issue 16 speed work, for an A/B in the same run.
+#[path = "../rust/core/tests/reference/layout_v1.rs"]
+#[allow(unused)]
+mod layout_v1;
+
 struct Rng(u64);
 impl Rng {
     fn next(&mut self) -> u64 {
@@ -61,6 +66,15 @@ fn bench_encode(c: &mut Criterion) {
     let sspec = Spec::new(Kind::Grid, 12, 24, vec![Plane { dr: 1, dc: 0 }], Stat::StructureColour).unwrap();
     g.bench_function("grid 24x12 structure+colour, BGR frame", |b| {
         b.iter(|| CensusCode::from_image(sspec.clone(), &grid, black_box(&bgr), 3, 3 * w).unwrap())
+    });
+    let v1 = layout_v1::Layout::grid(w, h, [0, 0, w, h], 12, 24).unwrap();
+    g.bench_function("grid 24x12 structure+colour, BGR frame, first version (v1)", |b| {
+        b.iter(|| {
+            let s = v1.structure(black_box(&bgr), 3, 3 * w).unwrap();
+            let colour = v1.sums(black_box(&bgr), 3, 3 * w, Stat::Opponent).unwrap().split_off(12 * 24);
+            let s = census::StructureSums { gray: s.gray, grad: s.grad, orient: s.orient };
+            CensusCode::from_structure(sspec.clone(), &s, &colour, v1.counts()).unwrap()
+        })
     });
     g.finish();
 }

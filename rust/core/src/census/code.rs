@@ -51,7 +51,7 @@ impl CensusCode {
 
     /// The code of an image through `layout` (its cells must be the spec's grid):
     /// the statistic's cell sums, then their census. `pixels` as for `Layout::sums`.
-    pub fn from_image<P: Copy + Into<u64>>(
+    pub fn from_image<P: super::layout::Pixel>(
         spec: Spec,
         layout: &Layout,
         pixels: &[P],
@@ -72,12 +72,10 @@ impl CensusCode {
                     "a panorama structure code needs a panorama layout (columns wrap at the seam)".into(),
                 ));
             }
-            let sums = layout.structure(pixels, channels, stride)?;
-            let colour = if spec.stat == Stat::StructureColour {
-                let cells = spec.rows as usize * spec.cols as usize;
-                layout.sums(pixels, channels, stride, Stat::Opponent)?.split_off(cells)
+            let (sums, colour) = if spec.stat == Stat::StructureColour {
+                layout.structure_colour(pixels, channels, stride)?
             } else {
-                Vec::new()
+                (layout.structure(pixels, channels, stride)?, Vec::new())
             };
             return CensusCode::from_structure(spec, &sums, &colour, layout.counts());
         }

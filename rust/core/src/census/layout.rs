@@ -5,6 +5,13 @@
 use super::spec::Stat;
 use crate::error::{HctError, Result};
 
+mod structure;
+
+/// A pixel value of 8 or 16 bits (a gray value, 2^14 times a pixel value, then fits
+/// i32, which the structure pass relies on).
+pub trait Pixel: Copy + Into<u16> {}
+impl<T: Copy + Into<u16>> Pixel for T {}
+
 #[derive(Debug, Clone, Copy)]
 struct Run {
     x0: u32,
@@ -162,7 +169,7 @@ impl Layout {
     /// red minus green, then `2 B - R - G`, as the statistic asks (0 for a gray image).
     /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
     /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
-    pub fn sums<P: Copy + Into<u64>>(
+    pub fn sums<P: Pixel>(
         &self,
         pixels: &[P],
         channels: usize,
@@ -207,79 +214,8 @@ impl Layout {
         Ok(())
     }
 
-    /// The sums of `Stat::Structure` of every cell. Gray per pixel is exact (integer
-    /// weights); `gx` is `I[y][x+1] - I[y][x-1]` (columns wrap for a panorama layout,
-    /// else one-sided `2 (I[y][1] - I[y][0])` at the image's first and last columns),
-    /// `gy` likewise over rows, using the image rows above and below the field where
-    /// they exist and one-sided at the image's top and bottom rows. The derivatives
-    /// are exact integers; the magnitude and orientation terms are f64, computed
-    /// per pixel by the same operations wherever that pixel lands, and summed per
-    /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
-    pub fn structure<P: Copy + Into<u64>>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-    ) -> Result<StructureSums> {
-        self.check_pixels(pixels, channels, stride)?;
-        let (w, h) = (self.width, self.height);
-        // Gray rows as f64 (exact integers below 2^31, so derivatives are exact f64
-        // differences and the per-pixel loops vectorise), three rows kept at a time.
-        let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0f64; 3 * w] };
-        let n = self.rows * self.cols;
-        let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
-        // Per image row: the derivatives, then per pixel the magnitude and the
-        // orientation terms (branch-free), then the cell sums in pixel order. Each
-        // value is the same f64 operation on the same integers wherever the pixel
-        // lands, which keeps a roll by whole sectors exact.
-        let (mut gx, mut gy) = (vec![0f64; w], vec![0f64; w]);
-        let (mut mag, mut cos2, mut sin2) = (vec![0f64; w], vec![0f64; w], vec![0f64; w]);
-        for y in 0..h {
-            let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
-            if runs.is_empty() {
-                continue;
-            }
-            let (lo, hi, k) = match (h, y) {
-                (1, _) => (0, 0, 0.0),
-                (_, 0) => (0, 1, 2.0),
-                (_, y) if y == h - 1 => (h - 2, h - 1, 2.0),
-                (_, y) => (y - 1, y + 1, 1.0),
-            };
-            for r in [lo, y, hi] {
-                rows.load(r, pixels, channels, stride);
-            }
-            row_dx(rows.get(y), self.wrap_x, &mut gx);
-            diff_into(rows.get(hi), rows.get(lo), k, &mut gy);
-            for x in 0..w {
-                let (a, b) = (gx[x], gy[x]);
-                let m = (a * a + b * b).sqrt();
-                let live = m > 0.0;
-                mag[x] = m;
-                cos2[x] = if live { (a * a - b * b) / m } else { 0.0 };
-                sin2[x] = if live { 2.0 * a * b / m } else { 0.0 };
-            }
-            let row = rows.get(y);
-            for run in runs {
-                let cell = run.cell as usize;
-                let span = run.x0 as usize..run.x1 as usize;
-                let (mut sm, mut sc, mut ss) = (0f64, 0f64, 0f64);
-                for x in span.clone() {
-                    // |g| = 0 pixels add 0 (their terms are 0)
-                    sm += mag[x];
-                    sc += cos2[x];
-                    ss += sin2[x];
-                }
-                out.gray[cell] += row[span].iter().map(|&v| v as i64).sum::<i64>();
-                out.grad[cell] += sm;
-                out.orient[cell] += sc;
-                out.orient[n + cell] += ss;
-            }
-        }
-        Ok(out)
-    }
-
     /// Per cell, the sums of the first three channels (B, G, R; gray in the first).
-    fn channel_sums<P: Copy + Into<u64>>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<[u64; 3]>> {
+    fn channel_sums<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<Vec<[u64; 3]>> {
         self.check_pixels(pixels, channels, stride)?;
         let n = self.rows * self.cols;
         let mut sums = vec![[0u64; 3]; n];
@@ -301,7 +237,7 @@ impl Layout {
     /// The statistic's mean of every cell (channel-major, row-major), for display.
     /// For `Structure`: gray, gradient magnitude, and the two orientation sums, each
     /// per pixel, with derivatives in pixel values per pixel (central differences).
-    pub fn means<P: Copy + Into<u64>>(
+    pub fn means<P: Pixel>(
         &self,
         pixels: &[P],
         channels: usize,
@@ -340,12 +276,12 @@ impl Layout {
 /// (a run is one image row at most, so it cannot overflow for rows under 2^16 pixels
 /// of 16 bits; longer runs are cut into such pieces).
 #[inline(always)]
-fn add_span<P: Copy + Into<u64>, const C: usize, const L: usize>(span: &[P], out: &mut [u64; 3]) {
+fn add_span<P: Pixel, const C: usize, const L: usize>(span: &[P], out: &mut [u64; 3]) {
     for piece in span.chunks(C << 16) {
         let mut s = [0u32; 3];
         for px in piece.chunks_exact(C) {
             for k in 0..C.min(3) {
-                s[k] += px[k].into() as u32;
+                s[k] += Into::<u16>::into(px[k]) as u32;
             }
         }
         for k in 0..3 {
@@ -418,65 +354,5 @@ impl Builder {
             )));
         }
         Ok(l)
-    }
-}
-
-/// `k * (a[x] - b[x])` for every pixel of a row (exact: the values are integers
-/// below 2^31 and `k` is 1 or 2).
-fn diff_into(a: &[f64], b: &[f64], k: f64, out: &mut [f64]) {
-    for ((o, &p), &q) in out.iter_mut().zip(a).zip(b) {
-        *o = k * (p - q);
-    }
-}
-
-/// The horizontal derivative of a row: `I[x+1] - I[x-1]`, wrapping when `wrap`, else
-/// one-sided `2 (I[1] - I[0])` and `2 (I[w-1] - I[w-2])` at the ends (exact, as above).
-fn row_dx(row: &[f64], wrap: bool, out: &mut [f64]) {
-    let w = row.len();
-    if w == 1 {
-        out[0] = 0.0;
-        return;
-    }
-    for x in 1..w - 1 {
-        out[x] = row[x + 1] - row[x - 1];
-    }
-    if wrap {
-        out[0] = row[1] - row[w - 1];
-        out[w - 1] = row[0] - row[w - 2];
-    } else {
-        out[0] = 2.0 * (row[1] - row[0]);
-        out[w - 1] = 2.0 * (row[w - 1] - row[w - 2]);
-    }
-}
-
-/// Gray image rows (OpenCV's fixed-point weights, as f64), three kept at a time:
-/// rows `y - 1`, `y`, `y + 1` fall in different slots.
-struct GrayRows {
-    w: usize,
-    have: [usize; 3],
-    buf: Vec<f64>,
-}
-
-impl GrayRows {
-    fn load<P: Copy + Into<u64>>(&mut self, y: usize, pixels: &[P], channels: usize, stride: usize) {
-        let slot = y % 3;
-        if self.have[slot] == y {
-            return;
-        }
-        self.have[slot] = y;
-        let out = &mut self.buf[slot * self.w..(slot + 1) * self.w];
-        let row = &pixels[y * stride..];
-        let bgr =
-            |px: &[P]| (GRAY_BGR[0] * px[0].into() + GRAY_BGR[1] * px[1].into() + GRAY_BGR[2] * px[2].into()) as f64;
-        match channels {
-            1 => out.iter_mut().zip(row).for_each(|(g, &p)| *g = (p.into() * GRAY_ONE) as f64),
-            3 => out.iter_mut().zip(row.chunks_exact(3)).for_each(|(g, px)| *g = bgr(px)),
-            _ => out.iter_mut().zip(row.chunks_exact(4)).for_each(|(g, px)| *g = bgr(px)),
-        }
-    }
-
-    fn get(&self, y: usize) -> &[f64] {
-        debug_assert_eq!(self.have[y % 3], y);
-        &self.buf[(y % 3) * self.w..(y % 3 + 1) * self.w]
     }
 }

@@ -17,5 +17,5 @@ pub mod spec;
 pub use code::CensusCode;
 pub use distance::{align, distance, similarity};
 pub use index::CensusIndex;
-pub use layout::{Layout, StructureSums};
+pub use layout::{Layout, Pixel, StructureSums};
 pub use spec::{Kind, Plane, Spec, Stat};

@@ -1,0 +1,247 @@
+//! The `Stat::Structure` cell sums in one pass per image row: gray rows in integers,
+//! derivatives in integers, the per-pixel f64 terms compiled for the running CPU, and
+//! the run sums of several cells interleaved. Every f64 is the same operation on the
+//! same values, and every cell's f64 sum is taken in the same pixel order, as the
+//! first implementation (`rust/core/tests/reference/layout_v1.rs`), so the codes are
+//! bit-identical to it (`tests/census_same.rs`).
+
+use super::{GRAY_BGR, GRAY_ONE, Layout, Pixel, Run, StructureSums, add_span};
+use crate::error::Result;
+
+impl Layout {
+    /// The sums of `Stat::Structure` of every cell. Gray per pixel is exact (integer
+    /// weights); `gx` is `I[y][x+1] - I[y][x-1]` (columns wrap for a panorama layout,
+    /// else one-sided `2 (I[y][1] - I[y][0])` at the image's first and last columns),
+    /// `gy` likewise over rows, using the image rows above and below the field where
+    /// they exist and one-sided at the image's top and bottom rows. The derivatives
+    /// are exact integers; the magnitude and orientation terms are f64, computed
+    /// per pixel by the same operations wherever that pixel lands, and summed per
+    /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
+    pub fn structure<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+    ) -> Result<StructureSums> {
+        Ok(self.structure_pass(pixels, channels, stride, false)?.0)
+    }
+
+    /// `structure`, and in the same pass the colour cell sums of `Stat::StructureColour`:
+    /// red minus green, then `2 B - R - G` (as `sums(.., Stat::Opponent)` gives them
+    /// after gray; 0 for a gray image).
+    pub fn structure_colour<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+    ) -> Result<(StructureSums, Vec<i64>)> {
+        self.structure_pass(pixels, channels, stride, true)
+    }
+
+    fn structure_pass<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        colour: bool,
+    ) -> Result<(StructureSums, Vec<i64>)> {
+        self.check_pixels(pixels, channels, stride)?;
+        let (w, h) = (self.width, self.height);
+        let n = self.rows * self.cols;
+        let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
+        let mut bgr = vec![[0u64; 3]; if colour { n } else { 0 }];
+        // Gray below 2^30 (16-bit pixels times 2^14), so gray, its differences and
+        // twice them fit i32 exactly; their f64 values are those of the f64 first version.
+        let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0; 3 * w] };
+        let (mut gx, mut gy) = (vec![0i32; w], vec![0i32; w]);
+        let mut terms = Terms { mag: vec![0.0; w], cos2: vec![0.0; w], sin2: vec![0.0; w] };
+        for y in 0..h {
+            let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
+            if runs.is_empty() {
+                continue;
+            }
+            let (lo, hi, k) = match (h, y) {
+                (1, _) => (0, 0, 0),
+                (_, 0) => (0, 1, 2),
+                (_, y) if y == h - 1 => (h - 2, h - 1, 2),
+                (_, y) => (y - 1, y + 1, 1),
+            };
+            for r in [lo, y, hi] {
+                rows.load(r, pixels, channels, stride);
+            }
+            row_dx(rows.get(y), self.wrap_x, &mut gx);
+            for ((o, &p), &q) in gy.iter_mut().zip(rows.get(hi)).zip(rows.get(lo)) {
+                *o = k * (p - q);
+            }
+            // only the covered columns need the f64 terms
+            let xa = runs.iter().map(|r| r.x0).min().unwrap_or(0) as usize;
+            let xb = runs.iter().map(|r| r.x1).max().unwrap_or(0) as usize;
+            terms.compute(&gx[xa..xb], &gy[xa..xb], xa);
+            let row = rows.get(y);
+            for run in runs {
+                let c = run.cell as usize;
+                out.gray[c] += row[run.x0 as usize..run.x1 as usize].iter().map(|&v| v as i64).sum::<i64>();
+            }
+            for group in runs.chunks(4) {
+                terms.add_runs(group, &mut out, n);
+            }
+            if colour && channels > 1 {
+                let px = &pixels[y * stride..];
+                for run in runs {
+                    let span = &px[run.x0 as usize * channels..run.x1 as usize * channels];
+                    let s = &mut bgr[run.cell as usize];
+                    if channels == 3 { add_span::<P, 3, 24>(span, s) } else { add_span::<P, 4, 32>(span, s) }
+                }
+            }
+        }
+        let mut col = Vec::with_capacity(if colour { 2 * n } else { 0 });
+        if colour {
+            col.extend(bgr.iter().map(|s| s[2] as i64 - s[1] as i64));
+            col.extend(bgr.iter().map(|s| 2 * s[0] as i64 - s[1] as i64 - s[2] as i64));
+            if channels == 1 {
+                col.resize(2 * n, 0);
+            }
+        }
+        Ok((out, col))
+    }
+}
+
+/// The per-pixel f64 terms of one row's covered columns, indexed by image column.
+struct Terms {
+    mag: Vec<f64>,
+    cos2: Vec<f64>,
+    sin2: Vec<f64>,
+}
+
+impl Terms {
+    fn compute(&mut self, gx: &[i32], gy: &[i32], x0: usize) {
+        let n = gx.len();
+        let (m, c, s) = (&mut self.mag[x0..x0 + n], &mut self.cos2[x0..x0 + n], &mut self.sin2[x0..x0 + n]);
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx2() {
+            // SAFETY: the CPU supports AVX2.
+            return unsafe { pixel_terms_avx2(gx, gy, m, c, s) };
+        }
+        pixel_terms(gx, gy, m, c, s)
+    }
+
+    /// Adds the terms of up to four runs to their cells, each run summed from 0 in
+    /// pixel order and then added to its cell (as the first version did); the runs
+    /// advance together so that their additions do not wait on each other.
+    fn add_runs(&self, group: &[Run], out: &mut StructureSums, n: usize) {
+        let mut acc = [[0f64; 3]; 4];
+        let len = group.iter().map(|r| (r.x1 - r.x0) as usize).min().unwrap_or(0);
+        if group.len() == 4 {
+            let s: [usize; 4] = std::array::from_fn(|k| group[k].x0 as usize);
+            fn view(v: &[f64], at: usize, len: usize) -> &[f64] {
+                &v[at..at + len]
+            }
+            let (m, c, z) = (&self.mag, &self.cos2, &self.sin2);
+            let (m0, m1, m2, m3) = (view(m, s[0], len), view(m, s[1], len), view(m, s[2], len), view(m, s[3], len));
+            let (c0, c1, c2, c3) = (view(c, s[0], len), view(c, s[1], len), view(c, s[2], len), view(c, s[3], len));
+            let (z0, z1, z2, z3) = (view(z, s[0], len), view(z, s[1], len), view(z, s[2], len), view(z, s[3], len));
+            for i in 0..len {
+                acc[0][0] += m0[i];
+                acc[1][0] += m1[i];
+                acc[2][0] += m2[i];
+                acc[3][0] += m3[i];
+                acc[0][1] += c0[i];
+                acc[1][1] += c1[i];
+                acc[2][1] += c2[i];
+                acc[3][1] += c3[i];
+                acc[0][2] += z0[i];
+                acc[1][2] += z1[i];
+                acc[2][2] += z2[i];
+                acc[3][2] += z3[i];
+            }
+        }
+        let done = if group.len() == 4 { len } else { 0 };
+        for (run, a) in group.iter().zip(&mut acc) {
+            for x in run.x0 as usize + done..run.x1 as usize {
+                a[0] += self.mag[x];
+                a[1] += self.cos2[x];
+                a[2] += self.sin2[x];
+            }
+            let cell = run.cell as usize;
+            out.grad[cell] += a[0];
+            out.orient[cell] += a[1];
+            out.orient[n + cell] += a[2];
+        }
+    }
+}
+
+/// `|g|`, `(gx^2 - gy^2) / |g|` and `2 gx gy / |g|` per pixel (0 where `|g| = 0`),
+/// branch-free so that it vectorises. No fused multiply-add: Rust does not contract
+/// `a * a + b * b`, so the AVX2 build rounds exactly as the generic one.
+#[inline(always)]
+fn pixel_terms(gx: &[i32], gy: &[i32], mag: &mut [f64], cos2: &mut [f64], sin2: &mut [f64]) {
+    let n = gx.len();
+    let (gy, mag, cos2, sin2) = (&gy[..n], &mut mag[..n], &mut cos2[..n], &mut sin2[..n]);
+    for x in 0..n {
+        let (a, b) = (gx[x] as f64, gy[x] as f64);
+        let m = (a * a + b * b).sqrt();
+        let live = m > 0.0;
+        mag[x] = m;
+        cos2[x] = if live { (a * a - b * b) / m } else { 0.0 };
+        sin2[x] = if live { 2.0 * a * b / m } else { 0.0 };
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pixel_terms_avx2(gx: &[i32], gy: &[i32], mag: &mut [f64], cos2: &mut [f64], sin2: &mut [f64]) {
+    pixel_terms(gx, gy, mag, cos2, sin2)
+}
+
+/// The horizontal derivative of a row: `I[x+1] - I[x-1]`, wrapping when `wrap`, else
+/// one-sided `2 (I[1] - I[0])` and `2 (I[w-1] - I[w-2])` at the ends.
+fn row_dx(row: &[i32], wrap: bool, out: &mut [i32]) {
+    let w = row.len();
+    if w == 1 {
+        out[0] = 0;
+        return;
+    }
+    for ((o, &a), &b) in out[1..w - 1].iter_mut().zip(&row[2..]).zip(&row[..w - 2]) {
+        *o = a - b;
+    }
+    if wrap {
+        out[0] = row[1] - row[w - 1];
+        out[w - 1] = row[0] - row[w - 2];
+    } else {
+        out[0] = 2 * (row[1] - row[0]);
+        out[w - 1] = 2 * (row[w - 1] - row[w - 2]);
+    }
+}
+
+/// Gray image rows (OpenCV's fixed-point weights, below 2^30), three kept at a
+/// time: rows `y - 1`, `y`, `y + 1` fall in different slots.
+struct GrayRows {
+    w: usize,
+    have: [usize; 3],
+    buf: Vec<i32>,
+}
+
+impl GrayRows {
+    fn load<P: Pixel>(&mut self, y: usize, pixels: &[P], channels: usize, stride: usize) {
+        let slot = y % 3;
+        if self.have[slot] == y {
+            return;
+        }
+        self.have[slot] = y;
+        let out = &mut self.buf[slot * self.w..(slot + 1) * self.w];
+        let row = &pixels[y * stride..];
+        let v = |p: P| Into::<u16>::into(p) as u32;
+        let [b, g, r] = GRAY_BGR.map(|c| c as u32);
+        let bgr = |px: &[P]| (b * v(px[0]) + g * v(px[1]) + r * v(px[2])) as i32;
+        match channels {
+            1 => out.iter_mut().zip(row).for_each(|(o, &p)| *o = (v(p) * GRAY_ONE as u32) as i32),
+            3 => out.iter_mut().zip(row.chunks_exact(3)).for_each(|(o, px)| *o = bgr(px)),
+            _ => out.iter_mut().zip(row.chunks_exact(4)).for_each(|(o, px)| *o = bgr(px)),
+        }
+    }
+
+    fn get(&self, y: usize) -> &[i32] {
+        debug_assert_eq!(self.have[y % 3], y);
+        &self.buf[(y % 3) * self.w..(y % 3 + 1) * self.w]
+    }
+}
