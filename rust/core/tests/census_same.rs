@@ -113,6 +113,22 @@ where
         let new = Layout::grid(w, h, field, rows, cols).unwrap();
         let old = layout_v1::Layout::grid(w, h, field, rows, cols).unwrap();
         check(&new, &old, Kind::Grid, &px, ch, stride, &format!("{what}, grid field {field:?}"));
+        // a ring (not a structure code, but its cell means exist)
+        let c = [r.below(w) as f64 + 0.5, r.below(h) as f64 - 0.25];
+        let outer = 2.0 + r.below(w.max(h)) as f64;
+        let inner = r.below(outer as usize) as f64 * 0.5;
+        let (bands, sectors) = (1 + r.below(3), 1 + r.below(8));
+        if let (Ok(new), Ok(old)) = (
+            Layout::polar(w, h, c, inner, outer, bands, sectors),
+            layout_v1::Layout::polar(w, h, c, inner, outer, bands, sectors),
+        ) {
+            for stat in [Stat::Structure, Stat::StructureColour] {
+                let (a, b) = (new.means(&px, ch, stride, stat).unwrap(), old.means(&px, ch, stride, stat).unwrap());
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "{what}: ring means of {stat:?}");
+            }
+            same_sums(&new.structure(&px, ch, stride).unwrap(), &old.structure(&px, ch, stride).unwrap(), &what);
+        }
         // a panorama over rows y0..y1, and the same image rolled by whole sectors
         if cols >= 2 {
             let new = Layout::panorama(w, h, y0, y1, rows, cols).unwrap();

@@ -5,7 +5,7 @@
 //! first implementation (`rust/core/tests/reference/layout_v1.rs`), so the codes are
 //! bit-identical to it (`tests/census_same.rs`).
 
-use super::{GRAY_BGR, GRAY_ONE, Layout, Pixel, Run, StructureSums, add_span};
+use super::{GRAY_BGR, GRAY_ONE, Layout, Pixel, Run, StructureSums};
 use crate::error::Result;
 
 impl Layout {
@@ -46,15 +46,44 @@ impl Layout {
         colour: bool,
     ) -> Result<(StructureSums, Vec<i64>)> {
         self.check_pixels(pixels, channels, stride)?;
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::has_avx2() {
+            // SAFETY: the CPU supports AVX2.
+            return Ok(unsafe { self.pass_avx2(pixels, channels, stride, colour) });
+        }
+        Ok(self.pass(pixels, channels, stride, colour))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn pass_avx2<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        colour: bool,
+    ) -> (StructureSums, Vec<i64>) {
+        self.pass(pixels, channels, stride, colour)
+    }
+
+    /// The pass over checked pixels: per image row, the derivatives, the per-pixel
+    /// terms and their run sums; the exact integer sums (gray, colour) are kept per
+    /// column while rows have the same runs, and added to their cells when that
+    /// changes (integer sums do not depend on the order).
+    #[inline(always)]
+    fn pass<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize, colour: bool) -> (StructureSums, Vec<i64>) {
         let (w, h) = (self.width, self.height);
         let n = self.rows * self.cols;
+        let (want_colour, colour) = (colour, colour && channels > 1);
         let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
-        let mut bgr = vec![[0u64; 3]; if colour { n } else { 0 }];
         // Gray below 2^30 (16-bit pixels times 2^14), so gray, its differences and
         // twice them fit i32 exactly; their f64 values are those of the f64 first version.
         let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0; 3 * w] };
         let (mut gx, mut gy) = (vec![0i32; w], vec![0i32; w]);
         let mut terms = Terms { mag: vec![0.0; w], cos2: vec![0.0; w], sin2: vec![0.0; w] };
+        let mut cols = Columns::new(w, colour);
+        let mut col_sums = vec![0i64; if colour { 2 * n } else { 0 }];
+        let mut pending: &[Run] = &[];
         for y in 0..h {
             let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
             if runs.is_empty() {
@@ -77,32 +106,79 @@ impl Layout {
             let xa = runs.iter().map(|r| r.x0).min().unwrap_or(0) as usize;
             let xb = runs.iter().map(|r| r.x1).max().unwrap_or(0) as usize;
             terms.compute(&gx[xa..xb], &gy[xa..xb], xa);
-            let row = rows.get(y);
-            for run in runs {
-                let c = run.cell as usize;
-                out.gray[c] += row[run.x0 as usize..run.x1 as usize].iter().map(|&v| v as i64).sum::<i64>();
-            }
             for group in runs.chunks(4) {
                 terms.add_runs(group, &mut out, n);
             }
-            if colour && channels > 1 {
-                let px = &pixels[y * stride..];
-                for run in runs {
-                    let span = &px[run.x0 as usize * channels..run.x1 as usize * channels];
-                    let s = &mut bgr[run.cell as usize];
-                    if channels == 3 { add_span::<P, 3, 24>(span, s) } else { add_span::<P, 4, 32>(span, s) }
-                }
+            if !same_runs(pending, runs) {
+                cols.flush(pending, &mut out.gray, &mut col_sums, n);
+                pending = runs;
+            }
+            cols.add(rows.get(y), &pixels[y * stride..], channels, xa, xb);
+        }
+        cols.flush(pending, &mut out.gray, &mut col_sums, n);
+        if want_colour && !colour {
+            col_sums = vec![0; 2 * n]; // a gray image has no colour
+        }
+        (out, col_sums)
+    }
+}
+
+fn same_runs(a: &[Run], b: &[Run]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| (p.x0, p.x1, p.cell) == (q.x0, q.x1, q.cell))
+}
+
+/// Exact per-column sums of gray and of the colour channels (red minus green,
+/// `2 B - R - G`) over the rows since the last flush.
+struct Columns {
+    gray: Vec<i64>,
+    rg: Vec<i64>,
+    by: Vec<i64>,
+    colour: bool,
+}
+
+impl Columns {
+    fn new(w: usize, colour: bool) -> Columns {
+        let c = if colour { w } else { 0 };
+        Columns { gray: vec![0; w], rg: vec![0; c], by: vec![0; c], colour }
+    }
+
+    #[inline(always)]
+    fn add<P: Pixel>(&mut self, gray: &[i32], px: &[P], channels: usize, xa: usize, xb: usize) {
+        for (s, &g) in self.gray[xa..xb].iter_mut().zip(&gray[xa..xb]) {
+            *s += g as i64;
+        }
+        if !self.colour {
+            return;
+        }
+        let v = |p: P| Into::<u16>::into(p) as i64;
+        let px = &px[xa * channels..xb * channels];
+        let (rg, by) = (&mut self.rg[xa..xb], &mut self.by[xa..xb]);
+        for ((p, a), b) in px.chunks_exact(channels).zip(rg).zip(by) {
+            let (b_, g_, r_) = (v(p[0]), v(p[1]), v(p[2]));
+            *a += r_ - g_;
+            *b += 2 * b_ - r_ - g_;
+        }
+    }
+
+    /// Adds the columns of `runs` to their cells (gray into `gray`, colour into
+    /// `colour`: red minus green cells, then `2 B - R - G`) and clears them.
+    fn flush(&mut self, runs: &[Run], gray: &mut [i64], colour: &mut [i64], n: usize) {
+        for run in runs {
+            let (c, span) = (run.cell as usize, run.x0 as usize..run.x1 as usize);
+            gray[c] += self.gray[span.clone()].iter().sum::<i64>();
+            if self.colour {
+                colour[c] += self.rg[span.clone()].iter().sum::<i64>();
+                colour[n + c] += self.by[span].iter().sum::<i64>();
             }
         }
-        let mut col = Vec::with_capacity(if colour { 2 * n } else { 0 });
-        if colour {
-            col.extend(bgr.iter().map(|s| s[2] as i64 - s[1] as i64));
-            col.extend(bgr.iter().map(|s| 2 * s[0] as i64 - s[1] as i64 - s[2] as i64));
-            if channels == 1 {
-                col.resize(2 * n, 0);
-            }
+        // clear every column the rows added to (a ring's rows have a hole between runs)
+        let xa = runs.iter().map(|r| r.x0).min().unwrap_or(0) as usize;
+        let xb = runs.iter().map(|r| r.x1).max().unwrap_or(0) as usize;
+        self.gray[xa..xb].fill(0);
+        if self.colour {
+            self.rg[xa..xb].fill(0);
+            self.by[xa..xb].fill(0);
         }
-        Ok((out, col))
     }
 }
 
@@ -114,20 +190,17 @@ struct Terms {
 }
 
 impl Terms {
+    #[inline(always)]
     fn compute(&mut self, gx: &[i32], gy: &[i32], x0: usize) {
         let n = gx.len();
         let (m, c, s) = (&mut self.mag[x0..x0 + n], &mut self.cos2[x0..x0 + n], &mut self.sin2[x0..x0 + n]);
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::has_avx2() {
-            // SAFETY: the CPU supports AVX2.
-            return unsafe { pixel_terms_avx2(gx, gy, m, c, s) };
-        }
         pixel_terms(gx, gy, m, c, s)
     }
 
     /// Adds the terms of up to four runs to their cells, each run summed from 0 in
     /// pixel order and then added to its cell (as the first version did); the runs
     /// advance together so that their additions do not wait on each other.
+    #[inline(always)]
     fn add_runs(&self, group: &[Run], out: &mut StructureSums, n: usize) {
         let mut acc = [[0f64; 3]; 4];
         let len = group.iter().map(|r| (r.x1 - r.x0) as usize).min().unwrap_or(0);
@@ -187,14 +260,9 @@ fn pixel_terms(gx: &[i32], gy: &[i32], mag: &mut [f64], cos2: &mut [f64], sin2: 
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pixel_terms_avx2(gx: &[i32], gy: &[i32], mag: &mut [f64], cos2: &mut [f64], sin2: &mut [f64]) {
-    pixel_terms(gx, gy, mag, cos2, sin2)
-}
-
 /// The horizontal derivative of a row: `I[x+1] - I[x-1]`, wrapping when `wrap`, else
 /// one-sided `2 (I[1] - I[0])` and `2 (I[w-1] - I[w-2])` at the ends.
+#[inline(always)]
 fn row_dx(row: &[i32], wrap: bool, out: &mut [i32]) {
     let w = row.len();
     if w == 1 {
@@ -222,6 +290,7 @@ struct GrayRows {
 }
 
 impl GrayRows {
+    #[inline(always)]
     fn load<P: Pixel>(&mut self, y: usize, pixels: &[P], channels: usize, stride: usize) {
         let slot = y % 3;
         if self.have[slot] == y {
