@@ -78,7 +78,8 @@ impl Layout {
         let mut out = StructureSums { gray: vec![0; n], grad: vec![0.0; n], orient: vec![0.0; 2 * n] };
         // Gray below 2^30 (16-bit pixels times 2^14), so gray, its differences and
         // twice them fit i32 exactly; their f64 values are those of the f64 first version.
-        let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0; 3 * w] };
+        let c3 = if colour { 3 * w } else { 0 };
+        let mut rows = GrayRows { w, have: [usize::MAX; 3], buf: vec![0; 3 * w], rg: vec![0; c3], by: vec![0; c3] };
         let (mut gx, mut gy) = (vec![0i32; w], vec![0i32; w]);
         let mut terms = Terms { mag: vec![0.0; w], cos2: vec![0.0; w], sin2: vec![0.0; w] };
         let mut cols = Columns::new(w, colour);
@@ -113,7 +114,7 @@ impl Layout {
                 cols.flush(pending, &mut out.gray, &mut col_sums, n);
                 pending = runs;
             }
-            cols.add(rows.get(y), &pixels[y * stride..], channels, xa, xb);
+            cols.add(&rows, y, xa, xb);
         }
         cols.flush(pending, &mut out.gray, &mut col_sums, n);
         if want_colour && !colour {
@@ -143,20 +144,18 @@ impl Columns {
     }
 
     #[inline(always)]
-    fn add<P: Pixel>(&mut self, gray: &[i32], px: &[P], channels: usize, xa: usize, xb: usize) {
-        for (s, &g) in self.gray[xa..xb].iter_mut().zip(&gray[xa..xb]) {
+    fn add(&mut self, rows: &GrayRows, y: usize, xa: usize, xb: usize) {
+        for (s, &g) in self.gray[xa..xb].iter_mut().zip(&rows.get(y)[xa..xb]) {
             *s += g as i64;
         }
-        if !self.colour {
-            return;
-        }
-        let v = |p: P| Into::<u16>::into(p) as i64;
-        let px = &px[xa * channels..xb * channels];
-        let (rg, by) = (&mut self.rg[xa..xb], &mut self.by[xa..xb]);
-        for ((p, a), b) in px.chunks_exact(channels).zip(rg).zip(by) {
-            let (b_, g_, r_) = (v(p[0]), v(p[1]), v(p[2]));
-            *a += r_ - g_;
-            *b += 2 * b_ - r_ - g_;
+        if self.colour {
+            let (rg, by) = rows.colour(y);
+            for (s, &v) in self.rg[xa..xb].iter_mut().zip(&rg[xa..xb]) {
+                *s += v as i64;
+            }
+            for (s, &v) in self.by[xa..xb].iter_mut().zip(&by[xa..xb]) {
+                *s += v as i64;
+            }
         }
     }
 
@@ -281,12 +280,16 @@ fn row_dx(row: &[i32], wrap: bool, out: &mut [i32]) {
     }
 }
 
-/// Gray image rows (OpenCV's fixed-point weights, below 2^30), three kept at a
-/// time: rows `y - 1`, `y`, `y + 1` fall in different slots.
+/// Gray image rows (OpenCV's fixed-point weights, below 2^30), and with colour
+/// red minus green and `2 B - R - G` (a colour pass has `rg`, `by` of 3 rows, else
+/// empty), three rows kept at a time: rows `y - 1`, `y`, `y + 1` fall in different
+/// slots. One pass over the interleaved pixels makes all three.
 struct GrayRows {
     w: usize,
     have: [usize; 3],
     buf: Vec<i32>,
+    rg: Vec<i32>,
+    by: Vec<i32>,
 }
 
 impl GrayRows {
@@ -297,13 +300,29 @@ impl GrayRows {
             return;
         }
         self.have[slot] = y;
-        let out = &mut self.buf[slot * self.w..(slot + 1) * self.w];
+        let w = self.w;
+        let out = &mut self.buf[slot * w..(slot + 1) * w];
         let row = &pixels[y * stride..];
-        let v = |p: P| Into::<u16>::into(p) as u32;
-        let [b, g, r] = GRAY_BGR.map(|c| c as u32);
-        let bgr = |px: &[P]| (b * v(px[0]) + g * v(px[1]) + r * v(px[2])) as i32;
+        let v = |p: P| Into::<u16>::into(p) as i32;
+        let [b, g, r] = GRAY_BGR.map(|c| c as i32);
+        let bgr = |px: &[P]| b * v(px[0]) + g * v(px[1]) + r * v(px[2]);
+        if channels > 1 && !self.rg.is_empty() {
+            let (rg, by) = (&mut self.rg[slot * w..(slot + 1) * w], &mut self.by[slot * w..(slot + 1) * w]);
+            let it = out.iter_mut().zip(rg.iter_mut()).zip(by.iter_mut());
+            let put = |((o, a), c): ((&mut i32, &mut i32), &mut i32), px: &[P]| {
+                let (pb, pg, pr) = (v(px[0]), v(px[1]), v(px[2]));
+                *o = b * pb + g * pg + r * pr;
+                *a = pr - pg;
+                *c = 2 * pb - pr - pg;
+            };
+            match channels {
+                3 => it.zip(row.chunks_exact(3)).for_each(|(o, px)| put(o, px)),
+                _ => it.zip(row.chunks_exact(4)).for_each(|(o, px)| put(o, px)),
+            }
+            return;
+        }
         match channels {
-            1 => out.iter_mut().zip(row).for_each(|(o, &p)| *o = (v(p) * GRAY_ONE as u32) as i32),
+            1 => out.iter_mut().zip(row).for_each(|(o, &p)| *o = v(p) * GRAY_ONE as i32),
             3 => out.iter_mut().zip(row.chunks_exact(3)).for_each(|(o, px)| *o = bgr(px)),
             _ => out.iter_mut().zip(row.chunks_exact(4)).for_each(|(o, px)| *o = bgr(px)),
         }
@@ -312,5 +331,11 @@ impl GrayRows {
     fn get(&self, y: usize) -> &[i32] {
         debug_assert_eq!(self.have[y % 3], y);
         &self.buf[(y % 3) * self.w..(y % 3 + 1) * self.w]
+    }
+
+    /// Red minus green and `2 B - R - G` of row `y` (a colour pass).
+    fn colour(&self, y: usize) -> (&[i32], &[i32]) {
+        let s = (y % 3) * self.w..(y % 3 + 1) * self.w;
+        (&self.rg[s.clone()], &self.by[s])
     }
 }
