@@ -171,6 +171,8 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
             "polar census": np.mean([r.correct for r in precs]),
             "polar census + HMM filter": np.mean([r.correct for r in Localizer(pm, filter="hmm").localize(
                 test_pc[k], settings=polar)]),
+            "polar census + sequence filter": np.mean([r.correct for r in Localizer(pm, filter="sequence").localize(
+                test_pc[k], settings=polar)]),
             "polar census, every frame a node": np.mean([r.correct for r in Localizer(pm_all).localize(
                 test_pc[k], settings=polar)]),
             "majority area": _majority(truth),
@@ -273,6 +275,7 @@ def run(out_dir="hct-demo", frames: int = DEFAULT_FRAMES, seed: int = 0, progres
     rows = (
         ("polar census", n_all, polar_map),
         ("polar census + HMM filter", n_all, polar_map),
+        ("polar census + sequence filter", n_all, f"{polar_map} (hct localize's default)"),
         ("polar census, every frame a node", n_all, f"every mapping frame a node, {len(pm_all)} nodes"),
         ("polar census, baseline frames", n_sub, polar_map),
         ("HCT (hull census)", n_sub, f"polar map's node frames, SIFT, {hull.layers} layers"),
