@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import cv2
 import numpy as np
 import pytest
@@ -42,7 +44,8 @@ def test_one_node_from_many_frames_warns_naming_the_threshold(one_scene, tmp_pat
 def test_a_node_per_frame_warns(many_scenes, tmp_path, capsys):
     rc, _, err = run(capsys, "map", many_scenes, "--code", "grid", "--min-gap", "1", "-o", tmp_path / "m.hctmap", "-q")
     assert rc == 0
-    assert "24 nodes from 24 frames" in err and "lower --min-similarity" in err
+    # 23 or 24: with the grid default of issue 16 one pair of these random scenes is within 0.58
+    assert re.search(r"\b2[34] nodes from 24 frames", err) and "lower --min-similarity" in err
 
 
 def test_a_plausible_map_does_not_warn(tmp_path, capsys):

@@ -158,7 +158,7 @@ def test_cli_search_takes_k_beyond_int64(tmp_path, capsys):
     assert [ln.split()[0] for ln in out.splitlines()[2:]] == ["1", "2", "3"]   # every frame
 
 
-def _busy_index():
+def _busy_index(rounds: int = 4):
     """An index, a long batch search on it, and an add queued behind that search."""
     import threading
     import time
@@ -170,7 +170,11 @@ def _busy_index():
     data = np.frombuffer(b"".join(map(bytes, codes)) * 20000, np.uint8)
     size = len(bytes(codes[0]))
     ix = hct.Index.from_packed(data, np.arange(0, len(data) + 1, size, dtype=np.int64))
-    search = threading.Thread(target=lambda: ix.search_batch(codes * 4, 5))
+    # Size the batch from a timed one, so it lasts about 3 s on an idle or a loaded machine.
+    t = time.perf_counter()
+    ix.search_batch(codes, 5)
+    rounds = max(rounds, int(3.0 / max(time.perf_counter() - t, 1e-3)))
+    search = threading.Thread(target=lambda: ix.search_batch(codes * rounds, 5))
     add = threading.Thread(target=lambda: (time.sleep(0.2), ix.add(codes[0])))
     search.start()
     add.start()
@@ -205,7 +209,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
         "import sys, threading, time, numpy as np\n"
         f"sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r})\n"
         "from test_hostile2 import _busy_index\n"
-        "ix, search, add = _busy_index()\n"
+        "ix, search, add = _busy_index(rounds=12)\n"
         "ticks = []\n"
         "threading.Thread(target=lambda: [ticks.append(time.perf_counter()) or time.sleep(0.01) for _ in range(40)],"
         " daemon=True).start()\n"
@@ -216,6 +220,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
         "    print('returned', flush=True)\n"
         "except KeyboardInterrupt:\n"
         "    print('interrupted', time.perf_counter() - t, max(np.diff(ticks)), flush=True)\n"
+        "import os; os._exit(0)  # not waiting for the search to end\n"
     )
     p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
     state = p.stdout.readline().strip()
@@ -223,6 +228,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=60)
     assert state == "busy", "the search ended too soon to test anything"
+    assert out.startswith("interrupted"), out     # "returned": the wait ignored Ctrl-C until the search ended
     word, took, gap = out.split()
     assert word == "interrupted" and float(took) < 2.0, out     # the search alone takes seconds
     assert float(gap) < 0.5        # another Python thread kept running (it stalled 3-5 s before)
@@ -868,3 +874,86 @@ def test_encode_image_of_a_folder_or_a_fifo_says_what_it_is(tmp_path):
         hct.encode_image(str(_fifo(tmp_path / "x.png")), kind="grid")
     with pytest.raises(FileNotFoundError):
         hct.encode_image(str(tmp_path / "none.png"), kind="grid")
+
+
+def _corrupt_jpeg(path):
+    import cv2
+
+    data = bytearray(cv2.imencode(".jpg", noise(32, 32))[1].tobytes())
+    i = data.find(b"\xff\xda")
+    data[i:i] = b"\x00\x11\x22"  # libjpeg: "Corrupt JPEG data: 3 extraneous bytes before marker 0xda"
+    path.write_bytes(bytes(data))
+    return path
+
+
+def test_libjpeg_warnings_do_not_reach_stderr(tmp_path, capfd):
+    import cv2
+
+    path = _corrupt_jpeg(tmp_path / "c.jpg")
+    cv2.imdecode(np.frombuffer(path.read_bytes(), np.uint8), 1)
+    assert "Corrupt JPEG data" in capfd.readouterr().err     # what OpenCV alone prints
+    frames = list(hct.read_sequence([path]))
+    hct.encode_image(str(path), kind="grid")
+    print("python stderr still works", file=__import__("sys").stderr)
+    err = capfd.readouterr().err
+    assert len(frames) == 1 and "Corrupt JPEG" not in err and "python stderr still works" in err
+
+
+def test_the_panorama_structure_statistic_needs_no_per_pixel_buffer():
+    # It held a gray copy of 8 bytes per pixel: 128 MB for this 16 MB image.
+    r = _python(
+        "import resource, numpy as np, hct\n"
+        "img = np.random.default_rng(0).integers(0, 255, (2048, 8192), np.uint8)\n"
+        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "hct.encode_image(img, kind='panorama', rows=(0, 1))\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) // 1024)\n")
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) < 40, f"{r.stdout.strip()} MB added"
+
+
+def test_a_fifo_as_a_query_or_an_image_to_encode_is_refused(tmp_path, capsys):
+    fifo = _fifo(tmp_path / "q.jpg")
+    rc, _, err = run(capsys, "encode", "--code", "grid", fifo)
+    assert rc == 2 and "named pipe" in err, err
+
+
+def test_an_archive_run_where_folder_locks_fail_still_works(tmp_path, monkeypatch):
+    pytest.importorskip("hct.dask")
+    import hct.dask
+    from hct.dask import runlock
+
+    import fcntl
+    from types import SimpleNamespace
+
+    def refuse(fd, op):
+        raise OSError(37, "No locks available")
+
+    # Only the folder lock fails (the atomic writer's own flock on its temporaries stays).
+    monkeypatch.setattr(runlock, "fcntl", SimpleNamespace(flock=refuse, LOCK_SH=fcntl.LOCK_SH,
+                                                          LOCK_EX=fcntl.LOCK_EX, LOCK_NB=fcntl.LOCK_NB))
+    src = _frames_folder(tmp_path / "src", n=3)
+    s = hct.dask.encode_archive([src], tmp_path / "a", settings=hct.Settings(code="grid"), progress=False)
+    assert s.frames == 3
+    with pytest.raises(hct.dask.ArchiveMismatchError):
+        hct.dask.encode_archive([src], tmp_path / "a", settings=hct.Settings(code="panorama"), progress=False)
+
+
+def test_a_crafted_partition_of_empty_codes_is_refused_not_aborted(archive):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    import hct.dask
+
+    out, src = archive
+    part = sorted(out.glob("*.parquet"))[0]
+    t = pq.read_table(part)
+    codes = pa.array([t.column("code")[0].as_py(), b""], pa.binary())
+    _rewrite_partition(part, t.set_column(0, "code", codes), t.schema.metadata)
+    with pytest.raises(hct.dask.ArchiveError, match=f"{part.name}: corrupt code column .*code 1"):
+        hct.dask.search(out, [_query(src)], 2)
+    # Millions of rows unfold from a few kB of Parquet: refused from the footer.
+    many = pa.table({n: pa.repeat(t.column(n)[0], 1_000_000) for n in t.column_names}, schema=t.schema)
+    _rewrite_partition(part, many, t.schema.metadata)
+    assert part.stat().st_size < 1_000_000
+    with pytest.raises(hct.dask.ArchiveError, match="1000000 rows, more than the 2 frames"):
+        hct.dask.search(out, [_query(src)], 2)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 import warnings
 
@@ -55,8 +56,16 @@ def add_map(sub, common, fmt):
     p.add_argument("-o", "--output", default=None, metavar="MAP",
                    help="map file to write (default: <name of the first INPUT>.hctmap here)")
     force_option(p)
+    p.add_argument("--extend", metavar="OLD", default=None,
+                   help="grow the map OLD (binary or JSON) with this run as a new session: its nodes stay as "
+                        "they are, frames at its places attach to them, frames elsewhere make new nodes; the "
+                        "run is encoded with OLD's settings. -o OLD replaces it in place (atomically); the "
+                        "default output never does")
     code_options(p)
     feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
+    # With --extend the map's settings apply: tell options given from defaults (None here,
+    # the usual defaults in run_map).
+    p.set_defaults(code_default=p.get_default("code"), code=None, strength=None, layers=None)
     g = p.add_argument_group("scene change detection")
     g.add_argument("--eta1", type=unit_float, default=0.75, help="threshold on Omega (default 0.75)")
     g.add_argument("--eta2", type=unit_float, default=0.25, help="threshold on Phi (default 0.25)")
@@ -72,6 +81,10 @@ def add_map(sub, common, fmt):
                         f"{v} {k}" for k, v in DEFAULT_MIN_SIMILARITY.items()) + ")")
     g.add_argument("--image-size", type=size_arg, default=None, metavar="WxH",
                    help="resize every frame to W x H pixels before detection (default: as they come)")
+    g = p.add_argument_group("loop closure")
+    g.add_argument("--no-loop-closure", dest="loop_closure", action="store_false",
+                   help="never put a frame back onto an earlier node (the paper's chain of nodes); by default a "
+                        "run of frames that retraces an earlier stretch goes back onto its nodes")
     input_options(p)
     p.add_argument("--json", metavar="MAP.json", default=None, help="also write the map as JSON (default: no JSON)")
     p.set_defaults(func=run_map)
@@ -102,18 +115,41 @@ def suspicious_node_count(m) -> str | None:
     return None
 
 
-def run_map(args) -> int:
-    from ..pipeline import Settings
-    from ..topomap import build_map
+def _load_base(path: str):
+    from ..topomap import Map
 
-    if args.output is None:
-        args.output = default_output(args.input[0], ".hctmap")
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    return Map.load_json(path) if head.lstrip()[:1] == b"{" else Map.load(path)
+
+
+def _check_outputs(args, named: bool) -> None:
+    """Output checks before any work. ``named``: -o was given (not the default name)."""
     if args.json and check_output(args.json) == check_output(args.output):
         raise CLIError(f"-o and --json name the same file ({args.output}); give the JSON its own name")
-    for out in (args.output, args.json):
-        if out:
-            check_new_output(out, force=args.force)
-    source = source_of(args.input)
+    base = os.path.realpath(args.extend) if args.extend else None
+    out = check_output(args.output)
+    if base is not None:
+        if args.json and check_output(args.json) == base:
+            raise CLIError(f"--json {args.json} is the map to extend; give the JSON its own name")
+        # Replacing the map being extended is allowed when -o names it; not by the default
+        # name or through a link to it, which is too easy to do by mistake.
+        if out == base and not named:
+            raise CLIError(f"the default output {args.output} is the map to extend; give -o {args.extend} to "
+                           f"replace it in place, or another name")
+        if out == base and os.path.abspath(args.output) != os.path.abspath(args.extend):
+            raise CLIError(f"-o {args.output} leads to the map to extend ({args.extend}) by another path; "
+                           f"name it as -o {args.extend} to replace it in place")
+    for path in (args.output, args.json):
+        if path and not (base is not None and check_output(path) == base):
+            check_new_output(path, force=args.force)
+
+
+def _settings(args, source):
+    """The Settings of a new map: the code kind (chosen from the first frames with
+    ``--code auto``), its options and the ring."""
+    from ..pipeline import Settings
+
     auto = choose_code(args, first_frames(source, args), "map") if args.code == "auto" else None
     if auto is not None and auto.mask is not None and args.mask in (None, "auto"):
         mask = auto.mask  # the ring the choice found, as build_map(code="auto") would use
@@ -124,17 +160,54 @@ def run_map(args) -> int:
         if isinstance(choice, str) and mask is not None:
             say(args, f"hct map: ring mask centre ({mask.center[0]:.1f}, {mask.center[1]:.1f}), "
                        f"radii {mask.inner:.1f}..{mask.outer:.1f} px")
-    seq = open_input(source, args)
     fields = {**settings_kw(args), "mask": mask, "image_size": args.image_size}
     settings = Settings(**{k: v for k, v in fields.items() if v is not None})
     if auto is not None:
         settings = dataclasses.replace(settings, chosen=auto.reason)
+    return settings
+
+
+def _given_settings(args, base) -> dict:
+    """With --extend: the settings options that were given, for build_map to check
+    against the map's (the map's own apply)."""
+    given = {k: v for k, v in settings_kw(args).items() if v is not None}
+    if not args.code_given or args.code == base.settings.code:
+        given.pop("code", None)
+    if args.detector is None:
+        given.pop("detector", None)
+    if args.mask is not None:
+        given["mask"] = resolve_mask(args.mask, lambda: ring_sample(source_of(args.input), args), "the input frames",
+                                     kind=base.settings.code)
+    if args.image_size is not None:
+        given["image_size"] = args.image_size
+    return given
+
+
+def run_map(args) -> int:
+    from ..mapping import reentries
+    from ..topomap import build_map
+
+    named = args.output is not None
+    if not named:
+        args.output = default_output(args.input[0], ".hctmap")
+    _check_outputs(args, named)
+    base = _load_base(args.extend) if args.extend else None
+    # --code auto with --extend: the map's kind is the one that fits.
+    args.code_given = args.code is not None and not (base is not None and args.code == "auto")
+    if args.code is None or not args.code_given:
+        args.code = base.settings.code if base is not None else args.code_default
+    source = source_of(args.input)
     kw = {"criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
-          "min_similarity": args.min_similarity, "min_gap": args.min_gap}
+          "min_similarity": args.min_similarity, "min_gap": args.min_gap, "loop_closure": args.loop_closure}
     # Options not given keep the library's defaults.
     kw = {k: v for k, v in kw.items() if v is not None}
+    if base is not None:
+        kw.update(_given_settings(args, base), extend=base)
+    else:
+        kw["settings"] = _settings(args, source)
+    seq = open_input(source, args)
     t0 = time.perf_counter()
-    m = build_map(seq, settings=settings, progress=show_progress(args), **kw)
+    m = build_map(seq, progress=show_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
@@ -143,6 +216,16 @@ def run_map(args) -> int:
     advice = suspicious_node_count(m)
     if advice:
         warnings.warn(advice, stacklevel=1)
+    closed = [f for f in reentries(m) if base is None or f >= len(base.frames)]
+    loops = m.loop_edges[len(base.loop_edges):] if base is not None else m.loop_edges
+    say(args, f"hct map: {plural(len(closed), 'loop closure')} (the run went back onto an earlier node), "
+               f"{plural(len(loops), 'loop-closure edge')}" + ("" if args.loop_closure else " (--no-loop-closure)"))
+    if base is not None:
+        new = m.frames[len(base.frames):]
+        on_old = sum(1 for a in m.assignment[len(base.frames):] if a < len(base.nodes))
+        say(args, f"hct map: extended {args.extend} ({plural(len(base.nodes), 'node')}) with session "
+                   f"{new[0].session}: {plural(len(m.nodes) - len(base.nodes), 'new node')}, {on_old} of "
+                   f"{len(new)} frames on old nodes")
     say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0

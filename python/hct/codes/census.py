@@ -23,7 +23,10 @@ __all__ = ["STATS", "as_image", "check_planes", "check_spec", "check_stat", "enc
 #: ``"structure"`` (panorama and grid kinds, the panorama default): gray mean and
 #: mean gradient magnitude census, band-normalised across bands, plus two
 #: orientation bits per cell (docs/design.md, "Panorama code (issue 10)").
-STATS = ("mean", "mean+rg", "opponent", "structure")
+#: ``"structure+colour"`` (panorama and grid kinds): ``"structure"`` with the red minus
+#: green and blue minus yellow census bits of ``"opponent"`` added (docs/design.md,
+#: "Defaults across data sets (issue 16)").
+STATS = ("mean", "mean+rg", "opponent", "structure", "structure+colour")
 
 #: Layouts kept per process (one per image size and geometry).
 _layouts = LRU(16)
@@ -40,6 +43,7 @@ def as_image(image) -> np.ndarray:
 
         from ..io.sources import check_input
         from ..io.header import check_pixels
+        from ..io.quiet import c_stderr_silenced
 
         path = os.fspath(image)
         if not os.path.exists(path):
@@ -50,7 +54,8 @@ def as_image(image) -> np.ndarray:
         with open(path, "rb") as fh:
             data = fh.read()
         check_pixels(data, path)  # from the header, before decoding
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
+        with c_stderr_silenced():  # libjpeg prints its own warnings to C stderr
+            img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
         if img is None:
             raise ValueError(f"not a decodable image: {path}")
         image = img
