@@ -148,7 +148,9 @@ def cached(seed):
     from hct.eval.sequence import cases
     from hct.sequence import UnitDistances
 
-    data = "/work/shared/data" if seed == 0 else None  # real data once; demo for every seed
+    from hct._datadir import default_data_dir
+
+    data = default_data_dir() if seed == 0 else None  # real data once; demo for every seed
     out = []
     for c in cases(Context(data_dir=data, img_dir=CACHE / "img", quick=False, seed=seed)):
         m = c.map
