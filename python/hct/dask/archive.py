@@ -116,18 +116,9 @@ def _resolve(settings: Settings, path: str, start, stop, stride: int, options: d
 
     seq = hct.read_sequence(path, start=start, stop=stop, stride=stride, **options)
     step = max(1, (seq.length or 0) // _RING_SAMPLE)
-    images = []
-    for frame in hct.read_sequence(path, start=start, stop=stop, stride=stride * step, **options):
-        images.append(frame.image)
-        if len(images) >= _RING_SAMPLE:
-            break
-    if not images:
-        raise ValueError(f"{path}: no readable frame to estimate the mirror ring from")
     size = settings.image_size
-    if size is not None:
-        import cv2
-
-        images = [cv2.resize(im, size, interpolation=cv2.INTER_AREA) for im in images]
+    images = _first_images(path, start, stop, stride * step, options, _RING_SAMPLE, size,
+                           "to estimate the mirror ring from")
     try:
         ring = estimate_ring(images)
     except ValueError as exc:
@@ -137,22 +128,28 @@ def _resolve(settings: Settings, path: str, start, stop, stride: int, options: d
     return dataclasses.replace(settings, mask=ring, image_size=size or (w, h))
 
 
-def _choose(settings: Settings, path: str, start, stop, stride: int, options: dict) -> Settings:
-    from ..codes import choose_kind
-    from ..codes.choose import FRAMES
-
+def _first_images(path: str, start, stop, stride: int, options: dict, n: int, size, purpose: str) -> list:
+    """The first ``n`` readable frames of the selection, resized to ``size`` when given."""
     images = []
     for frame in hct.read_sequence(path, start=start, stop=stop, stride=stride, **options):
         images.append(frame.image)
-        if len(images) >= FRAMES:
+        if len(images) >= n:
             break
     if not images:
-        raise ValueError(f"{path}: no readable frame to choose the code kind from")
-    size = settings.image_size
+        raise ValueError(f"{path}: no readable frame {purpose}")
     if size is not None:
         import cv2
 
         images = [cv2.resize(im, size, interpolation=cv2.INTER_AREA) for im in images]
+    return images
+
+
+def _choose(settings: Settings, path: str, start, stop, stride: int, options: dict) -> Settings:
+    from ..codes import choose_kind
+    from ..codes.choose import FRAMES
+
+    size = settings.image_size
+    images = _first_images(path, start, stop, stride, options, FRAMES, size, "to choose the code kind from")
     settings = settings.resolved(choose_kind(images, mask=settings.mask))
     if settings.code == "polar" and size is None:
         h, w = images[0].shape[:2]
