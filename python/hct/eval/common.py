@@ -108,7 +108,7 @@ class Context:
     """What every experiment gets: where to read and write, the size of the run, a
     logger, and a memo so that keypoints are extracted once per (set, detector, mask)."""
 
-    def __init__(self, *, data_dir, img_dir, quick: bool, log=print, seed: int = 0):
+    def __init__(self, *, data_dir, img_dir, quick: bool, log=print, seed: int = 0, cache_dir=None):
         from pathlib import Path
 
         self.data_dir = Path(data_dir) if data_dir is not None else None
@@ -118,11 +118,40 @@ class Context:
         self.seed = seed
         self._memo: dict = {}
         self.timings: dict[str, float] = {}
+        #: A folder shared by the processes of one run (None: memo in this process only).
+        self.cache_dir = Path(cache_dir) if cache_dir is not None else None
 
     def memo(self, key, make):
         if key not in self._memo:
             self._memo[key] = make()
         return self._memo[key]
+
+    def shared(self, key, make):
+        """Like :meth:`memo`, but computed once per run across the worker processes: the
+        first process to ask computes under a file lock and pickles the value into
+        ``cache_dir``; the others wait for it and load it. The folder belongs to one run
+        (``hct.eval.run`` makes it and deletes it), so an entry is never stale."""
+        if self.cache_dir is None or key in self._memo:
+            return self.memo(key, make)
+        import fcntl
+        import hashlib
+        import os
+        import pickle
+
+        path = self.cache_dir / hashlib.sha1(repr(key).encode()).hexdigest()
+        with open(path.with_suffix(".lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            if path.is_file():
+                with open(path, "rb") as fh:
+                    value = pickle.load(fh)
+            else:
+                value = make()
+                tmp = path.with_suffix(f".tmp{os.getpid()}")
+                with open(tmp, "wb") as fh:
+                    pickle.dump(value, fh, protocol=pickle.HIGHEST_PROTOCOL)
+                os.replace(tmp, path)
+        self._memo[key] = value
+        return value
 
     def features(self, name: str, images_fn, detector: str, mask=None, mask_name: str = "none") -> list[Features]:
         """Keypoints of the image set ``name`` (images from ``images_fn()``), memoised."""
@@ -134,7 +163,7 @@ class Context:
             self.log(f"  features {name:<22} {detector:<6} mask={mask_name:<5} {len(out)} images {t.seconds:6.1f} s")
             return out
 
-        return self.memo(("features", name, detector, mask_name), make)
+        return self.shared(("features", name, detector, mask_name), make)
 
 
 def savefig(fig, path) -> None:

@@ -1,7 +1,8 @@
 """Loaders for the evaluation data: the real Corridor and Pepper sets under the data
 folder (see its README and PROVENANCE files) and the built-in demo tours (hct.synth).
 
-Nothing here is cached on disk; every run reads or renders from scratch."""
+Nothing is kept between runs: every run reads or renders from scratch (within a run, the
+demo tours and keypoints are shared by its processes through ``Context.shared``)."""
 
 from __future__ import annotations
 
@@ -260,7 +261,7 @@ def demo(ctx) -> DemoTours:
                 f"in {d.render_seconds:.1f} s")
         return d
 
-    return ctx.memo(("demo",), make)
+    return ctx.shared(("demo",), make)
 
 
 def demo_features(ctx, which: str, detector: str):

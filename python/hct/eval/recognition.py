@@ -182,63 +182,126 @@ def protocols(ctx: Context) -> list[Protocol]:
     return out
 
 
-def run(ctx: Context) -> Section:
-    sec = Section("Recognition with the paper's protocol")
+class ProtoInfo:
+    """What the report says about a protocol, without its images or features (picklable)."""
+
+    def __init__(self, p: Protocol):
+        self.name, self.short, self.camera, self.spin, self.note = p.name, p.short, p.camera, p.spin, p.note
+        self.map_labels, self.query_labels = list(p.map_labels), list(p.query_labels)
+
+
+def measure(ctx: Context, index: int) -> dict | None:
+    """Everything the section measures on protocol ``index`` of :func:`protocols` (None past
+    the last), with its figures drawn: plain data, so that protocols can run in separate
+    processes and :func:`run` assembles the section in protocol order."""
     protos = protocols(ctx)
+    if index >= len(protos):
+        return None
+    proto = protos[index]
     det0, L0, st0 = hct.DEFAULT_DETECTOR, hct.DEFAULT_LAYERS, hct.DEFAULT_STRENGTH
-    main_rows, sweep_rows, base_rows = [], [], []
+    main_rows, sweep_rows, base_rows, hull_cases = [], [], [], []
     maps = {}
     detectors = ["sift", "orb"] if ctx.quick else ["sift", "orb", "akaze"]
     layer_opts = [1, 2, 3]
     strengths = ["response", "size"] + ([] if ctx.quick else ["norm"])
-    for proto in protos:
-        truth = proto.query_labels
-        maj_label, maj = M.majority_baseline(truth)
-        prev = M.previous_label_baseline(truth)
-        n_areas = len(set(proto.map_labels))
-        info = dict(protocol=proto.name, map_frames=len(proto.map_labels), query_frames=len(truth),
-                    areas=n_areas, majority=maj, majority_label=maj_label, previous=prev)
-        # 1) library defaults, every criterion / rule / filter
-        s0 = _settings(det0, L0, st0, proto.mask)
-        for crit in CRITERIA:
-            m = build(proto, s0, crit)
-            maps[(proto.name, crit)] = m
-            for rule in ("hamming", "paper"):
+    truth = proto.query_labels
+    maj_label, maj = M.majority_baseline(truth)
+    prev = M.previous_label_baseline(truth)
+    n_areas = len(set(proto.map_labels))
+    info = dict(protocol=proto.name, map_frames=len(proto.map_labels), query_frames=len(truth),
+                areas=n_areas, majority=maj, majority_label=maj_label, previous=prev)
+    # 1) library defaults, every criterion / rule / filter
+    s0 = _settings(det0, L0, st0, proto.mask)
+    for crit in CRITERIA:
+        m = build(proto, s0, crit)
+        maps[(proto.name, crit)] = m
+        for rule in ("hamming", "paper"):
+            for filt in (None, "hmm"):
+                recs, t_enc, t_loc = localize(proto, m, s0, rule, filt)
+                node_labels = {n.label for n in m.nodes}
+                labs = [n.label for n in m.nodes]
+                rand_node = float(np.mean([labs.count(t) / len(labs) for t in truth]))
+                main_rows.append(dict(info, criterion=crit, rule=rule, filter=filt or "none", nodes=len(m),
+                                      node_areas=len(node_labels),
+                                      reachable=float(np.mean([t in node_labels for t in truth])),
+                                      random_node=rand_node, rate=rate(recs),
+                                      ms_loc=1000 * t_loc, recs=recs))
+    # 2) sweep over detectors / layers / strengths (distance criterion)
+    for det in (detectors if proto.sweep else []):
+        for L in layer_opts:
+            for st in strengths:
+                if st == "norm" and det != "sift":
+                    continue
+                s = _settings(det, L, st, proto.mask)
+                m = build(proto, s, "distance")
+                md = build(proto, s, "every frame")
+                r = {}
                 for filt in (None, "hmm"):
-                    recs, t_enc, t_loc = localize(proto, m, s0, rule, filt)
-                    node_labels = {n.label for n in m.nodes}
-                    labs = [n.label for n in m.nodes]
-                    rand_node = float(np.mean([labs.count(t) / len(labs) for t in truth]))
-                    main_rows.append(dict(info, criterion=crit, rule=rule, filter=filt or "none", nodes=len(m),
-                                          node_areas=len(node_labels),
-                                          reachable=float(np.mean([t in node_labels for t in truth])),
-                                          random_node=rand_node, rate=rate(recs),
-                                          ms_loc=1000 * t_loc, recs=recs))
-        # 2) sweep over detectors / layers / strengths (distance criterion)
-        for det in (detectors if proto.sweep else []):
-            for L in layer_opts:
-                for st in strengths:
-                    if st == "norm" and det != "sift":
-                        continue
-                    s = _settings(det, L, st, proto.mask)
-                    m = build(proto, s, "distance")
-                    md = build(proto, s, "every frame")
-                    r = {}
-                    for filt in (None, "hmm"):
-                        r[filt] = rate(localize(proto, m, s, "hamming", filt)[0])
-                    rd = rate(localize(proto, md, s, "hamming", None)[0])
-                    sweep_rows.append(dict(info, detector=det, layers=L, strength=st, nodes=len(m),
-                                           rate=r[None], rate_hmm=r["hmm"], rate_dense=rd))
-        # 3) other descriptors against the same nodes (defaults, distance criterion)
-        m = maps[(proto.name, "distance")]
-        for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
-            base_rows.append(dict(info, nodes=len(m), code="hull", **b))
-        for crit in ("distance", "every frame"):
-            _hmm_case(ctx, proto, "hull", "hull", crit, maps[(proto.name, crit)], s0,
-                      hmm_rate=next(r["rate"] for r in main_rows if r["protocol"] == proto.name and r["criterion"] == crit
-                                    and r["rule"] == "hamming" and r["filter"] == "hmm"))
+                    r[filt] = rate(localize(proto, m, s, "hamming", filt)[0])
+                rd = rate(localize(proto, md, s, "hamming", None)[0])
+                sweep_rows.append(dict(info, detector=det, layers=L, strength=st, nodes=len(m),
+                                       rate=r[None], rate_hmm=r["hmm"], rate_dense=rd))
+    # 3) other descriptors against the same nodes (defaults, distance criterion)
+    m = maps[(proto.name, "distance")]
+    for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
+        base_rows.append(dict(info, nodes=len(m), code="hull", **b))
+    for crit in ("distance", "every frame"):
+        _hmm_case(hull_cases, proto, "hull", "hull", crit, maps[(proto.name, crit)], s0,
+                  hmm_rate=next(r["rate"] for r in main_rows if r["protocol"] == proto.name and r["criterion"] == crit
+                                and r["rule"] == "hamming" and r["filter"] == "hmm"))
+    census_rows, census_base, census_sweep, census_maps, census_cases = _census_part(ctx, [proto])
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from hct.plot import plot_map
+
+    figs = {}
+    # figures: the census map of the first still mirror test and of Pepper even -> odd; the hull map of
+    # the first test and of Pepper forward -> reverse
+    if proto in [q for q in protos if q.camera == "mirror" and not q.spin][:1] + \
+            [q for q in protos if q.name.startswith("Pepper: forward loop, even")]:
+        p = proto  # noqa: the same expressions as the other figure
+        r = next(r for r in census_rows if r["protocol"] == p.name and r["map"] == "default"
+                 and r["filter"] == "none")
+        m = census_maps[(p.name, r["code"], "default")]
+        fname = "recognition_" + ("demo_night" if p.camera == "mirror" else "pepper_even_odd") + f"_{r['kind']}.png"
+        plot_map(m, r["recs"], ctx.img_dir / fname,
+                 title=f"{p.short}, {r['code']} default map: {len(m)} nodes, {pct(r['rate'])} correct")
+        figs["census"] = (fname, f"{p.name}: {r['code']} code, default map (`build_map(code=\"{r['kind']}\")`) and "
+                                 "per-frame recognition")
+    if proto in protos[:1] + [q for q in protos if q.name.startswith("Pepper: forward loop (")]:
+        p = proto
+        crit = "distance"
+        m = maps[(p.name, crit)]
+        r = next(r for r in main_rows if r["protocol"] == p.name and r["criterion"] == crit
+                 and r["rule"] == "hamming" and r["filter"] == "none")
+        fname = "recognition_" + ("demo_night" if p.name.startswith("demo") else "pepper") + ".png"
+        plot_map(m, r["recs"], ctx.img_dir / fname, title=f"{p.name}: {len(m)} nodes, {pct(r['rate'])} correct")
+        figs["hull"] = (fname, f"{p.name}: map (distance criterion, defaults) and per-frame recognition")
+    for r in main_rows + census_rows:
+        r.pop("recs", None)
+    return dict(proto=ProtoInfo(proto), main=main_rows, sweep=sweep_rows, base=base_rows, census=census_rows,
+                census_base=census_base, census_sweep=census_sweep, cases=(hull_cases, census_cases), figures=figs,
+                spins=demo(ctx).spins, count=len(protos))
+
+
+def run(ctx: Context, parts=None) -> Section:
+    """The section; ``parts``: :func:`measure` of every protocol, in order (measured here when None)."""
+    if parts is None:
+        parts = [measure(ctx, i) for i in range(len(protocols(ctx)))]
+    parts = [p for p in parts if p is not None]
+    sec = Section("Recognition with the paper's protocol")
+    protos = [p["proto"] for p in parts]
+    det0, L0, st0 = hct.DEFAULT_DETECTOR, hct.DEFAULT_LAYERS, hct.DEFAULT_STRENGTH
+
+    def joined(key):
+        return [r for p in parts for r in p[key]]
+
+    main_rows, sweep_rows, base_rows = joined("main"), joined("sweep"), joined("base")
+    census_rows, census_base, census_sweep = joined("census"), joined("census_base"), joined("census_sweep")
+    # the HMM study's cases in the order of one serial run: hull cases of every protocol, then census ones
+    ctx.memo(("hmm-cases",), list).extend([c for p in parts for c in p["cases"][0]] + [c for p in parts for c in p["cases"][1]])
     sec.data.update(main=main_rows, sweep=sweep_rows, base=base_rows, protos=[p.name for p in protos])
-    census_rows, census_base, census_sweep, census_maps = _census_part(ctx, protos)
     sec.data.update(census=census_rows, census_base=census_base, census_sweep=census_sweep)
 
     # ----------------------------------------------------------------------- text
@@ -327,33 +390,13 @@ Edge_ path, and the offline sequence has no labels.
               [[r["protocol"], r["detector"], r["layers"], r["strength"], r["nodes"], pct(r["rate"]),
                 pct(r["rate_hmm"]), pct(r["rate_dense"]), pct(r["majority"])] for r in sweep_rows])
 
-    _census_text(sec, protos, main_rows, census_rows, census_base, census_sweep, demo(ctx).spins)
+    _census_text(sec, protos, main_rows, census_rows, census_base, census_sweep, parts[0]["spins"] if parts else 0)
 
     # ----------------------------------------------------------------------- plots
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from hct.plot import plot_map
-
-    for p in [q for q in protos if q.camera == "mirror" and not q.spin][:1] + \
-            [q for q in protos if q.name.startswith("Pepper: forward loop, even")]:
-        r = next(r for r in census_rows if r["protocol"] == p.name and r["map"] == "default"
-                 and r["filter"] == "none")
-        m = census_maps[(p.name, r["code"], "default")]
-        fname = "recognition_" + ("demo_night" if p.camera == "mirror" else "pepper_even_odd") + f"_{r['kind']}.png"
-        plot_map(m, r["recs"], ctx.img_dir / fname,
-                 title=f"{p.short}, {r['code']} default map: {len(m)} nodes, {pct(r['rate'])} correct")
-        sec.figure(fname, f"{p.name}: {r['code']} code, default map (`build_map(code=\"{r['kind']}\")`) and "
-                          "per-frame recognition")
-
-    for p in protos[:1] + [q for q in protos if q.name.startswith("Pepper: forward loop (")]:
-        crit = "distance"
-        m = maps[(p.name, crit)]
-        r = next(r for r in main_rows if r["protocol"] == p.name and r["criterion"] == crit
-                 and r["rule"] == "hamming" and r["filter"] == "none")
-        fname = "recognition_" + ("demo_night" if p.name.startswith("demo") else "pepper") + ".png"
-        plot_map(m, r["recs"], ctx.img_dir / fname, title=f"{p.name}: {len(m)} nodes, {pct(r['rate'])} correct")
-        sec.figure(fname, f"{p.name}: map (distance criterion, defaults) and per-frame recognition")
+    for which in ("census", "hull"):
+        for p in parts:
+            if which in p["figures"]:
+                sec.figure(*p["figures"][which])
 
     import matplotlib.pyplot as plt
 
@@ -388,8 +431,6 @@ Edge_ path, and the offline sequence has no labels.
     savefig(fig, ctx.img_dir / "recognition_rates.png")
     sec.figure("recognition_rates.png", "Recognition rates: the census code of the camera type (polar with the "
                "true ring on the demo, grid on Pepper), HCT (defaults), other descriptors on the HCT map's nodes, baselines")
-    for r in main_rows + census_rows:
-        r.pop("recs", None)
     return sec
 
 
@@ -428,13 +469,13 @@ def census_frame_codes(ctx, proto: Protocol, which: str, kind: str, mask, mask_n
             for i, c in enumerate(codes)], t
 
 
-def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m, settings, qf=None, hmm_rate=None):
+def _hmm_case(out: list, proto: Protocol, code_name: str, kind: str, map_name: str, m, settings, qf=None, hmm_rate=None):
     """Keep what the HMM study needs: every test frame's per-node scores on this map."""
     if qf is None:
         qf, _ = frame_codes(proto.feats("query", settings.detector), proto.query_labels, settings, proto.query_poses)
     loc = Localizer(m, rule="hamming")
     S = np.stack([loc.scores(fc.code)[1] for fc in qf])
-    ctx.memo(("hmm-cases",), list).append(dict(
+    out.append(dict(
         protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin, code=code_name, kind=kind,
         map=map_name, nodes=len(m), edges=list(m.edges), node_labels=[n.label for n in m.nodes],
         truth=list(proto.query_labels), scores=S, localizer_hmm=hmm_rate, assignment=list(m.assignment),
@@ -443,7 +484,7 @@ def _hmm_case(ctx, proto: Protocol, code_name: str, kind: str, map_name: str, m,
 
 
 def _census_part(ctx, protos):
-    rows, base, sweep, maps = [], [], [], {}
+    rows, base, sweep, maps, cases = [], [], [], {}, []
     for proto in protos:
         truth = proto.query_labels
         _, maj = M.majority_baseline(truth)
@@ -467,7 +508,7 @@ def _census_part(ctx, protos):
                         filter=filt or "none", rate=rate(recs), ms_enc=1000 * t_enc, ms_loc=1000 * t_loc,
                         bits=mf[0].code.total_bits, bytes=len(bytes(mf[0].code)), recs=recs,
                         min_similarity=m.detection.get("min_similarity"), min_gap=m.detection.get("min_gap")))
-                _hmm_case(ctx, proto, name, kind, mp, m, s, qf, hmm_rate=rows[-1]["rate"])
+                _hmm_case(cases, proto, name, kind, mp, m, s, qf, hmm_rate=rows[-1]["rate"])
             if mname != "estimated":  # descriptors on the nodes of the default map (true ring: one of the two)
                 m = maps[(proto.name, name, "default")]
                 for b in _node_baselines(ctx, proto, m, with_kaze=not ctx.quick and not proto.spin):
@@ -478,7 +519,7 @@ def _census_part(ctx, protos):
                 sweep.append(dict(protocol=proto.name, short=proto.short, camera=proto.camera, spin=proto.spin,
                                   code=name, kind=kind, threshold=th, nodes=len(m), rate=rate(recs)))
         ctx.log(f"  census codes on {proto.short}: done")
-    return rows, base, sweep, maps
+    return rows, base, sweep, maps, cases
 
 
 def _verdict(ok: bool) -> str:
