@@ -259,7 +259,7 @@ def test_demo_and_eval_call_the_modules(capsys, monkeypatch):
     assert rc == 0 and out.strip() == "demo summary"
     assert calls["demo"] == {"out_dir": "/tmp/x", "frames": 50, "seed": 2, "progress": True}
     rc, _, _ = run(capsys, "eval", "-o", "/tmp/y", "--data-dir", "/d", "--quick")
-    assert rc == 0 and calls["eval"] == {"out_dir": "/tmp/y", "data_dir": "/d", "quick": True}
+    assert rc == 0 and calls["eval"] == {"out_dir": "/tmp/y", "data_dir": "/d", "quick": True, "jobs": 2}
 
 
 def test_demo_missing_module(capsys, monkeypatch):

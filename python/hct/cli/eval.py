@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .common import optional_module, verb_parser
+from .common import CLIError, optional_module, verb_parser
 
 
 def add_eval(sub, common, fmt):
@@ -18,12 +18,16 @@ def add_eval(sub, common, fmt):
                    help="output folder (default: docs/ of the source checkout when run from one, else ./hct-eval)")
     p.add_argument("--data-dir", default=None, metavar="DIR", help="folder with the real data sets (default: $HCT_DATA_DIR, else ../shared/data beside the checkout)")
     p.add_argument("--quick", action="store_true", help="a fast subset")
+    p.add_argument("--jobs", type=int, default=2, metavar="N",
+                   help="worker processes; the numbers do not depend on it (default: 2; 1 = in this process)")
     p.set_defaults(func=run_eval)
 
 
 def run_eval(args) -> int:
     mod = optional_module("hct.eval")
-    summary = mod.run(out_dir=args.out_dir, data_dir=args.data_dir, quick=args.quick)
+    if args.jobs < 1:
+        raise CLIError(f"--jobs must be at least 1, got {args.jobs}")
+    summary = mod.run(out_dir=args.out_dir, data_dir=args.data_dir, quick=args.quick, jobs=args.jobs)
     if isinstance(summary, str) and summary:
         print(summary)
     return 0
