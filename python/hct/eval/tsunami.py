@@ -65,21 +65,31 @@ def run(ctx: Context) -> Section:
     census("panorama", "panorama code, 64x6 gray means, full height", sectors=64, bands=6, stat="mean",
            rows=(0.0, 1.0))
     census("grid", "grid code (no heading invariance)")
+    extracted = {}  # detector -> (db, query) keypoints and descriptors, and the seconds they took
+
+    def extract(det):
+        if det not in extracted:
+            with Timer() as t:
+                kd, kq = [hct.extract(im, detector=det) for im in db], [hct.extract(im, detector=det) for im in q]
+            extracted[det] = kd, kq, t.seconds
+        return extracted[det]
+
+    # the hull code and SIFT matching use the same keypoints: extracted once, timed once, counted in both rows
+    kd, kq, t_x = extract(hct.DEFAULT_DETECTOR)
     with Timer() as t:
-        hd, hq = [hct.encode(*hct.extract(im)) for im in db], [hct.encode(*hct.extract(im)) for im in q]
+        hd, hq = [hct.encode(*k) for k in kd], [hct.encode(*k) for k in kq]
     S = np.array([[hct.similarity(a, b) for b in hd] for a in hq])
-    rows.append(_scores_row("hull census (SIFT keypoints, 2 layers)", S, np.mean([len(bytes(c)) for c in hd]),
-                            t.seconds / (2 * n)))
+    rows.append(_scores_row(f"hull census ({hct.DEFAULT_DETECTOR.upper()} keypoints, 2 layers)", S,
+                            np.mean([len(bytes(c)) for c in hd]), (t_x + t.seconds) / (2 * n)))
     pd, t_hash = B.phash(db)
     pq, _ = B.phash(q)
     rows.append(_scores_row("pHash 64 bit, cyclic shift", -B.cyclic_hamming_matrix(pq, pd).astype(float), 8, t_hash))
     for det in ("sift",) if ctx.quick else ("sift", "kaze"):
-        with Timer() as t:
-            fd = [hct.extract(im, detector=det)[1] for im in db]
-            fq = [hct.extract(im, detector=det)[1] for im in q]
+        kd, kq, t_x = extract(det)
+        fd, fq = [k[1] for k in kd], [k[1] for k in kq]
         S, _ = B.match_matrix(fq, fd)
         nbytes = np.mean([0 if d is None else d.nbytes for d in fd])
-        rows.append(_scores_row(f"{det.upper()} ratio-test matching ({B.RATIO})", S, nbytes, t.seconds / (2 * n)))
+        rows.append(_scores_row(f"{det.upper()} ratio-test matching ({B.RATIO})", S, nbytes, t_x / (2 * n)))
     sec.text(
         f"{n} places; `t0` is the database and each `t1` image, turned by a random heading (a cyclic roll of "
         f"its columns by a whole number of pixels, seed {ctx.seed}), is a query. R@K: the true place among the "
