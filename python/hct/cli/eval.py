@@ -11,8 +11,10 @@ def add_eval(sub, common, fmt):
                     description="Run the evaluation experiments on real data (hct.eval.run) and write tables and\n"
                                 "figures to OUTDIR (results.md and img/*.png). The real data is looked for in\n"
                                 "--data-dir, $HCT_DATA_DIR, or ../shared/data beside the checkout; sections\n"
-                                "whose data is missing are reported as skipped. The full run takes about 30\n"
-                                "minutes on 2 cores (29 min measured under load), --quick a few.",
+                                "whose data is missing are reported as skipped. Sections run on --jobs worker\n"
+                                "processes. The full run needs about 29 CPU-minutes (1741 s measured), so at\n"
+                                "least 15 minutes on 2 idle cores (33 min measured under load 4-11); --quick\n"
+                                "about 80 s (measured at load 2-4).",
                     example="hct eval -o eval/ --data-dir ../shared/data --quick")
     p.add_argument("-o", "--out-dir", default=None, metavar="OUTDIR",
                    help="output folder (default: docs/ of the source checkout when run from one, else ./hct-eval)")
