@@ -31,6 +31,9 @@ Experiments (one module each):
 - :mod:`hct.eval.baselines` -- pHash and descriptor ratio-test matching;
 - :mod:`hct.eval.recommend` -- defaults chosen from the measurements;
 - :mod:`hct.eval.metrics` -- the metric functions (unit-tested).
+
+The sections run on worker processes (:mod:`hct.eval.parallel`, ``jobs=2``); the numbers do
+not depend on it (:mod:`hct.eval.compare` diffs two reports without their timings).
 """
 
 from __future__ import annotations

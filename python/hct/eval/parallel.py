@@ -78,7 +78,12 @@ def run_tasks(kwargs: dict, *, jobs: int, t0: float, progress: bool) -> dict:
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_init,
                              initargs=(kwargs, t0, progress)) as pool:
         futures = [pool.submit(_run_task, t) for t in tasks()]
-        for f in futures:
-            task, res, w, c = f.result()
-            out[task] = (res, w, c)
+        try:
+            for f in futures:
+                task, res, w, c = f.result()
+                out[task] = (res, w, c)
+        except BaseException:  # a failed task (or Ctrl-C): do not run the queued ones first
+            for f in futures:
+                f.cancel()
+            raise
     return out
