@@ -260,7 +260,7 @@ def measure(ctx: Context, index: int) -> dict | None:
     # the first test and of Pepper forward -> reverse
     if proto in [q for q in protos if q.camera == "mirror" and not q.spin][:1] + \
             [q for q in protos if q.name.startswith("Pepper: forward loop, even")]:
-        p = proto  # noqa: the same expressions as the other figure
+        p = proto
         r = next(r for r in census_rows if r["protocol"] == p.name and r["map"] == "default"
                  and r["filter"] == "none")
         m = census_maps[(p.name, r["code"], "default")]
