@@ -9,6 +9,7 @@ Run from the repo root (minutes; the distance matrices are cached in /tmp/hct-se
 Not part of the package: a record of the experiment, kept to reproduce the table.
 """
 import json
+import os
 import pickle
 import sys
 import types
@@ -18,7 +19,7 @@ import numpy as np
 
 from reference import seq_normalise, seq_transitions  # tests/reference.py
 
-CACHE = Path("/tmp/hct-seqsearch")
+CACHE = Path(os.environ.get("HCT_SEQSEARCH_CACHE", "/tmp/hct-seqsearch"))
 INF = np.inf
 def prep(c):
     seg, jump = seq_transitions(c["nodes"], c["sessions"], c["edges"])
