@@ -40,7 +40,7 @@ fn bench_push(c: &mut Criterion) {
     let rows: Vec<Vec<f64>> = (0..32).map(|_| (0..M).map(|_| r.unit()).collect()).collect();
     for (name, two) in [("one session", false), ("two sessions, junctions", true)] {
         for length in [10usize, 20] {
-            let mut f = SequenceFilter::new(graph(two), length, 2).unwrap();
+            let mut f = SequenceFilter::new(graph(two), length, 2, true).unwrap();
             for row in &rows[..length] {
                 f.push(row, 1).unwrap();
             }

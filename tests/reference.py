@@ -362,3 +362,58 @@ def sequence_costs(dists, gaps, nodes, sessions, edges, *, length: int, max_step
         fwd = rows[k] + np.minimum(f_in, j_in)
         bwd = rows[k] + np.minimum(b_in, j_in)
     return np.minimum(fwd, bwd)
+
+
+def seq_speed(answers, seg, *, max_step: int, lag=10, need=50, agree=0.6, band=0.2, low=0.3):
+    """The speed prior's estimate from the DP's answers [(query clock, unit)], or None
+    when it is not sure (docs/design.md, "online speed prior")."""
+    v = [(j - jk) / max(1, i - ik) for (ik, jk), (i, j) in zip(answers[:-lag], answers[lag:]) if seg[j] == seg[jk]]
+    if len(v) < need:
+        return None
+    v = np.asarray(v, dtype=np.float64)
+    s = float(np.median(v))
+    sure = np.mean(np.abs(v - s) <= band * abs(s)) >= agree and low <= abs(s) <= max_step
+    return s if sure else None
+
+
+def seq_lines(rows, gaps, seg, speed, slopes=(0.8, 0.9, 1.0, 1.1, 1.2)) -> np.ndarray:
+    """Cheapest straight line over ``rows`` ending at each unit: row k read at
+    ``j - round(slope x query frames from row k to the last)`` inside j's segment."""
+    m = len(seg)
+    idx = np.arange(m)
+    back = np.concatenate([np.cumsum(np.asarray(gaps[1:])[::-1])[::-1], [0]])
+    best = np.full(m, np.inf)
+    for rel in slopes:
+        tot = np.zeros(m)
+        for row, b in zip(rows, back):
+            src = idx - int(np.round(speed * rel * b))
+            ok = (src >= 0) & (src < m)
+            ok[ok] &= seg[src[ok]] == seg[ok]
+            tot += np.where(ok, row[np.clip(src, 0, m - 1)], np.inf)
+        best = np.minimum(best, tot)
+    return best
+
+
+def sequence_stream(dists, gaps, nodes, sessions, edges, *, length: int, max_step: int, speed_prior: bool = True):
+    """(costs, speed) after each push of a streaming run: the DP of :func:`sequence_costs`,
+    and with ``speed_prior`` the lines at the speed measured from the DP's last 100
+    answers while that estimate is sure (speed None: the DP answered)."""
+    seg, _ = seq_transitions(nodes, sessions, edges)
+    answers, clock, out = [], 0, []
+    for k in range(len(dists)):
+        lo = max(0, k - length + 1)
+        costs = sequence_costs(dists[: k + 1], gaps[: k + 1], nodes, sessions, edges, length=length, max_step=max_step)
+        speed = None
+        if speed_prior:
+            clock += gaps[k]
+            answers = (answers + [(clock, int(np.argmin(costs)))])[-100:]
+            speed = seq_speed(answers, seg, max_step=max_step)
+            if speed is not None:
+                rows = [seq_normalise(d) for d in dists[lo: k + 1]]
+                lines = seq_lines(rows, gaps[lo: k + 1], seg, speed)
+                if np.isfinite(lines).any():
+                    costs = lines
+                else:
+                    speed = None
+        out.append((costs, speed))
+    return out

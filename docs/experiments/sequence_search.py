@@ -175,6 +175,82 @@ def cached(seed):
     return out
 
 
+def column_normalised(Z, pseudo=10):
+    """Q: each row's z-scores standardised per unit against that unit's running mean and
+    variance over the rows so far (the current one included), shrunk to (0, 1) with
+    ``pseudo`` rows."""
+    n = np.arange(1, len(Z) + 1)[:, None] + pseudo
+    mu = np.cumsum(Z, axis=0) / n
+    var = (np.cumsum(Z * Z, axis=0) + pseudo) / n - mu * mu
+    return (Z - mu) / np.sqrt(var)
+
+
+def speed_estimate(hist, seg, *, lag=10, need=50, agree=0.6, band=0.2, lo=0.3, hi=2.0):
+    """P's estimate from the DP's last answers ``hist`` = [(query index, unit)]: the
+    median local speed over ``lag`` pushes; (speed, sure)."""
+    v = [(j - jk) / max(1, i - ik) for (ik, jk), (i, j) in zip(hist[:-lag], hist[lag:]) if seg[j] == seg[jk]]
+    if len(v) < need:
+        return None, False
+    v = np.asarray(v)
+    s = float(np.median(v))
+    sure = np.mean(np.abs(v - s) <= band * abs(s)) >= agree and lo <= abs(s) <= hi
+    return s, bool(sure)
+
+
+def run_online(c, p, L, *, prior=True, columns=False, H=100):
+    """Stateful candidates P / Q / P+Q: per query frame, 1 / 0 right / wrong (nan unscored),
+    and whether P's estimate was sure."""
+    Z = column_normalised(p["Z"]) if columns else p["Z"]
+    gaps, ok, seg = p["gaps"], c["ok"], p["seg"]
+    clock = np.cumsum(gaps)  # query frames elapsed: repeated or decreasing indices count as one
+    hist, hits, sure_at = [], [], []
+    for t in range(len(Z)):
+        lo = max(0, t - L + 1)
+        j = int(np.argmin(today(p, Z[lo:t + 1], gaps[lo:t + 1])))
+        sure = False
+        if prior:
+            hist = (hist + [(int(clock[t]), j)])[-H:]
+            s, sure = speed_estimate(hist, seg)
+            if sure:
+                cost = lines(p, Z[lo:t + 1], gaps[lo:t + 1], slopes=s * np.array([0.8, 0.9, 1.0, 1.1, 1.2]))
+                sure = bool(np.isfinite(cost).any())  # no line fits: the DP's answer
+                j = int(np.argmin(cost)) if sure else j
+        hits.append(float(ok[t, j]) if ok[t, j] >= 0 else np.nan)
+        sure_at.append(sure)
+    return np.array(hits), np.array(sure_at)
+
+
+def run_frames(c, p, search, L, **kw):
+    """Per query frame, 1 / 0 right / wrong (nan unscored), for a stateless search."""
+    Z, gaps, ok = p["Z"], p["gaps"], c["ok"]
+    out = []
+    for t in range(len(Z)):
+        lo = max(0, t - L + 1)
+        j = int(np.argmin(search(p, Z[lo:t + 1], gaps[lo:t + 1], **kw)))
+        out.append(float(ok[t, j]) if ok[t, j] >= 0 else np.nan)
+    return np.array(out)
+
+
+ROUND2 = {"P": dict(prior=True), "Q": dict(prior=False, columns=True), "P+Q": dict(prior=True, columns=True)}
+
+
+def round2():
+    """Issue 17 round 2 (docs/design.md, "online speed prior"): one JSON line per set."""
+    for seed in range(4):
+        for c in cached(seed):
+            p = prep(c)
+            res = {"today": (run_frames(c, p, today, 10), None)}
+            res.update({n: run_online(c, p, 10, **kw) for n, kw in ROUND2.items()})
+            row = dict(set=c["set"])
+            for n, (h, sure) in res.items():
+                row[n] = float(np.nanmean(h))
+                if "Nordland" in c["set"]:
+                    row[n + " first/second 600"] = [float(np.nanmean(h[:600])), float(np.nanmean(h[600:]))]
+                if sure is not None and "P" in n:
+                    row[n + " sure"] = float(np.mean(sure))
+            print(json.dumps(row), flush=True)
+
+
 SEARCHES = {
     "today": (today, {}),
     **{f"A lam={lam}": (velocity, dict(lam=lam)) for lam in (0.25, 0.5, 1.0, 2.0)},
@@ -185,6 +261,9 @@ SEARCHES = {
 }
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["round2"]:
+        round2()
+        sys.exit()
     for seed in range(4):
         for c in cached(seed):
             p = prep(c)

@@ -13,7 +13,7 @@ pub struct PySequenceFilter {
 #[pymethods]
 impl PySequenceFilter {
     #[new]
-    #[pyo3(signature = (nodes, sessions, edges, n_nodes, *, length, max_step))]
+    #[pyo3(signature = (nodes, sessions, edges, n_nodes, *, length, max_step, speed_prior = true))]
     fn new(
         py: Python<'_>,
         nodes: Vec<u32>,
@@ -22,11 +22,12 @@ impl PySequenceFilter {
         n_nodes: usize,
         length: usize,
         max_step: usize,
+        speed_prior: bool,
     ) -> PyResult<PySequenceFilter> {
         let inner = py
             .detach(|| {
                 SequenceGraph::new(&nodes, &sessions, &edges, n_nodes)
-                    .and_then(|g| SequenceFilter::new(g, length, max_step))
+                    .and_then(|g| SequenceFilter::new(g, length, max_step, speed_prior))
             })
             .map_err(to_py)?;
         Ok(PySequenceFilter { inner })
@@ -39,9 +40,17 @@ impl PySequenceFilter {
         py.detach(move || inner.push(&d, gap)).map_err(to_py)
     }
 
-    /// Cost of the best path ending at each mapping frame.
+    /// Cost of the best path ending at each mapping frame (of the best prior line while
+    /// the speed prior answers; infinite where none ends).
     fn costs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, self.inner.costs())
+    }
+
+    /// The speed prior's estimate (mapping frames per query frame) when it answered the
+    /// last push, else None.
+    #[getter]
+    fn speed(&self) -> Option<f64> {
+        self.inner.speed()
     }
 
     #[getter]

@@ -1,6 +1,7 @@
 //! The accumulation: exact best-path costs over the last `length` query frames.
 
 use super::graph::SequenceGraph;
+use super::prior::{SpeedPrior, line_costs};
 use crate::error::{HctError, Result};
 use std::collections::VecDeque;
 
@@ -31,7 +32,7 @@ pub fn normalise(d: &[f64]) -> Result<Vec<f64>> {
 /// ```
 /// use hct_core::sequence::{SequenceFilter, SequenceGraph};
 /// let g = SequenceGraph::new(&[0, 0, 1, 1], &[0; 4], &[(0, 1)], 2).unwrap();
-/// let mut f = SequenceFilter::new(g, 3, 1).unwrap();
+/// let mut f = SequenceFilter::new(g, 3, 1, true).unwrap();
 /// for q in 0..3 {
 ///     let d: Vec<f64> = (0..4).map(|j| if j == q { 0.0 } else { 1.0 }).collect();
 ///     f.push(&d, 1).unwrap();
@@ -48,11 +49,17 @@ pub struct SequenceFilter {
     /// `gaps[k]`: query frames elapsed between row `k - 1` and row `k` (`gaps[0]` unused).
     gaps: VecDeque<usize>,
     costs: Vec<f64>,
+    /// The online speed prior (None: the DP alone), its sure estimate, line buffers.
+    prior: Option<SpeedPrior>,
+    speed: Option<f64>,
+    lines: (Vec<f64>, Vec<f64>),
 }
 
 impl SequenceFilter {
-    /// `length` >= 1 query frames per path; `max_step` >= 1 mapping frames per elapsed query frame.
-    pub fn new(graph: SequenceGraph, length: usize, max_step: usize) -> Result<SequenceFilter> {
+    /// `length` >= 1 query frames per path; `max_step` >= 1 mapping frames per elapsed
+    /// query frame; `speed_prior`: answer by straight lines at the run's measured speed
+    /// while that estimate is sure (docs/design.md), else by the DP.
+    pub fn new(graph: SequenceGraph, length: usize, max_step: usize, speed_prior: bool) -> Result<SequenceFilter> {
         if length == 0 {
             return Err(HctError::InvalidArgument("sequence length must be >= 1".into()));
         }
@@ -67,6 +74,9 @@ impl SequenceFilter {
             rows: VecDeque::with_capacity(length + 1),
             gaps: VecDeque::with_capacity(length + 1),
             costs: vec![0.0; m],
+            prior: speed_prior.then(SpeedPrior::default),
+            speed: None,
+            lines: (Vec::new(), vec![0.0; m]),
         })
     }
 
@@ -75,6 +85,16 @@ impl SequenceFilter {
         self.rows.clear();
         self.gaps.clear();
         self.costs.iter_mut().for_each(|c| *c = 0.0);
+        if let Some(p) = &mut self.prior {
+            p.reset();
+        }
+        self.speed = None;
+    }
+
+    /// The speed prior's estimate (mapping frames per query frame, negative: backwards)
+    /// when the last push answered by it; None when the DP answered.
+    pub fn speed(&self) -> Option<f64> {
+        self.speed
     }
 
     /// Query frames the current costs sum over (0 after a reset).
@@ -90,7 +110,8 @@ impl SequenceFilter {
         self.graph.is_empty()
     }
 
-    /// The cost of the best path ending at each mapping frame (all 0 before any push).
+    /// The cost of the best path ending at each mapping frame (all 0 before any push);
+    /// while the speed prior answers, of the best prior line (infinite where none ends).
     pub fn costs(&self) -> &[f64] {
         &self.costs
     }
@@ -112,6 +133,19 @@ impl SequenceFilter {
             self.gaps.pop_front();
         }
         self.accumulate();
+        self.speed = None;
+        if let Some(p) = &mut self.prior {
+            p.record(gap, argmin(&self.costs));
+            if let Some(s) = p.estimate(&self.graph, self.max_step) {
+                let (tot, out) = &mut self.lines;
+                line_costs(&self.rows, &self.gaps, &self.graph, s, tot, out);
+                // no line fits in its segment: the DP answers
+                if out.iter().any(|c| c.is_finite()) {
+                    std::mem::swap(&mut self.costs, out);
+                    self.speed = Some(s);
+                }
+            }
+        }
         Ok(())
     }
 
@@ -175,6 +209,11 @@ impl SequenceFilter {
             c
         }));
     }
+}
+
+/// The first index of the smallest value (values are never NaN).
+fn argmin(v: &[f64]) -> usize {
+    v.iter().enumerate().fold(0, |b, (j, &x)| if x < v[b] { j } else { b })
 }
 
 /// `out[j]` = min of `v` over the `w + 1` frames ending (`trailing`) or starting at `j`,
@@ -260,7 +299,7 @@ mod tests {
         assert_eq!(normalise(&[0.3, 0.3, 0.3]).unwrap(), vec![0.0; 3]);
         assert!(normalise(&[0.3, f64::NAN]).is_err());
         let g = SequenceGraph::new(&[0, 1], &[0, 0], &[], 2).unwrap();
-        let mut f = SequenceFilter::new(g, 2, 1).unwrap();
+        let mut f = SequenceFilter::new(g, 2, 1, true).unwrap();
         assert!(f.push(&[0.0], 1).is_err());
         assert!(f.push(&[0.0, 1.0], 0).is_err());
     }

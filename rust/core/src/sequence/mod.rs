@@ -9,10 +9,13 @@
 //! monotonically backward by 0..=w frames (`w = max_step * gap`: speeds differ, the
 //! robot stops, the query runs the mapping run backwards), or it jumps along a
 //! junction of the map's graph (see [`SequenceGraph`]). The exact definition is in
-//! docs/design.md; `tests/reference.py` holds a NumPy reference of it.
+//! docs/design.md; `tests/reference.py` holds a NumPy reference of it. While the
+//! run's speed, measured from the DP's own recent answers, is sure, straight lines at
+//! that speed answer instead ([`SequenceFilter::new`]'s `speed_prior`).
 
 mod accumulate;
 mod graph;
+mod prior;
 
 pub use accumulate::{SequenceFilter, normalise};
 pub use graph::SequenceGraph;

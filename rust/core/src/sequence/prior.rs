@@ -1,0 +1,110 @@
+//! The online speed prior (docs/design.md, "Sequence search with an online speed prior").
+//!
+//! The DP's own answers over the last pushes give the query's speed in mapping frames
+//! per query frame; while that estimate is sure, the answer is the end of the cheapest
+//! straight line at 0.8-1.2 times it (SeqSLAM's lines, with the speed measured rather
+//! than assumed). The estimate reads the DP's answers only, so the lines cannot
+//! confirm themselves.
+
+use super::graph::SequenceGraph;
+use std::collections::VecDeque;
+
+/// DP answers kept.
+const HISTORY: usize = 100;
+/// Pushes between the two answers of a local speed.
+const LAG: usize = 10;
+/// Local speeds needed for an estimate.
+const NEED: usize = 50;
+/// Fraction of local speeds within `BAND` of the median for the estimate to be sure.
+const AGREE: f64 = 0.6;
+const BAND: f64 = 0.2;
+/// Slower than this the query is stopped or turning: no prior.
+const MIN_SPEED: f64 = 0.3;
+/// The lines' slopes, relative to the estimate.
+const SLOPES: [f64; 5] = [0.8, 0.9, 1.0, 1.1, 1.2];
+
+/// The DP's recent answers: (query clock, mapping frame).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SpeedPrior {
+    answers: VecDeque<(u64, usize)>,
+    clock: u64,
+}
+
+impl SpeedPrior {
+    pub(crate) fn reset(&mut self) {
+        self.answers.clear();
+        self.clock = 0;
+    }
+
+    /// Record the DP's answer `unit` of a push `gap` query frames after the previous one.
+    pub(crate) fn record(&mut self, gap: usize, unit: usize) {
+        self.clock = self.clock.saturating_add(gap as u64);
+        self.answers.push_back((self.clock, unit));
+        if self.answers.len() > HISTORY {
+            self.answers.pop_front();
+        }
+    }
+
+    /// The speed (signed: negative runs the mapping run backwards) when the estimate is sure.
+    pub(crate) fn estimate(&self, g: &SequenceGraph, max_step: usize) -> Option<f64> {
+        let a = &self.answers;
+        let mut v: Vec<f64> = (LAG..a.len())
+            .filter(|&k| g.seg_hi[a[k].1] == g.seg_hi[a[k - LAG].1])
+            .map(|k| (a[k].1 as f64 - a[k - LAG].1 as f64) / (a[k].0 - a[k - LAG].0).max(1) as f64)
+            .collect();
+        if v.len() < NEED {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let h = v.len() / 2;
+        let s = if v.len() % 2 == 1 { v[h] } else { (v[h - 1] + v[h]) / 2.0 };
+        let near = v.iter().filter(|&&x| (x - s).abs() <= BAND * s.abs()).count();
+        let sure = near as f64 / v.len() as f64 >= AGREE && MIN_SPEED <= s.abs() && s.abs() <= max_step as f64;
+        sure.then_some(s)
+    }
+}
+
+/// `out[j]`: the cheapest straight line over `rows` ending at `j`, at `speed` times each
+/// of `SLOPES`; row `k` is read at `j - round(slope x query frames from row k to the
+/// last)` (ties to even), which must lie in `j`'s segment, else the line is infinite.
+pub(crate) fn line_costs(rows: &VecDeque<Vec<f64>>, gaps: &VecDeque<usize>, g: &SequenceGraph, speed: f64,
+                         tot: &mut Vec<f64>, out: &mut [f64]) {
+    let m = out.len();
+    let n = rows.len();
+    // back[k]: query frames from row k to the last row
+    let mut back = vec![0u64; n];
+    for k in (0..n.saturating_sub(1)).rev() {
+        back[k] = back[k + 1] + gaps[k + 1] as u64;
+    }
+    out.iter_mut().for_each(|x| *x = f64::INFINITY);
+    tot.resize(m, 0.0);
+    for rel in SLOPES {
+        let slope = speed * rel;
+        tot.iter_mut().for_each(|x| *x = 0.0);
+        for (row, &b) in rows.iter().zip(&back) {
+            add_shifted(row, (slope * b as f64).round_ties_even(), g, tot);
+        }
+        out.iter_mut().zip(tot.iter()).for_each(|(o, &t)| *o = o.min(t));
+    }
+}
+
+/// `tot[j] += row[j - off]` where `j - off` lies in `j`'s segment, else `tot[j] = inf`.
+fn add_shifted(row: &[f64], off: f64, g: &SequenceGraph, tot: &mut [f64]) {
+    let m = row.len() as i64;
+    let off = if off.abs() >= m as f64 { m } else { off as i64 };
+    let mut lo = 0i64;
+    while lo < m {
+        let hi = g.seg_hi[lo as usize] as i64 + 1; // the segment is lo..hi
+        // j in lo..hi with j - off in lo..hi
+        let (a, b) = ((lo + off).max(lo), (hi + off).min(hi));
+        if a < b {
+            tot[lo as usize..a as usize].iter_mut().for_each(|x| *x = f64::INFINITY);
+            tot[b as usize..hi as usize].iter_mut().for_each(|x| *x = f64::INFINITY);
+            let src = &row[(a - off) as usize..(b - off) as usize];
+            tot[a as usize..b as usize].iter_mut().zip(src).for_each(|(x, &r)| *x += r);
+        } else {
+            tot[lo as usize..hi as usize].iter_mut().for_each(|x| *x = f64::INFINITY);
+        }
+        lo = hi;
+    }
+}
