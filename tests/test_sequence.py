@@ -142,6 +142,26 @@ def test_bad_sequence_options(route):
             Localizer(m, filter="sequence", **kw)
     with pytest.raises(ValueError, match="'sequence'"):
         Localizer(m, filter="seq")
+    with pytest.raises(TypeError, match="speed_prior"):
+        Localizer(m, filter="sequence", speed_prior="yes")
+
+
+def test_speed_prior_measures_the_run_and_can_be_turned_off():
+    codes = route_codes(n=200, seed=5)
+    m = build_map([FrameCode(i, c) for i, c in enumerate(codes)], settings=S, criterion="distance",
+                  min_similarity=2.0, min_gap=1)
+    rng = np.random.default_rng(2)
+    queries = [noisy(codes[int(1.5 * k)], rng) for k in range(133)]  # 1.5 times the mapping speed
+    for prior in (True, False):
+        s = SequenceMatcher(m, length=10, speed_prior=prior)
+        speeds = []
+        for q in queries:
+            s.push(q)
+            speeds.append(s.speed)
+        if prior:  # 50 local speeds need 60 frames
+            assert all(v is None for v in speeds[:59]) and abs(speeds[-1] - 1.5) <= 0.15
+        else:
+            assert all(v is None for v in speeds)
 
 
 def test_cli_localize_sequence(capsys, tmp_path):

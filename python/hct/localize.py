@@ -275,9 +275,10 @@ class Localizer:
         Number of alternatives in :attr:`Recognition.top_k` (capped at the map size).
     p_stay, p_jump, beta : float
         HMM parameters (used with ``filter="hmm"``); see :class:`HMMFilter`.
-    length, max_step : int
+    length, max_step : int; speed_prior : bool
         Sequence parameters (used with ``filter="sequence"``); see
-        :class:`hct.sequence.SequenceMatcher`.
+        :class:`hct.sequence.SequenceMatcher`. While the speed prior answers, nodes that
+        no prior line reaches score ``-inf``.
 
     Examples
     --------
@@ -292,7 +293,7 @@ class Localizer:
 
     def __init__(self, map: Map, *, rule: str = "hamming", filter: str | None = None, k: int = 3,
                  p_stay: float = 0.9, p_jump: float = 0.01, beta: float = 10.0,
-                 length: int = DEFAULT_LENGTH, max_step: int = DEFAULT_MAX_STEP):
+                 length: int = DEFAULT_LENGTH, max_step: int = DEFAULT_MAX_STEP, speed_prior: bool = True):
         if not isinstance(map, Map):
             raise TypeError(f"expected a hct.topomap.Map, got {type(map).__name__}")
         if len(map) == 0:
@@ -318,7 +319,8 @@ class Localizer:
         for i, c in enumerate(self._codes):
             self._lengths[i, : c.num_layers] = c.lengths
         self._hmm = HMMFilter(len(map), map.edges, p_stay=p_stay, p_jump=p_jump, beta=beta) if filter == "hmm" else None
-        self._seq = SequenceMatcher(map, length=length, max_step=max_step) if filter == "sequence" else None
+        self._seq = (SequenceMatcher(map, length=length, max_step=max_step, speed_prior=speed_prior)
+                     if filter == "sequence" else None)
         self._frames: UnitDistances | None = None
         if self._seq is not None and self._seq.uses_frames:
             self._frames = self._seq.distances

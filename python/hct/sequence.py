@@ -5,8 +5,11 @@ definition in docs/design.md, "Sequence localisation"): each query frame's dista
 to every mapping frame are z-scored over the row; a path moves monotonically forward
 or backward along a session's frames by at most ``max_step`` frames per elapsed query
 frame (stops included), or jumps where the map's graph joins two parts of the run
-(another pass over the same node; a map edge that no consecutive frames make). The
-accumulation runs in the Rust core (:class:`hct._core.SequenceFilter`).
+(another pass over the same node; a map edge that no consecutive frames make). With
+the speed prior (the default), the run's speed is measured from those answers over
+the last 100 frames; while the estimate is sure, straight lines at 0.8-1.2 times that
+speed answer instead (docs/design.md, "online speed prior"). The accumulation runs in
+the Rust core (:class:`hct._core.SequenceFilter`).
 
 Where the map keeps no frame codes (maps written before format version 2, or
 ``Map.without_frames()``), the nodes stand in for the frames, in node order.
@@ -56,6 +59,9 @@ class SequenceMatcher:
         Query frames a path spans (1: single frames, z-scored).
     max_step : int >= 1
         Mapping frames a path may move per elapsed query frame.
+    speed_prior : bool
+        Answer by straight lines at the run's measured speed while that estimate is
+        sure (True, the default); False: the free path search alone.
 
     Attributes
     ----------
@@ -68,11 +74,15 @@ class SequenceMatcher:
         Distances of a query code to every unit.
     """
 
-    def __init__(self, map: Map, *, length: int = DEFAULT_LENGTH, max_step: int = DEFAULT_MAX_STEP):
+    def __init__(self, map: Map, *, length: int = DEFAULT_LENGTH, max_step: int = DEFAULT_MAX_STEP,
+                 speed_prior: bool = True):
         if not isinstance(map, Map):
             raise TypeError(f"expected a hct.Map, got {type(map).__name__}")
         self.length = _count("length", length)
         self.max_step = _count("max_step", max_step)
+        if not isinstance(speed_prior, (bool, np.bool_)):
+            raise TypeError(f"speed_prior must be True or False, got {speed_prior!r}")
+        self.speed_prior = bool(speed_prior)
         self.map = map
         self.uses_frames = map.has_frame_codes
         if self.uses_frames:
@@ -87,7 +97,8 @@ class SequenceMatcher:
         self.node_of = np.asarray(nodes, dtype=np.intp)
         self.distances = UnitDistances(codes)
         self._filter = _core.SequenceFilter(nodes, sessions, list(map.edges), len(map),
-                                            length=self.length, max_step=self.max_step)
+                                            length=self.length, max_step=self.max_step,
+                                            speed_prior=self.speed_prior)
         self._last: int | None = None
 
     def __len__(self) -> int:
@@ -97,6 +108,12 @@ class SequenceMatcher:
         """Forget the query frames seen so far."""
         self._filter.reset()
         self._last = None
+
+    @property
+    def speed(self) -> float | None:
+        """The measured speed (mapping frames per query frame, negative: backwards) when
+        the prior answered the last push; None when the path search did."""
+        return self._filter.speed
 
     @property
     def rows(self) -> int:
@@ -120,7 +137,8 @@ class SequenceMatcher:
         return int(np.argmin(costs)), costs
 
     def push(self, code: _core.Code, *, index: int | None = None) -> tuple[int, np.ndarray]:
-        """Fold in one query code; returns (best unit, cost of the best path ending at each unit).
+        """Fold in one query code; returns (best unit, cost of the best path ending at each unit;
+        while the speed prior answers, of the best prior line, infinite where none ends).
 
         ``index`` is the query frame's index (gaps widen the step bound); None counts
         as the next frame. Ties go to the smaller unit.
