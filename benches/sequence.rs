@@ -1,6 +1,7 @@
 //! Criterion bench of the sequence accumulation: one query frame pushed into a
 //! 10,000-frame map (nodes of 10 frames, one session; and two sessions whose frames
-//! share nodes, so that every pass has a junction), for sequence lengths 10 and 20.
+//! share nodes, so that every pass has a junction), for sequence lengths 10 and 20;
+//! and a steady run on which the speed prior answers (the DP plus the lines).
 //! Target (issue 17): at least 200 frames/s on one core, i.e. under 5 ms a frame.
 //! `cargo bench --bench sequence` at the repository root.
 
@@ -53,6 +54,29 @@ fn bench_push(c: &mut Criterion) {
                 })
             });
         }
+    }
+    // a query driving at the mapping speed: after 60 frames the speed prior answers
+    // (DP, then the lines), the default's worst case
+    for length in [10usize, 20] {
+        let mut f = SequenceFilter::new(graph(false), length, 2, true).unwrap();
+        let mut pos = 0;
+        let row = |pos: usize| -> Vec<f64> {
+            let mut d = rows[pos % rows.len()].clone();
+            d[pos % M] = -1.0;
+            d
+        };
+        for _ in 0..100 {
+            pos += 1;
+            f.push(&row(pos), 1).unwrap();
+        }
+        assert!(f.speed().is_some(), "the speed prior should answer a steady run");
+        g.bench_function(format!("one session, speed prior answering, length {length}"), |b| {
+            b.iter(|| {
+                pos += 1;
+                f.push(black_box(&row(pos)), 1).unwrap();
+                black_box(f.costs()[0])
+            })
+        });
     }
     g.finish();
 }
