@@ -1,6 +1,7 @@
 """Sequence localisation speed on a 10,000-frame map: ``Localizer(filter="sequence").step``
 (distances to every mapping frame, the Rust accumulation, the node ranking) and the
-accumulation alone (``hct._core.SequenceFilter.push``), for sequence lengths 10 and 20.
+accumulation alone (``hct._core.SequenceFilter.push``, random rows: the speed prior
+never answers there), for sequence lengths 10 and 20, with the speed prior and without.
 
     python benches/bench_sequence.py [--frames 10000] [--queries 300]
 
@@ -49,22 +50,23 @@ def main(argv=None) -> int:
     qimgs = [np.clip(im.astype(int) + rng.integers(-20, 21, im.shape), 0, 255).astype(np.uint8)
              for im in imgs[start:start + args.queries]]
     queries = [fc.code for fc in encode_frames(qimgs, s)]
-    for length in (10, 20):
-        loc = Localizer(m, filter="sequence", length=length)
+    for length, prior in ((10, True), (10, False), (20, True), (20, False)):
+        loc = Localizer(m, filter="sequence", length=length, speed_prior=prior)
         t = time.perf_counter()
-        hits = 0
+        hits = answered = 0
         for i, q in enumerate(queries):
             r = loc.step(FrameCode(start + i, q))
             hits += abs(r.map_frame - (start + i)) <= 2
+            answered += loc._seq.speed is not None
         dt = time.perf_counter() - t
         core = hct._core.SequenceFilter(list(m.assignment), [0] * len(m.frames), list(m.edges), len(m),
-                                        length=length, max_step=2)
+                                        length=length, max_step=2, speed_prior=prior)
         rows = np.random.default_rng(1).random((32, len(m.frames)))
         t2 = time.perf_counter()
         for k in range(len(queries)):
             core.push(rows[k % 32], 1)
         dt2 = time.perf_counter() - t2
-        print(f"length {length}: Localizer.step {len(queries) / dt:7.0f} frames/s ({1e3 * dt / len(queries):.2f} ms), "
+        print(f"length {length}, speed prior {'on ' if prior else 'off'} (answered {answered}/{len(queries)}): Localizer.step {len(queries) / dt:7.0f} frames/s ({1e3 * dt / len(queries):.2f} ms), "
               f"accumulation alone {len(queries) / dt2:7.0f} frames/s ({1e3 * dt2 / len(queries):.2f} ms); "
               f"right within +-2 frames: {hits}/{len(queries)}")
     return 0
