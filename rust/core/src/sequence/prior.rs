@@ -67,8 +67,14 @@ impl SpeedPrior {
 /// `out[j]`: the cheapest straight line over `rows` ending at `j`, at `speed` times each
 /// of `SLOPES`; row `k` is read at `j - round(slope x query frames from row k to the
 /// last)` (ties to even), which must lie in `j`'s segment, else the line is infinite.
-pub(crate) fn line_costs(rows: &VecDeque<Vec<f64>>, gaps: &VecDeque<usize>, g: &SequenceGraph, speed: f64,
-                         tot: &mut Vec<f64>, out: &mut [f64]) {
+pub(crate) fn line_costs(
+    rows: &VecDeque<Vec<f64>>,
+    gaps: &VecDeque<usize>,
+    g: &SequenceGraph,
+    speed: f64,
+    tot: &mut Vec<f64>,
+    out: &mut [f64],
+) {
     let m = out.len();
     let n = rows.len();
     // back[k]: query frames from row k to the last row
@@ -94,8 +100,8 @@ fn add_shifted(row: &[f64], off: f64, g: &SequenceGraph, tot: &mut [f64]) {
     let off = if off.abs() >= m as f64 { m } else { off as i64 };
     let mut lo = 0i64;
     while lo < m {
-        let hi = g.seg_hi[lo as usize] as i64 + 1; // the segment is lo..hi
-        // j in lo..hi with j - off in lo..hi
+        // the segment is lo..hi; j in a..b has j - off in it too
+        let hi = g.seg_hi[lo as usize] as i64 + 1;
         let (a, b) = ((lo + off).max(lo), (hi + off).min(hi));
         if a < b {
             tot[lo as usize..a as usize].iter_mut().for_each(|x| *x = f64::INFINITY);
@@ -106,5 +112,57 @@ fn add_shifted(row: &[f64], off: f64, g: &SequenceGraph, tot: &mut [f64]) {
             tot[lo as usize..hi as usize].iter_mut().for_each(|x| *x = f64::INFINITY);
         }
         lo = hi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_equal_brute_force() {
+        // two segments (sessions), offsets past the segment and the map, both directions
+        let sessions: Vec<u32> = (0..30).map(|j| u32::from(j >= 18)).collect();
+        let g = SequenceGraph::new(&vec![0; 30], &sessions, &[], 1).unwrap();
+        let rows: VecDeque<Vec<f64>> =
+            (0..6).map(|k| (0..30).map(|j| ((j * 7 + k * 3) % 11) as f64 - 5.0).collect()).collect();
+        let gaps: VecDeque<usize> = [1, 1, 3, 1, 2, 1].into_iter().collect();
+        for speed in [-2.0, -0.75, 0.5, 1.0, 1.3, 2.0, 9.0] {
+            let mut out = vec![0.0; 30];
+            line_costs(&rows, &gaps, &g, speed, &mut Vec::new(), &mut out);
+            for j in 0..30usize {
+                let seg = |i: usize| usize::from(i >= 18);
+                let want = SLOPES
+                    .iter()
+                    .map(|rel| {
+                        (0..6).fold(0.0, |tot, k| {
+                            let back: usize = (k + 1..6).map(|q| gaps[q]).sum();
+                            let i = j as i64 - (speed * rel * back as f64).round_ties_even() as i64;
+                            let inside = (0..30).contains(&i) && seg(i as usize) == seg(j);
+                            if inside { tot + rows[k][i as usize] } else { f64::INFINITY }
+                        })
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert_eq!(out[j], want, "speed {speed} unit {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn estimate_needs_agreement_and_a_moving_query() {
+        let g = SequenceGraph::new(&vec![0; 500], &vec![0; 500], &[], 1).unwrap();
+        let mut p = SpeedPrior::default();
+        for k in 0..59 {
+            p.record(1, 2 * k);
+        }
+        assert_eq!(p.estimate(&g, 2), None); // 49 local speeds
+        p.record(1, 118);
+        assert_eq!(p.estimate(&g, 2), Some(2.0));
+        assert_eq!(p.estimate(&g, 1), None); // faster than max_step
+        p.reset();
+        for k in 0..100 {
+            p.record(1, 200 + k % 3); // standing: speed 0
+        }
+        assert_eq!(p.estimate(&g, 2), None);
     }
 }
