@@ -2,9 +2,15 @@
 against today's DP, on every case of ``hct.eval.sequence.cases`` (docs/design.md,
 "Sequence search with a velocity state: tried, not adopted").
 
-Run from the repo root (minutes; the distance matrices are cached in /tmp/hct-seqsearch)::
+Run from the repo root (minutes; the distance matrices are cached in
+$HCT_SEQSEARCH_CACHE, default /tmp/hct-seqsearch)::
 
     PYTHONPATH=python:tests nice -n 5 python3 docs/experiments/sequence_search.py
+
+Round 2 (seqprior: the online speed prior P, online column normalisation Q, P+Q;
+docs/design.md, "Sequence search with an online speed prior")::
+
+    PYTHONPATH=python:tests nice -n 5 python3 docs/experiments/sequence_search.py round2
 
 Not part of the package: a record of the experiment, kept to reproduce the table.
 """
