@@ -188,8 +188,11 @@ def test_cli_localize_sequence(capsys, tmp_path):
     assert cv2.imread(str(png)).shape[2] == 3
     rc, _, err = run(capsys, "plot", mp, "--matrix", tmp_path / "test", "-o", tmp_path / "x.png")
     assert rc == 2 and "needs RESULTS" in err and not (tmp_path / "x.png").exists()
-    # --length without --filter sequence, and a bad length: one line, status 2
-    for extra in (("--filter", "none", "--length", "5"), ("--filter", "sequence", "--length", "0")):
+    rc, _, err = run(capsys, "localize", mp, tmp_path / "test", "--no-speed-prior", "-o", tmp_path / "r2.csv")
+    assert rc == 0, err
+    # --length / --no-speed-prior without --filter sequence, and a bad length: one line, status 2
+    for extra in (("--filter", "none", "--length", "5"), ("--filter", "sequence", "--length", "0"),
+                  ("--filter", "hmm", "--no-speed-prior")):
         rc, _, err = run(capsys, "localize", mp, tmp_path / "test", *extra)
         assert rc == 2 and len(err.strip().splitlines()) == 1, err
 

@@ -40,6 +40,9 @@ def add_localize(sub, common, fmt):
                         "hct eval's paired rule, docs/design.md), an HMM over the nodes, or none (single frames)")
     p.add_argument("--length", type=positive_int, default=None, metavar="N",
                    help="with --filter sequence: query frames a matched path spans (default %d)" % _default_length())
+    p.add_argument("--no-speed-prior", action="store_true",
+                   help="with --filter sequence: never answer by straight lines at the run's measured speed\n"
+                        "(the default does while that estimate is sure; docs/design.md)")
     p.add_argument("--k", type=positive_int, default=3, help="number of best nodes listed per frame (default 3)")
     p.add_argument("--format", choices=("csv", "json"), default=None,
                    help="output format (default: from the -o suffix, else csv)")
@@ -67,8 +70,10 @@ def run_localize(args) -> int:
     m = Map.load(args.map)
     seq = open_input(source_of(args.input), args)
     extra = {} if args.length is None else {"length": args.length}
+    if args.no_speed_prior:
+        extra["speed_prior"] = False
     if extra and args.filter != "sequence":
-        raise ValueError("--length applies to --filter sequence only")
+        raise ValueError(f"{'--length' if args.length is not None else '--no-speed-prior'} applies to --filter sequence only")
     loc = Localizer(m, rule=args.rule, filter=None if args.filter == "none" else args.filter, k=args.k, **extra)
     t0 = time.perf_counter()
     results = loc.localize(seq, progress=show_progress(args))
