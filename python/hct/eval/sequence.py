@@ -110,9 +110,14 @@ def lengths(quick: bool) -> tuple[int, ...]:
     return (1, DEFAULT_LENGTH) if quick else (1, 5, DEFAULT_LENGTH, 20)
 
 
+NO_PRIOR = f"sequence {DEFAULT_LENGTH}, no speed prior"
+
+
 def methods(quick: bool):
     out = [("single frame", dict(filter=None)), ("HMM", dict(filter="hmm"))]
     out += [(f"sequence {n}", dict(filter="sequence", length=n)) for n in lengths(quick)]
+    # the search alone, without the online speed prior (docs/design.md, round 2)
+    out.append((NO_PRIOR, dict(filter="sequence", length=DEFAULT_LENGTH, speed_prior=False)))
     return out
 
 
@@ -235,11 +240,12 @@ def run(ctx) -> Section:
         D = sad_matrix(c.query_images, c.map_images)
         sad[c.test] = {n: sad_rate(c, D, n) for n in lengths(ctx.quick)}
         rows.append([c.test, "SeqSLAM SAD 64x32", len(c.map.frames), "-", "-"]
-                    + [pct(sad[c.test][n]) for n in lengths(ctx.quick)])
+                    + [pct(sad[c.test][n]) for n in lengths(ctx.quick)] + ["-"])
     sec.text(f"""
 Every query frame of each test localised by `hct.Localizer` (single frames: `filter=None`;
 `HMM`: `filter="hmm"` with its defaults; `sequence N`: `filter="sequence", length=N`,
-max_step {DEFAULT_MAX_STEP}). Demo and Pepper: the node's area label is right; Corridor and
+max_step {DEFAULT_MAX_STEP}, with the online speed prior (the default); `{NO_PRIOR}`: the
+path search alone, `speed_prior=False`). Demo and Pepper: the node's area label is right; Corridor and
 Nordland: the matched mapping frame is within +-2 frames (Nordland without its blank and
 tunnel frames). The demo and Pepper maps are `hct map`'s default maps (nodes from scene
 changes); Corridor and Nordland maps have a node per frame. SeqSLAM rows: patch-normalised
