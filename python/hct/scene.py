@@ -60,9 +60,10 @@ DEFAULT_MIN_GAP = 5
 #: Default similarity threshold of ``criterion="distance"``, per code kind. Hull:
 #: unrelated 2-layer SIFT codes of real indoor images have a similarity of about 0.68
 #: (median, Pepper data), so 0.6 asks for a frame clearly less similar to the node than
-#: a random one. Census kinds: chosen by the scene-change F1 on the demo tours
-#: (docs/results.md).
-DEFAULT_MIN_SIMILARITY = {"hull": 0.6, "polar": 0.58, "panorama": 0.58, "grid": 0.58}
+#: a random one. Polar and panorama: chosen by the scene-change F1 on the demo tours
+#: (docs/results.md). Grid: halfway from the next frame to an unrelated one, averaged
+#: over five ordinary-camera runs (``hct.eval.map_threshold``, docs/design.md).
+DEFAULT_MIN_SIMILARITY = {"hull": 0.6, "polar": 0.58, "panorama": 0.58, "grid": 0.69}
 
 
 def _check_unit(name: str, v) -> float:

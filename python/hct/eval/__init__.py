@@ -28,6 +28,7 @@ Experiments (one module each):
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
 - :mod:`hct.eval.scene_change` -- scene-change detection against known transitions;
+- :mod:`hct.eval.map_threshold` -- the grid kind's scene-change threshold, by its rule;
 - :mod:`hct.eval.baselines` -- pHash and descriptor ratio-test matching;
 - :mod:`hct.eval.recommend` -- defaults chosen from the measurements;
 - :mod:`hct.eval.metrics` -- the metric functions (unit-tested).
@@ -76,8 +77,8 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     """
     import hct
 
-    from . import (conditions, defaults, hmm, loops, nordland, recognition, recommend, report, retrieval,
-                   scene_change, sequence, storage, tsunami)
+    from . import (conditions, defaults, hmm, loops, map_threshold, nordland, recognition, recommend, report,
+                   retrieval, scene_change, sequence, storage, tsunami)
     from .common import Context
     from .datasets import default_data_dir
 
@@ -95,7 +96,7 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
     sections = []
     for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("sequence", sequence), ("retrieval", retrieval),
-                      ("scene change", scene_change), ("conditions", conditions), ("TSUNAMI", tsunami),
+                      ("scene change", scene_change), ("grid threshold", map_threshold), ("conditions", conditions), ("TSUNAMI", tsunami),
                       ("Nordland", nordland), ("defaults", defaults), ("storage", storage),
                       ("loop closure", loops)):
         log(f"experiment: {name}")
