@@ -113,3 +113,34 @@ def test_export_defaults_to_the_map_name(one_scene, tmp_path, capsys, monkeypatc
     assert rc == 2 and "--force" in err
     rc, _, err = run(capsys, "export", "run.hctmap", "--format", "json")
     assert rc == 0 and (tmp_path / "run.json").is_file()
+
+
+def test_sessions_each_input_its_own_session(tmp_path, capsys):
+    # 20 scenes: enough different places for the loop closer's z-score to find the revisit
+    a = _write_run(tmp_path / "a", 20, 5, seed=1)
+    b = _write_run(tmp_path / "b", 4, 5, seed=2)
+    out = tmp_path / "ab.hctmap"
+    rc, _, err = run(capsys, "map", a, b, a, "--sessions", "--code", "grid", "--min-gap", "1", "-o", out)
+    assert rc == 0, err
+    from hct.topomap import Map
+
+    m = Map.load(out)
+    assert [f.session for f in m.frames] == [0] * 100 + [1] * 20 + [2] * 100
+    # The third session is the first run again: no new node, and its frames on the first run's nodes.
+    assert len(m.nodes) == len(set(m.assignment[:120]))
+    assert m.assignment[120:] == m.assignment[:100]
+    assert "session 1" in err and "extended the map" in err
+    rc, info, _ = run(capsys, "info", out)
+    assert "220 frames, 3 sessions" in info.splitlines()[0]
+    # Without --sessions the same inputs are one run.
+    rc, _, _ = run(capsys, "map", a, b, "--code", "grid", "-o", tmp_path / "one.hctmap")
+    assert {f.session for f in Map.load(tmp_path / "one.hctmap").frames} == {0}
+
+
+def test_sessions_refuses_image_files_and_one_input(tmp_path, capsys):
+    a = _write_run(tmp_path / "a", 2, 3)
+    rc, _, err = run(capsys, "map", a, "--sessions", "-o", tmp_path / "x.hctmap")
+    assert rc == 2 and "two or more INPUTs" in err and not (tmp_path / "x.hctmap").exists()
+    files = sorted(str(p) for p in a.iterdir())
+    rc, _, err = run(capsys, "map", *files, "--sessions", "-o", tmp_path / "x.hctmap")
+    assert rc == 2 and "is an image file" in err and not (tmp_path / "x.hctmap").exists()

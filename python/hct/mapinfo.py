@@ -33,11 +33,8 @@ def _jsonable(v):
 
 
 def _sessions(m) -> int:
-    # Maps that grow (several mapping sessions) may say how many; older maps hold one run.
-    s = getattr(m, "sessions", None)
-    if s is None:
-        return 1
-    return int(s) if isinstance(s, int) else len(s)
+    # Frames carry their session (maps that grew); a map without frames is one run.
+    return len({f.session for f in m.frames}) if m.frames else 1
 
 
 def _span(values: list[float]) -> dict[str, float] | None:
@@ -72,6 +69,7 @@ def describe(m) -> dict[str, Any]:
     code_bytes = [len(bytes(n.code)) for n in m.nodes]
     doc = {
         "kind": kind,
+        # Why code="auto" picked this kind, when it did.
         "chosen": s.chosen,
         "parameters": params,
         "nodes": len(m.nodes),
@@ -90,8 +88,6 @@ def describe(m) -> dict[str, Any]:
         "poses": {"with_pose": with_pose, "of": len(items), "counted_over": "frames" if m.frames else "nodes"},
         "labels": sorted({n.label for n in m.nodes if n.label is not None}),
         "version": s.version,
-        # Why code="auto" picked this kind, when it did.
-        "chosen": getattr(s, "chosen", None),
     }
     return _jsonable(doc)
 
@@ -109,8 +105,6 @@ def format_text(doc: dict[str, Any], *, name: str = "map") -> str:
         *([f"  kind chosen by code=auto: {doc['chosen']}"] if doc.get("chosen") else []),
         f"  scene change: criterion {sc['criterion']}, {thr}, min gap {sc['min_gap']} frames",
     ]
-    if doc.get("chosen"):
-        lines.append(f"  chosen by code='auto': {doc['chosen']}")
     if doc["kind"] in ("polar", "hull"):
         r = doc["ring"]
         lines.append("  ring: none (whole image)" if r is None else
@@ -119,7 +113,7 @@ def format_text(doc: dict[str, Any], *, name: str = "map") -> str:
     if doc["field"] is not None:
         lines.append(f"  field: rows {doc['field'][0]:.4g}..{doc['field'][1]:.4g} of the panorama's height")
     size = doc["image_size"]
-    lines.append(f"  images: {'as they came' if size is None else f'resized to {size[0]}x{size[1]}'}")
+    lines.append(f"  images: {'as they came' if size is None else f'{size[0]}x{size[1]} (frames of another size are resized to it)'}")
     span = doc["time_span"]
     lines.append("  time span: no timestamps" if span is None else
                  f"  time span: {span['start']:.3f} .. {span['end']:.3f} s ({span['duration']:.3f} s)")

@@ -44,14 +44,16 @@ def add_map(sub, common, fmt):
                                 "one node per scene, each mapping frame assigned to a node.\n\n"
                                 "INPUT: a video file, a folder of images, a COLD sequence folder, a ROS bag / MCAP\n"
                                 "file or image paths; several INPUTs are read in order as one run (frame indices\n"
-                                "run on from one input to the next). Output: the binary map file MAP (default\n"
+                                "run on from one input to the next), or with --sessions each as its own session\n"
+                                "(the first is mapped, each next one grows the map as --extend does). Output: the binary map file MAP (default\n"
                                 "<first INPUT's name>.hctmap; an existing file only with --force) and JSON with\n"
                                 "--json; a progress bar and a summary (frames read and skipped, nodes, bytes\n"
                                 "written, frames/s) on stderr. A warning names the threshold to change when the\n"
                                 "map has one node from many frames, or a node as often as --min-gap allows.",
                     example="hct map pepper/tmap/Edge_01 -o edge.hctmap    # the code kind chosen from the frames\n"
                             "hct map cold/seq1_cloudy1 -o seq1.hctmap --code polar --stride 2 --json seq1.json\n"
-                            "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap")
+                            "hct map pepper/tmap/Edge_01 pepper/tmap/Edge_12 --code grid   # -> Edge_01.hctmap\n"
+                            "hct map monday.mp4 tuesday.mp4 --sessions -o week.hctmap    # two sessions, one map")
     p.add_argument("input", nargs="+", metavar="INPUT", help="video, image folder, COLD sequence, ROS bag / MCAP file, or image paths")
     p.add_argument("-o", "--output", default=None, metavar="MAP",
                    help="map file to write (default: <name of the first INPUT>.hctmap here)")
@@ -61,6 +63,9 @@ def add_map(sub, common, fmt):
                         "they are, frames at its places attach to them, frames elsewhere make new nodes; the "
                         "run is encoded with OLD's settings. -o OLD replaces it in place (atomically); the "
                         "default output never does")
+    p.add_argument("--sessions", action="store_true",
+                   help="each INPUT (a folder, video or bag) is its own session: the first makes the map (or "
+                        "extends OLD), each next one extends the result; default: all INPUTs are one run")
     code_options(p)
     feature_options(p, mask_help_extra="; 'auto' uses a sample of the frames")
     # With --extend the map's settings apply: tell options given from defaults (None here,
@@ -196,7 +201,9 @@ def run_map(args) -> int:
     args.code_given = args.code is not None and not (base is not None and args.code == "auto")
     if args.code is None or not args.code_given:
         args.code = base.settings.code if base is not None else args.code_default
-    source = source_of(args.input)
+    if args.sessions:
+        _check_sessions(args)
+    source = source_of(args.input[:1] if args.sessions else args.input)
     kw = {"criterion": args.criterion, "eta1": args.eta1, "eta2": args.eta2,
           "min_similarity": args.min_similarity, "min_gap": args.min_gap, "loop_closure": args.loop_closure}
     # Options not given keep the library's defaults.
@@ -205,9 +212,11 @@ def run_map(args) -> int:
         kw.update(_given_settings(args, base), extend=base)
     else:
         kw["settings"] = _settings(args, source)
-    seq = open_input(source, args)
     t0 = time.perf_counter()
-    m = build_map(seq, progress=show_progress(args), **kw)
+    if args.sessions:
+        m = _build_sessions(args, base, kw)
+    else:
+        m = build_map(open_input(source, args), progress=show_progress(args), **kw)
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
@@ -220,12 +229,49 @@ def run_map(args) -> int:
     loops = m.loop_edges[len(base.loop_edges):] if base is not None else m.loop_edges
     say(args, f"hct map: {plural(len(closed), 'loop closure')} (the run went back onto an earlier node), "
                f"{plural(len(loops), 'loop-closure edge')}" + ("" if args.loop_closure else " (--no-loop-closure)"))
-    if base is not None:
-        new = m.frames[len(base.frames):]
-        on_old = sum(1 for a in m.assignment[len(base.frames):] if a < len(base.nodes))
-        say(args, f"hct map: extended {args.extend} ({plural(len(base.nodes), 'node')}) with session "
-                   f"{new[0].session}: {plural(len(m.nodes) - len(base.nodes), 'new node')}, {on_old} of "
-                   f"{len(new)} frames on old nodes")
+    if base is not None and not args.sessions:
+        _say_grown(args, args.extend, base, m)
     say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0
+
+
+def _say_grown(args, name: str, base, m) -> None:
+    new = m.frames[len(base.frames):]
+    on_old = sum(1 for a in m.assignment[len(base.frames):] if a < len(base.nodes))
+    session = new[0].session if new else "(no frames)"
+    say(args, f"hct map: extended {name} ({plural(len(base.nodes), 'node')}) with session "
+               f"{session}: {plural(len(m.nodes) - len(base.nodes), 'new node')}, {on_old} of "
+               f"{len(new)} frames on old nodes")
+
+
+def _check_sessions(args) -> None:
+    from .inputs import is_image_file
+
+    if len(args.input) < 2 and args.extend is None:
+        raise CLIError("--sessions needs two or more INPUTs (or --extend OLD): one INPUT is one session")
+    images = [i for i in args.input if is_image_file(i)]
+    if images:
+        raise CLIError(f"--sessions: {images[0]} is an image file; each session must be a folder, video or bag")
+    if args.start is not None or args.stop is not None:
+        raise CLIError("--sessions with --start/--stop is refused: they select frames of one input")
+
+
+def _build_sessions(args, base, kw):
+    """The first INPUT makes the map (or extends OLD), each next one extends the result
+    with the options given; the settings are the first map's."""
+    from ..topomap import build_map
+
+    m = base
+    for i, inp in enumerate(args.input):
+        seq = open_input(inp, args)
+        if m is None:
+            m = build_map(seq, progress=show_progress(args), **kw)
+            say(args, f"hct map: session 1 ({inp}): {plural(len(m.nodes), 'node')} from "
+                       f"{plural(len(m.frames), 'frame')}")
+            continue
+        grown = build_map(seq, progress=show_progress(args), extend=m,
+                          **{k: v for k, v in kw.items() if k not in ("settings", "extend")})
+        _say_grown(args, args.extend if (i == 0 and base is not None) else "the map", m, grown)
+        m = grown
+    return m
