@@ -34,7 +34,7 @@ class Candidate:
     name: str
     kind: str
     opts: dict = field(hash=False, compare=False)
-    proto: str | None = None  # "patch", "shift", "windows"
+    proto: str | None = None  # "patch", "shift", "windows", "parts" (hct.eval.grid2)
 
 
 # -------------------------------------------------------------------------- candidates
@@ -82,6 +82,13 @@ def panorama_candidates(*, budget: int = 256, quick: bool = False) -> list[Candi
     return out
 
 
+def round2_candidates() -> list[Candidate]:
+    """The second sweep's P candidates (docs/design.md "Second sweep"): codes of parts."""
+    from . import grid2
+
+    return [Candidate(n, "grid", {"parts": parts}, "parts") for n, parts in grid2.recipes().items()]
+
+
 # ----------------------------------------------------------------------------- encoding
 def _bits(code) -> np.ndarray:
     return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
@@ -124,6 +131,13 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
             codes = [hct.encode_image(np.ascontiguousarray(np.roll(im, r, axis=1)) if r else im, kind="panorama",
                                       **cand.opts) for im, r in zip(images, rolls)]
             return codes, float(np.mean([len(bytes(c)) for c in codes])), (time.perf_counter() - t0) / len(images)
+        if cand.proto == "parts":
+            from . import grid2
+
+            mats = [np.array([grid2.bits(im, cand.opts["parts"], cells) for im, cells in
+                              zip(images, ctx.memo(("grid2-cells", ds.name, role),
+                                                   lambda: [grid2.Cells(im) for im in images]))])]
+            return mats, float(grid2.n_bytes(cand.opts["parts"])), (time.perf_counter() - t0) / len(images)
         out = []
         for im in images:
             if cand.proto == "patch":
@@ -252,6 +266,11 @@ def choose(ctx, kind: str) -> dict | None:
             res.update(r2)
             nb.update(n2)
             cands = cands + extra
+            extra = round2_candidates()  # docs/design.md "Second sweep"
+            r2, n2 = sweep(ctx, sets, extra)
+            res.update(r2)
+            nb.update(n2)
+            cands = cands + extra
         r1 = {n: {s: v["R@1"] for s, v in d.items()} for n, d in res.items()}
         order = [c.name for c in cands]
         chosen, info = select(r1, nb, order, {c.name for c in cands if not c.proto})
@@ -292,3 +311,42 @@ def run(ctx) -> Section:
             line += f" Best including prototypes: {out['best_any']} (not adoptable yet)."
         sec.text(line)
     return sec
+
+
+def main(argv=None) -> None:
+    """The grid sweep alone, with its dev sets cached (``python -m hct.eval.defaults
+    --cache FILE``): the table ``hct eval`` prints, in a few minutes."""
+    import argparse
+    import pickle
+    import sys
+    from pathlib import Path
+
+    from .common import Context
+    from .datasets import default_data_dir
+
+    ap = argparse.ArgumentParser(prog="python -m hct.eval.defaults")
+    ap.add_argument("--cache", type=Path, help="pickle of the grid dev sets (made if missing)")
+    ap.add_argument("--out", type=Path, help="pickle of the sweep's result")
+    a = ap.parse_args(argv)
+    ctx = Context(data_dir=default_data_dir(), img_dir=Path("/tmp"), quick=False,
+                  log=lambda m: print(m, file=sys.stderr, flush=True))
+    if a.cache is not None and a.cache.is_file():
+        sets = pickle.loads(a.cache.read_bytes())
+    else:
+        sets = devsets.grid_sets(ctx)
+        if a.cache is not None:
+            a.cache.write_bytes(pickle.dumps(sets))
+    devsets.grid_sets = lambda _ctx: sets  # noqa: the cached sets for this process only
+    out = choose(ctx, "grid")
+    sec = Section("grid sweep")
+    _table(sec, out["sets"], out["cands"], out["res"], out["nb"], out["info"], out["chosen"], out["current"])
+    print(sec.markdown())
+    print(f"chosen: {out['chosen']}; best including prototypes: {out['best_any']}; current: {out['current']}")
+    if a.out is not None:
+        keep = {k: out[k] for k in ("res", "nb", "info", "chosen", "best_any", "current")}
+        keep["names"] = [(c.name, c.proto) for c in out["cands"]]
+        a.out.write_bytes(pickle.dumps(keep))
+
+
+if __name__ == "__main__":
+    main()
