@@ -38,8 +38,9 @@ def test_parts_match_core_codes_on_random_images():
     assert sorted(got) == sorted(want) and len(got) == grid2.n_bits(vh)  # same bits, in another order
     c = grid2.Cells(img)
     per_plane = [grid2.part_bits(c, p) for p in vh]
-    core_order = np.concatenate([per_plane[0][k * 112:(k + 1) * 112].tolist() + per_plane[1][k * 120:(k + 1) * 120].tolist()
-                                 for k in range(4)] + [per_plane[2]])
+    # the core's order: per channel, its V bits (7 x 16) then its H bits (8 x 15); then orientation
+    v, h = per_plane[0].reshape(4, 112), per_plane[1].reshape(4, 120)
+    core_order = np.concatenate([np.concatenate([v[k], h[k]]) for k in range(4)] + [per_plane[2]])
     assert np.array_equal(core_order, want)
 
 

@@ -3,8 +3,9 @@ in docs/design.md ("Defaults across data sets") scored on every dev set
 (:mod:`hct.eval.devsets`), and the selection rule (:func:`select`) applied to the
 per-set recall@1. The section keeps the per-set tables, so ``hct eval`` regenerates them.
 
-Candidates marked *P* are prototypes at the matching level (a pre-filter, or several
-fields of the query); they are ranked but not adoptable.
+Candidates marked *P* are prototypes (a pre-filter, several fields of the query, or a
+code of parts from :mod:`hct.eval.grid2`, the second sweep); they are ranked but not
+adoptable.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from . import devsets
 from . import metrics as M
 from .report import Section
 
-__all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "score", "select", "run"]
+__all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "round2_candidates", "score",
+           "select", "run"]
 
 V, H = (1, 0), (0, 1)
 PLANES = {"V": (V,), "VH": (V, H), "VH2": (V, H, (2, 0), (0, 2))}
@@ -294,8 +296,8 @@ def run(ctx) -> Section:
         "Every candidate of the list fixed in docs/design.md (\"Defaults across data sets\", written before "
         "the results) is scored on every dev set. The rule: per set, rank by R@1 (rounded to 2 decimals; equal "
         "scores share a rank); choose the best worst rank over the sets, then the best mean rank, then fewer "
-        "bytes. *P* marks prototypes (a pre-filter, or several query fields): ranked, not adoptable. "
-        "Bytes: `len(bytes(code))`."
+        "bytes. *P* marks prototypes (a pre-filter, several query fields, or a code of parts): ranked, not "
+        "adoptable. Bytes: `len(bytes(code))`."
         + (" **Quick run**: small subsets and candidate lists; the choice here is not the real one." if ctx.quick
            else "")
     )
