@@ -39,7 +39,8 @@ def split(seed: int) -> list[tuple]:
     rows = []
     for light in LIGHTS:
         fr = t[light]
-        qs = [FrameCode(fc.index, fc.code, label=fr[fc.index].label) for fc in encode_frames([f.image for f in fr], m.settings)]
+        codes = encode_frames([f.image for f in fr], m.settings)
+        qs = [FrameCode(fc.index, fc.code, label=fr[fc.index].label) for fc in codes]
         recs = Localizer(m, filter="sequence").localize_codes(qs, settings=m.settings)
         xy = np.array([f.pose[:2] for f in fr])
         ok = np.array([r.correct for r in recs])
@@ -54,7 +55,8 @@ def split(seed: int) -> list[tuple]:
 
 if __name__ == "__main__":
     seeds = [int(s) for s in sys.argv[1:]] or [0, 1, 2, 3, 4]
-    print("| seed | case | node label | frame label | right frame, other node's label | spin frames > 0.8 m off the route (right) | wrong frame |")
+    print("| seed | case | node label | frame label | right frame, other node's label "
+          "| spin frames > 0.8 m off the route (right) | wrong frame |")
     print("|---|---|---|---|---|---|---|")
     for s in seeds:
         for seed, light, a, b, art, fs, fsok, wrong in split(s):
