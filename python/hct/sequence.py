@@ -36,8 +36,9 @@ from .topomap import Map
 __all__ = ["DEFAULT_LENGTH", "DEFAULT_MAX_STEP", "SequenceMatcher", "UnitDistances"]
 
 #: Query frames a path spans. SeqSLAM's sequences are 10-20 frames; longer ones react
-#: later to a change of place (docs/design.md).
-DEFAULT_LENGTH = 10
+#: later to a change of place. 20 by the rule of docs/design.md ("The sequence length,
+#: by a rule"): against 10, +0.83 points mean over 20 dev sets, none lower.
+DEFAULT_LENGTH = 20
 #: Mapping frames a path may advance per query frame: the query may move up to twice
 #: as fast as the mapping run.
 DEFAULT_MAX_STEP = 2

@@ -107,7 +107,7 @@ def cases(ctx) -> list[Case]:
 
 
 def lengths(quick: bool) -> tuple[int, ...]:
-    return (1, DEFAULT_LENGTH) if quick else (1, 5, DEFAULT_LENGTH, 20)
+    return (1, DEFAULT_LENGTH) if quick else tuple(sorted({1, 5, 10, DEFAULT_LENGTH}))
 
 
 NO_PRIOR = f"sequence {DEFAULT_LENGTH}, no speed prior"
