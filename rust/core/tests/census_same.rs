@@ -62,6 +62,7 @@ fn check<P: Pixel + Into<u64>>(
     let sums = new.structure(px, ch, stride).unwrap();
     let want = old.structure(px, ch, stride).unwrap();
     same_sums(&sums, &want, what);
+    same_in_bands(new, old, px, ch, stride, what);
     let (rows, cols) = new.cells();
     assert_eq!(new.counts(), old.counts(), "{what}: counts");
     for stat in [Stat::Structure, Stat::StructureColour, Stat::Opponent, Stat::Mean] {
@@ -88,6 +89,17 @@ fn check<P: Pixel + Into<u64>>(
             let reference = CensusCode::from_structure(spec, &want, &colour, old.counts()).unwrap();
             assert_eq!(code, reference, "{what}: code of {stat:?} {planes:?}");
         }
+    }
+}
+
+/// The pass split into bands of rows on threads gives the same sums as one pass.
+fn same_in_bands<P: Pixel + Into<u64>>(new: &Layout, old: &layout_v1::Layout, px: &[P], ch: usize, stride: usize, what: &str) {
+    let want = old.structure(px, ch, stride).unwrap();
+    let colour = old.sums(px, ch, stride, Stat::Opponent).unwrap().split_off(new.counts().len());
+    for bands in [1, 2, 3, 7] {
+        let (sums, c) = new.structure_colour_in_bands(px, ch, stride, bands).unwrap();
+        same_sums(&sums, &want, &format!("{what}, {bands} bands"));
+        assert_eq!(c, colour, "{what}, {bands} bands: colour sums");
     }
 }
 
@@ -128,6 +140,7 @@ where
                 assert_eq!(bits(&a), bits(&b), "{what}: ring means of {stat:?}");
             }
             same_sums(&new.structure(&px, ch, stride).unwrap(), &old.structure(&px, ch, stride).unwrap(), &what);
+            same_in_bands(&new, &old, &px, ch, stride, &format!("{what}, ring"));
         }
         // a panorama over rows y0..y1, and the same image rolled by whole sectors
         if cols >= 2 {

@@ -8,9 +8,9 @@ use crate::error::{HctError, Result};
 mod structure;
 
 /// A pixel value of 8 or 16 bits (a gray value, 2^14 times a pixel value, then fits
-/// i32, which the structure pass relies on).
-pub trait Pixel: Copy + Into<u16> {}
-impl<T: Copy + Into<u16>> Pixel for T {}
+/// i32, which the structure pass relies on; `Sync` for its bands on threads).
+pub trait Pixel: Copy + Into<u16> + Sync {}
+impl<T: Copy + Into<u16> + Sync> Pixel for T {}
 
 #[derive(Debug, Clone, Copy)]
 struct Run {
@@ -33,6 +33,16 @@ pub struct Layout {
     /// Whether image column `width - 1` is next to column 0 (a panorama's seam), for
     /// the gradients of `Stat::Structure`.
     wrap_x: bool,
+    /// Image rows where a band of rows may start, and the covered pixels above each:
+    /// no cell has pixels both above and below such a row, so bands summed apart
+    /// (`structure.rs`) own disjoint cells.
+    cuts: Vec<Cut>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Cut {
+    row: u32,
+    above: u64,
 }
 
 /// Per-cell sums of `Stat::Structure` (row-major cells), in units where the gray is
@@ -317,6 +327,7 @@ impl Builder {
             runs: Vec::new(),
             counts: vec![0; rows * cols],
             wrap_x: false,
+            cuts: Vec::new(),
         })
     }
 
@@ -340,7 +351,7 @@ impl Builder {
     }
 
     fn finish(self) -> Result<Layout> {
-        let l = self.0;
+        let mut l = self.0;
         if let Some(empty) = l.counts.iter().position(|&c| c == 0) {
             return Err(HctError::InvalidArgument(format!(
                 "cell (row {}, column {}) of the {}x{} cells covers no pixel of the {}x{} image: \
@@ -353,6 +364,31 @@ impl Builder {
                 l.height
             )));
         }
+        l.cuts = cuts(&l);
         Ok(l)
     }
+}
+
+/// The rows between the first and the last covered row above which every cell
+/// that has started has also ended.
+fn cuts(l: &Layout) -> Vec<Cut> {
+    let row_runs = |y: usize| &l.runs[l.row_start[y] as usize..l.row_start[y + 1] as usize];
+    let mut last = vec![0usize; l.counts.len()];
+    for y in 0..l.height {
+        for run in row_runs(y) {
+            last[run.cell as usize] = y;
+        }
+    }
+    let total: u64 = l.counts.iter().sum();
+    let (mut out, mut above, mut open_until) = (Vec::new(), 0u64, 0usize);
+    for y in 0..l.height {
+        if above > 0 && above < total && open_until < y {
+            out.push(Cut { row: y as u32, above });
+        }
+        for run in row_runs(y) {
+            above += (run.x1 - run.x0) as u64;
+            open_until = open_until.max(last[run.cell as usize]);
+        }
+    }
+    out
 }

@@ -7,6 +7,11 @@
 
 use super::{GRAY_BGR, GRAY_ONE, Layout, Pixel, Run, StructureSums};
 use crate::error::Result;
+use std::ops::Range;
+
+/// Covered pixels per band below which a band is not worth a thread (docs/design.md,
+/// "Encode speed, third pass").
+const MIN_BAND_PIXELS: u64 = 1 << 16;
 
 impl Layout {
     /// The sums of `Stat::Structure` of every cell. Gray per pixel is exact (integer
@@ -38,6 +43,20 @@ impl Layout {
         self.structure_pass(pixels, channels, stride, true)
     }
 
+    /// `structure_colour` summed in at most `bands` bands of image rows on rayon's
+    /// threads (1: in this thread); the same bits for any `bands`. For tests and benches:
+    /// `structure` and `structure_colour` choose the bands themselves.
+    pub fn structure_colour_in_bands<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        bands: usize,
+    ) -> Result<(StructureSums, Vec<i64>)> {
+        self.check_pixels(pixels, channels, stride)?;
+        Ok(self.banded(pixels, channels, stride, true, bands))
+    }
+
     fn structure_pass<P: Pixel>(
         &self,
         pixels: &[P],
@@ -46,12 +65,73 @@ impl Layout {
         colour: bool,
     ) -> Result<(StructureSums, Vec<i64>)> {
         self.check_pixels(pixels, channels, stride)?;
+        let covered: u64 = self.counts.iter().sum();
+        let bands = rayon::current_num_threads().min((covered / MIN_BAND_PIXELS) as usize);
+        Ok(self.banded(pixels, channels, stride, colour, bands))
+    }
+
+    /// The pass in bands of rows that own disjoint cells (split at `cuts`), on
+    /// rayon's threads. Every cell's f64 sum is then taken by one band in the serial
+    /// order; the other bands leave it at +0.0, and `x + 0.0 == x` for every sum
+    /// (a sum that starts at +0.0 is never -0.0), so adding the bands is exact.
+    fn banded<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        colour: bool,
+        bands: usize,
+    ) -> (StructureSums, Vec<i64>) {
+        let edges = self.band_edges(bands);
+        let band = |k: usize| self.dispatch(pixels, channels, stride, colour, edges[k]..edges[k + 1]);
+        if edges.len() == 2 {
+            return band(0);
+        }
+        use rayon::prelude::*;
+        let parts: Vec<_> = (0..edges.len() - 1).into_par_iter().map(band).collect();
+        let mut parts = parts.into_iter();
+        let (mut out, mut col) = parts.next().expect("one band at least");
+        for (s, c) in parts {
+            out.gray.iter_mut().zip(&s.gray).for_each(|(a, b)| *a += b);
+            out.grad.iter_mut().zip(&s.grad).for_each(|(a, b)| *a += b);
+            out.orient.iter_mut().zip(&s.orient).for_each(|(a, b)| *a += b);
+            col.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
+        }
+        (out, col)
+    }
+
+    /// Row edges `0 = e0 < e1 < .. = height` of up to `bands` bands, at the cuts
+    /// nearest to equal shares of the covered pixels.
+    fn band_edges(&self, bands: usize) -> Vec<usize> {
+        let total: u64 = self.counts.iter().sum();
+        let mut edges = vec![0];
+        for k in 1..bands.max(1) as u64 {
+            let want = total * k / bands as u64;
+            let near = self.cuts.iter().min_by_key(|c| c.above.abs_diff(want));
+            if let Some(c) = near
+                && c.row as usize > *edges.last().expect("starts with 0")
+            {
+                edges.push(c.row as usize);
+            }
+        }
+        edges.push(self.height);
+        edges
+    }
+
+    fn dispatch<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        colour: bool,
+        rows: Range<usize>,
+    ) -> (StructureSums, Vec<i64>) {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx2() {
             // SAFETY: the CPU supports AVX2.
-            return Ok(unsafe { self.pass_avx2(pixels, channels, stride, colour) });
+            return unsafe { self.pass_avx2(pixels, channels, stride, colour, rows) };
         }
-        Ok(self.pass(pixels, channels, stride, colour))
+        self.pass(pixels, channels, stride, colour, rows)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -62,8 +142,9 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        rows: Range<usize>,
     ) -> (StructureSums, Vec<i64>) {
-        self.pass(pixels, channels, stride, colour)
+        self.pass(pixels, channels, stride, colour, rows)
     }
 
     /// The pass over checked pixels: per image row, the derivatives, the per-pixel
@@ -71,7 +152,14 @@ impl Layout {
     /// column while rows have the same runs, and added to their cells when that
     /// changes (integer sums do not depend on the order).
     #[inline(always)]
-    fn pass<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize, colour: bool) -> (StructureSums, Vec<i64>) {
+    fn pass<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+        colour: bool,
+        band: Range<usize>,
+    ) -> (StructureSums, Vec<i64>) {
         let (w, h) = (self.width, self.height);
         let n = self.rows * self.cols;
         let (want_colour, colour) = (colour, colour && channels > 1);
@@ -85,7 +173,7 @@ impl Layout {
         let mut cols = Columns::new(w, colour);
         let mut col_sums = vec![0i64; if colour { 2 * n } else { 0 }];
         let mut pending: &[Run] = &[];
-        for y in 0..h {
+        for y in band {
             let runs = &self.runs[self.row_start[y] as usize..self.row_start[y + 1] as usize];
             if runs.is_empty() {
                 continue;
@@ -337,5 +425,27 @@ impl GrayRows {
     fn colour(&self, y: usize) -> (&[i32], &[i32]) {
         let s = (y % 3) * self.w..(y % 3 + 1) * self.w;
         (&self.rg[s.clone()], &self.by[s])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Layout;
+
+    #[test]
+    fn bands_split_at_cell_rows_with_equal_pixels() {
+        let grid = Layout::grid(640, 480, [0, 0, 640, 480], 12, 24).unwrap();
+        assert_eq!(grid.band_edges(1), [0, 480]);
+        assert_eq!(grid.band_edges(2), [0, 240, 480]);
+        assert_eq!(grid.band_edges(3), [0, 160, 320, 480]);
+        // 5 cell rows of 8, 8, 8, 8, 8 image rows from row 10: cuts at 18, 26, 34, 42
+        let field = Layout::grid(64, 60, [0, 10, 64, 50], 5, 4).unwrap();
+        assert_eq!(field.band_edges(2), [0, 26, 60]);
+        // more bands than cell rows: one band per cell row
+        assert_eq!(field.band_edges(9).len(), 6);
+        // a ring's sectors at 0 and 180 degrees share the centre row, one reaching
+        // down and one up: no cut, one band
+        let ring = Layout::polar(64, 64, [32.0, 32.0], 4.0, 30.0, 2, 8).unwrap();
+        assert_eq!(ring.band_edges(4), [0, 64]);
     }
 }
