@@ -4,9 +4,12 @@ one run, and check that the answers agree.
     python benches/bench_census.py [--quick]
 
 Rows:
-- ``hct.encode_image(kind="polar")`` and ``kind="grid"`` on a real 640x480 frame
+- ``hct.encode_image(kind="polar")`` and ``kind="grid"`` on a rendered 640x480 frame
   against ``cv2.SIFT_create().detectAndCompute`` on the same frame (the keypoints the
-  hull code and SIFT matching need);
+  hull code and SIFT matching need), both at their default threads (the grid pass uses
+  rayon's threads from 2^16 pixels per band, SIFT ``cv2.getNumThreads()``), and both on
+  one thread (a child process with ``RAYON_NUM_THREADS=1`` and ``cv2.setNumThreads(1)``);
+  ``kind="panorama"`` (its defaults) on a TSUNAMI frame when ``../shared/data`` is there;
 - ``hct.Index.search`` (k=10) over polar codes against a vectorised NumPy
   implementation of the same joint-rotation distance (XOR with every rotation of the
   query, ``np.bitwise_count``, row sums, minimum over shifts) on 100,000 codes, and the
@@ -19,6 +22,7 @@ Times are medians (time.perf_counter). Exit status 1 when an answer differs.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -56,19 +60,68 @@ def frame_640x480():
     return np.ascontiguousarray(img), hct.RingMask(center=tuple(r.center), inner=float(r.inner), outer=float(r.outer))
 
 
+def paired(fast, slow, rounds: int, per_round: int = 10) -> tuple[float, float]:
+    """Medians of ``fast()`` and ``slow()`` timed in alternation (``per_round`` calls of
+    ``fast`` per call of ``slow``), so that a change of load hits both alike."""
+    fast(), slow()
+    tf, ts = [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        slow()
+        ts.append(time.perf_counter() - t0)
+        for _ in range(per_round):
+            t0 = time.perf_counter()
+            fast()
+            tf.append(time.perf_counter() - t0)
+    return statistics.median(tf), statistics.median(ts)
+
+
+def grid_against_sift(repeats: int) -> tuple[float, float]:
+    """(grid encode, SIFT detectAndCompute) medians on the 640x480 frame, in this process."""
+    img, _ = frame_640x480()
+    gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    sift = cv2.SIFT_create()
+    return paired(lambda: hct.encode_image(img, kind="grid"), lambda: sift.detectAndCompute(gray, None),
+                  max(3, repeats // 2))
+
+
+def one_thread(repeats: int) -> tuple[float, float]:
+    """``grid_against_sift`` in a child process where both run on one thread."""
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import cv2; cv2.setNumThreads(1); "
+            "import bench_census as b; print(*b.grid_against_sift(int(sys.argv[2])))")
+    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(repeats)], env=env,
+                         check=True, capture_output=True, text=True).stdout
+    t_grid, t_sift = map(float, out.split())
+    return t_grid, t_sift
+
+
 def bench_encode(repeats: int) -> list[str]:
     img, ring = frame_640x480()
     gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     sift = cv2.SIFT_create()
-    t_sift = median_time(lambda: sift.detectAndCompute(gray, None), max(3, repeats // 10))
-    t_polar = median_time(lambda: hct.encode_image(img, kind="polar", mask=ring), repeats)
-    t_grid = median_time(lambda: hct.encode_image(img, kind="grid"), repeats)
-    return [
-        f"| encode_image polar (640x480 BGR, ring given) | {t_polar * 1e3:.3f} ms | SIFT detectAndCompute "
+    t_polar, t_sift = paired(lambda: hct.encode_image(img, kind="polar", mask=ring),
+                             lambda: sift.detectAndCompute(gray, None), max(3, repeats // 2))
+    t_grid, t_sift_g = grid_against_sift(repeats)
+    t_grid1, t_sift1 = one_thread(repeats)
+    sift_what = f"SIFT detectAndCompute ({cv2.getNumThreads()} threads)"
+    rows = [
+        f"| encode_image polar (640x480 BGR, ring given) | {t_polar * 1e3:.3f} ms | {sift_what} "
         f"{t_sift * 1e3:.1f} ms | {t_sift / t_polar:.0f}x |",
-        f"| encode_image grid (640x480 BGR) | {t_grid * 1e3:.3f} ms | SIFT detectAndCompute "
-        f"{t_sift * 1e3:.1f} ms | {t_sift / t_grid:.0f}x |",
+        f"| encode_image grid (640x480 BGR) | {t_grid * 1e3:.3f} ms | {sift_what} "
+        f"{t_sift_g * 1e3:.1f} ms | {t_sift_g / t_grid:.0f}x |",
+        f"| encode_image grid (640x480 BGR), 1 thread | {t_grid1 * 1e3:.3f} ms | SIFT detectAndCompute, "
+        f"1 thread {t_sift1 * 1e3:.1f} ms | {t_sift1 / t_grid1:.0f}x |",
     ]
+    pano = ROOT.parent / "shared" / "data" / "tsunami" / "t0" / "00000000.jpg"
+    if pano.exists():
+        p = cv2.imread(str(pano))
+        pg = cv2.cvtColor(p, cv2.COLOR_BGR2GRAY)
+        t_pano, t_sift_p = paired(lambda: hct.encode_image(p, kind="panorama"),
+                                  lambda: sift.detectAndCompute(pg, None), max(3, repeats // 2))
+        rows.append(f"| encode_image panorama ({p.shape[1]}x{p.shape[0]} TSUNAMI frame) | {t_pano * 1e3:.3f} ms | "
+                    f"{sift_what} {t_sift_p * 1e3:.1f} ms | {t_sift_p / t_pano:.0f}x |")
+    return rows
 
 
 def polar_codes(n: int, seed: int) -> list:

@@ -1,5 +1,6 @@
 //! Criterion benches of the census kinds: cell sums of a 640x480 frame, the code,
-//! a pairwise distance, and an exact k=10 scan of 1,000,000 polar codes.
+//! the structure pass in one or two bands of rows, a pairwise distance, and an exact
+//! k=10 scan of 1,000,000 polar codes.
 //! `cargo bench --bench census` at the repository root.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -79,6 +80,42 @@ fn bench_encode(c: &mut Criterion) {
     g.finish();
 }
 
+/// The structure pass in one band against two bands on rayon's threads (the default
+/// picks two only from 2^16 covered pixels per band: 640x480 and the TSUNAMI panorama
+/// field here, not the smaller grids).
+fn bench_bands(c: &mut Criterion) {
+    let mut r = Rng(3);
+    let mut g = c.benchmark_group("census structure bands");
+    let sspec = Spec::new(Kind::Grid, 12, 24, vec![Plane { dr: 1, dc: 0 }], Stat::StructureColour).unwrap();
+    for (w, h) in [(160usize, 120usize), (320, 240), (640, 480)] {
+        let bgr: Vec<u8> = (0..w * h * 3).map(|_| r.next() as u8).collect();
+        let grid = Layout::grid(w, h, [0, 0, w, h], 12, 24).unwrap();
+        for bands in [1, 2] {
+            g.bench_function(format!("grid {w}x{h} structure+colour, {bands} band(s)"), |b| {
+                b.iter(|| grid.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, bands).unwrap())
+            });
+        }
+        g.bench_function(format!("grid {w}x{h} structure+colour code, default bands"), |b| {
+            b.iter(|| CensusCode::from_image(sspec.clone(), &grid, black_box(&bgr), 3, 3 * w).unwrap())
+        });
+    }
+    // the panorama default (32 x 8, rows 0.15..0.85) on a TSUNAMI-sized 1024x224 frame
+    let (w, h) = (1024usize, 224usize);
+    let bgr: Vec<u8> = (0..w * h * 3).map(|_| r.next() as u8).collect();
+    let pano = Layout::panorama(w, h, 34, 190, 8, 32).unwrap();
+    let planes = vec![Plane { dr: 0, dc: 1 }, Plane { dr: 1, dc: 0 }];
+    let pspec = Spec::new(Kind::Panorama, 8, 32, planes, Stat::Structure).unwrap();
+    for bands in [1, 2] {
+        g.bench_function(format!("panorama 1024x224 32x8 structure+colour pass, {bands} band(s)"), |b| {
+            b.iter(|| pano.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, bands).unwrap())
+        });
+    }
+    g.bench_function("panorama 1024x224 32x8 structure code, default bands", |b| {
+        b.iter(|| CensusCode::from_image(pspec.clone(), &pano, black_box(&bgr), 3, 3 * w).unwrap())
+    });
+    g.finish();
+}
+
 fn bench_search(c: &mut Criterion) {
     let spec = polar_spec();
     let mut r = Rng(7);
@@ -105,5 +142,5 @@ fn bench_search(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_encode, bench_search);
+criterion_group!(benches, bench_encode, bench_bands, bench_search);
 criterion_main!(benches);
