@@ -11,7 +11,7 @@ docs/results.md.
 
 Example
 -------
->>> confidence(0.0, 0.5, filter=None) < confidence(0.3, 0.5, filter=None)
+>>> confidence(0.0, 0.5, filter="sequence") < confidence(0.3, 0.5, filter="sequence")
 True
 >>> new_place(0.2), new_place(0.9)
 (True, False)
@@ -26,11 +26,13 @@ import numpy as np
 __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_place", "reliability"]
 
 #: ``filter -> (a, b, c)``, fitted by ``hct eval`` (section "Sequence localisation") on the
-#: demo tours and Pepper together, one fit per filter for all code kinds.
+#: demo tours and Pepper together, one fit per filter for all code kinds, with b and c held
+#: >= 0 (a wider margin or a better score never lowers the confidence; unconstrained, the
+#: single-frame and HMM fits put a negative weight on the margin).
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
-    None: (17.071, 45.904, -26.935),
-    "hmm": (-1.753, -1.472, 6.148),
-    "sequence": (-2.741, 4.416, 1.033),
+    None: (-5.204, 0.0, 10.804),
+    "hmm": (-0.787, 0.0, 3.982),
+    "sequence": (-4.506, 3.688, 2.011),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.
@@ -58,17 +60,24 @@ def new_place(confidence: float | None, *, threshold: float = NEW_PLACE_BELOW) -
     return bool(confidence < threshold)
 
 
-def fit_logistic(features, correct, *, iterations: int = 50) -> tuple[float, ...]:
+def fit_logistic(features, correct, *, iterations: int = 50, monotone: bool = False) -> tuple[float, ...]:
     """Maximum-likelihood ``(a, b, ...)`` of ``P(correct) = 1 / (1 + exp(-(a + b * x1 + ...)))``.
 
     ``features``: one row of numbers per case (or a 1-D array: one feature). Newton's
     method with a tiny ridge (1e-6) so that separable data stays finite; rows with a
-    non-finite feature are left out.
+    non-finite feature are left out. ``monotone``: the feature weights are held
+    ``>= 0`` (the likeliest fit among those whose weights are all non-negative, over
+    every subset of the features: a weight outside the subset is 0), so that a wider
+    margin or a better score never lowers the confidence.
 
     >>> a, b = fit_logistic([0.0, 0.1, 0.2, 0.3, 0.4, 0.5], [0, 0, 1, 0, 1, 1])
     >>> b > 0
     True
+    >>> fit_logistic([0.0, 0.1, 0.2, 0.3], [1, 1, 0, 0], monotone=True)[1]   # falling: held at 0
+    0.0
     """
+    if monotone:
+        return _fit_monotone(features, correct, iterations)
     x = np.asarray(features, dtype=np.float64)
     if x.ndim == 1:
         x = x[:, None]
@@ -88,6 +97,34 @@ def fit_logistic(features, correct, *, iterations: int = 50) -> tuple[float, ...
         if np.abs(step).max() < 1e-10:
             break
     return tuple(float(v) for v in w)
+
+
+def _fit_monotone(features, correct, iterations: int) -> tuple[float, ...]:
+    import itertools
+
+    x = np.asarray(features, dtype=np.float64)
+    x = x[:, None] if x.ndim == 1 else x
+    y = np.asarray(correct, dtype=np.float64)
+    k = x.shape[1]
+    best, best_ll = None, -np.inf
+    for r in range(k, -1, -1):
+        for subset in itertools.combinations(range(k), r):
+            w = fit_logistic(x[:, subset] if subset else np.zeros((len(x), 0)), y, iterations=iterations)
+            if any(v < 0 for v in w[1:]):
+                continue
+            full = np.zeros(k + 1)
+            full[0] = w[0]
+            full[[1 + j for j in subset]] = w[1:]
+            ll = _log_likelihood(x, y, full)
+            if ll > best_ll + 1e-12:
+                best, best_ll = full, ll
+    return tuple(float(v) for v in best)
+
+
+def _log_likelihood(x, y, w) -> float:
+    keep = np.isfinite(x).all(axis=1)
+    z = w[0] + x[keep] @ w[1:]
+    return float(np.sum(y[keep] * z - np.logaddexp(0.0, z)))
 
 
 def reliability(conf, correct, *, bins: int = 5) -> list[tuple[float, float, int, float]]:

@@ -284,7 +284,7 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
         if dev:
             x = np.concatenate([np.stack([np.minimum(r["margin"], 1e3), r["score"]], axis=1) for r in dev])
             y = np.concatenate([r["ok"] for r in dev])
-            fits[filt] = C.fit_logistic(x, y)
+            fits[filt] = C.fit_logistic(x, y, monotone=True)
     def fitted(filt, r):
         a, b, cc = fits[filt]
         return [1 / (1 + np.exp(-(a + b * min(mg, 1e3) + cc * sc))) for mg, sc in zip(r["margin"], r["score"])]
@@ -310,7 +310,7 @@ Check: the distance-matrix route used for SeqSLAM gives the Localizer's matched 
     sec.data["fits"] = fits
     sec.text(f"""
 **Confidence.** `confidence = 1 / (1 + exp(-(a + b * margin + c * score)))` per filter
-(margin and score: see `hct.confidence`), fitted by maximum likelihood on the dev tests (demo tours, Pepper)
+(margin and score: see `hct.confidence`), fitted by maximum likelihood on the dev tests (demo tours, Pepper), b and c held >= 0,
 together, one fit per filter for all code kinds. `hct.confidence.CALIBRATION` holds {'this fit' if agree else
 '**another fit than this run** (update it from the table)'}.
 """)
