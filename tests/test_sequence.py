@@ -142,6 +142,26 @@ def test_bad_sequence_options(route):
             Localizer(m, filter="sequence", **kw)
     with pytest.raises(ValueError, match="'sequence'"):
         Localizer(m, filter="seq")
+    with pytest.raises(TypeError, match="speed_prior"):
+        Localizer(m, filter="sequence", speed_prior="yes")
+
+
+def test_speed_prior_measures_the_run_and_can_be_turned_off():
+    codes = route_codes(n=200, seed=5)
+    m = build_map([FrameCode(i, c) for i, c in enumerate(codes)], settings=S, criterion="distance",
+                  min_similarity=2.0, min_gap=1)
+    rng = np.random.default_rng(2)
+    queries = [noisy(codes[int(1.5 * k)], rng) for k in range(133)]  # 1.5 times the mapping speed
+    for prior in (True, False):
+        s = SequenceMatcher(m, length=10, speed_prior=prior)
+        speeds = []
+        for q in queries:
+            s.push(q)
+            speeds.append(s.speed)
+        if prior:  # 50 local speeds need 60 frames
+            assert all(v is None for v in speeds[:59]) and abs(speeds[-1] - 1.5) <= 0.15
+        else:
+            assert all(v is None for v in speeds)
 
 
 def test_cli_localize_sequence(capsys, tmp_path):
@@ -168,8 +188,11 @@ def test_cli_localize_sequence(capsys, tmp_path):
     assert cv2.imread(str(png)).shape[2] == 3
     rc, _, err = run(capsys, "plot", mp, "--matrix", tmp_path / "test", "-o", tmp_path / "x.png")
     assert rc == 2 and "needs RESULTS" in err and not (tmp_path / "x.png").exists()
-    # --length without --filter sequence, and a bad length: one line, status 2
-    for extra in (("--filter", "none", "--length", "5"), ("--filter", "sequence", "--length", "0")):
+    rc, _, err = run(capsys, "localize", mp, tmp_path / "test", "--no-speed-prior", "-o", tmp_path / "r2.csv")
+    assert rc == 0, err
+    # --length / --no-speed-prior without --filter sequence, and a bad length: one line, status 2
+    for extra in (("--filter", "none", "--length", "5"), ("--filter", "sequence", "--length", "0"),
+                  ("--filter", "hmm", "--no-speed-prior")):
         rc, _, err = run(capsys, "localize", mp, tmp_path / "test", *extra)
         assert rc == 2 and len(err.strip().splitlines()) == 1, err
 

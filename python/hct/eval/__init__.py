@@ -28,6 +28,7 @@ Experiments (one module each):
 - :mod:`hct.eval.conditions` -- Table II analogue (similarity distributions, same
   place under changed conditions vs different places);
 - :mod:`hct.eval.scene_change` -- scene-change detection against known transitions;
+- :mod:`hct.eval.map_threshold` -- the grid kind's scene-change threshold, by its rule;
 - :mod:`hct.eval.baselines` -- pHash and descriptor ratio-test matching;
 - :mod:`hct.eval.recommend` -- defaults chosen from the measurements;
 - :mod:`hct.eval.metrics` -- the metric functions (unit-tested).

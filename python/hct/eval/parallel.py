@@ -19,7 +19,7 @@ __all__ = ["SECTIONS", "tasks", "run_tasks"]
 
 #: Report order: (name, module in hct.eval).
 SECTIONS = (("recognition", "recognition"), ("HMM filter", "hmm"), ("sequence", "sequence"),
-            ("retrieval", "retrieval"), ("scene change", "scene_change"), ("conditions", "conditions"),
+            ("retrieval", "retrieval"), ("scene change", "scene_change"), ("grid threshold", "map_threshold"), ("conditions", "conditions"),
             ("TSUNAMI", "tsunami"), ("Nordland", "nordland"), ("defaults", "defaults"), ("storage", "storage"),
             ("loop closure", "loops"))
 
@@ -35,7 +35,7 @@ def tasks() -> list[tuple[str, int | None]]:
     rec = [("recognition", i) for i in range(N_PROTOCOLS)]
     order = [rec[0], ("TSUNAMI", None), rec[1], rec[4], rec[5], ("defaults", None), rec[2], rec[3],
              ("conditions", None), ("storage", None), ("sequence", None), ("loop closure", None),
-             ("Nordland", None), ("retrieval", None), ("scene change", None)]
+             ("Nordland", None), ("grid threshold", None), ("retrieval", None), ("scene change", None)]
     return order
 
 
