@@ -32,6 +32,9 @@ Experiments (one module each):
 - :mod:`hct.eval.baselines` -- pHash and descriptor ratio-test matching;
 - :mod:`hct.eval.recommend` -- defaults chosen from the measurements;
 - :mod:`hct.eval.metrics` -- the metric functions (unit-tested).
+
+The sections run on worker processes (:mod:`hct.eval.parallel`, ``jobs=2``); the numbers do
+not depend on it (:mod:`hct.eval.compare` diffs two reports without their timings).
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def default_out_dir() -> Path:
 
 
 def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = True, seed: int = 0,
-        command: str | None = None) -> None:
+        command: str | None = None, jobs: int = 2) -> None:
     """Run all experiments and write ``out_dir/results.md`` and ``out_dir/img/*.png``.
 
     Parameters
@@ -74,15 +77,23 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
         Log each step to stderr.
     seed : int
         Seed of the demo tours and of the random baselines.
+    jobs : int
+        Worker processes (:mod:`hct.eval.parallel`); 1 runs every section in this process.
+        The numbers do not depend on it.
     """
+    import shutil
+    import tempfile
+
     import hct
 
-    from . import (conditions, defaults, hmm, loops, map_threshold, nordland, recognition, recommend, report,
-                   retrieval, scene_change, sequence, storage, tsunami)
+    from . import recognition, recommend, report
     from .common import Context
     from .datasets import default_data_dir
+    from .parallel import N_PROTOCOLS, SECTIONS, run_tasks
 
     t0 = time.perf_counter()
+    t0_epoch = time.time()
+    c0 = time.process_time()
     started = _dt.datetime.now().astimezone()
     out = Path(out_dir) if out_dir is not None else default_out_dir()
     img = out / "img"
@@ -94,19 +105,47 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
             print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", file=sys.stderr, flush=True)
 
     ctx = Context(data_dir=data, img_dir=img, quick=quick, log=log, seed=seed)
+    cpu: dict[str, float] = {}
+    results = {}
+    worker_cpu = 0.0
+    if jobs > 1:
+        cache = Path(tempfile.mkdtemp(prefix=".hct-eval-cache-", dir=out))
+        try:
+            done = run_tasks(dict(data_dir=data, img_dir=img, quick=quick, seed=seed, cache_dir=cache),
+                             jobs=jobs, t0=t0_epoch, progress=progress)
+        finally:
+            shutil.rmtree(cache, ignore_errors=True)
+        for (name, index), (res, w, c) in done.items():
+            ctx.timings[name] = ctx.timings.get(name, 0.0) + w
+            cpu[name] = cpu.get(name, 0.0) + c
+            worker_cpu += c
+            if index is None:
+                results[name] = res
+        parts = [done[("recognition", i)][0] for i in range(N_PROTOCOLS)]
+        if parts[0] is not None and parts[0]["count"] > N_PROTOCOLS:
+            raise RuntimeError(f"recognition has {parts[0]['count']} protocols; raise parallel.N_PROTOCOLS")
+        t, c = time.perf_counter(), time.process_time()
+        results["recognition"] = recognition.run(ctx, parts)  # assembles, fills the HMM study's cases
+        ctx.timings["recognition"] += time.perf_counter() - t
+        cpu["recognition"] += time.process_time() - c
+    import importlib
+
     sections = []
-    for name, mod in (("recognition", recognition), ("HMM filter", hmm), ("sequence", sequence), ("retrieval", retrieval),
-                      ("scene change", scene_change), ("grid threshold", map_threshold), ("conditions", conditions), ("TSUNAMI", tsunami),
-                      ("Nordland", nordland), ("defaults", defaults), ("storage", storage),
-                      ("loop closure", loops)):
-        log(f"experiment: {name}")
-        t = time.perf_counter()
-        sections.append(mod.run(ctx))
-        ctx.timings[name] = time.perf_counter() - t
-        log(f"experiment: {name} done in {ctx.timings[name]:.1f} s")
+    for name, mod_name in SECTIONS:
+        if name not in results:
+            log(f"experiment: {name}")
+            t, c = time.perf_counter(), time.process_time()
+            results[name] = importlib.import_module(f"hct.eval.{mod_name}").run(ctx)
+            ctx.timings[name] = time.perf_counter() - t
+            cpu[name] = time.process_time() - c
+            log(f"experiment: {name} done in {ctx.timings[name]:.1f} s")
+        sections.append(results[name])
+    ctx.timings = {name: ctx.timings[name] for name, _ in SECTIONS}  # report order
     rec = recommend.run(ctx, sections)
     sections.insert(0, rec)
     elapsed = time.perf_counter() - t0
+    # this process, plus the workers' (user + system, every thread)
+    cpu_total = time.process_time() - c0 + worker_cpu
 
     if command is None and Path(sys.argv[0]).name == "hct":
         command = " ".join(["hct"] + sys.argv[1:])
@@ -118,11 +157,12 @@ def run(out_dir=None, data_dir=None, quick: bool = False, *, progress: bool = Tr
     import cv2
     import numpy as np
 
-    timing = ", ".join(f"{k} {v:.0f} s" for k, v in ctx.timings.items())
+    timing = ", ".join(f"{k} {v:.0f} s (CPU {cpu[k]:.0f} s)" for k, v in ctx.timings.items())
     preamble = f"""
 Generated by `{cmd}` (`hct.eval.run(quick={quick})`) on {started.strftime('%Y-%m-%d %H:%M %Z')};
 hct {hct.__version__}, Python {platform.python_version()}, OpenCV {cv2.__version__}, NumPy {np.__version__},
-{os.cpu_count()} CPU core(s) ({platform.machine()}). Total runtime **{elapsed:.0f} s** ({timing}).
+{os.cpu_count()} CPU core(s) ({platform.machine()}). Total runtime **{elapsed:.0f} s** ({timing};
+{jobs} worker process(es); CPU time of the sections {cpu_total:.0f} s).
 Data folder: `{portable(data) if data is not None else 'not found'}`. {"**Quick run**: subsets only; the numbers are not the full evaluation." if quick else ""}
 
 Every number below is computed by that command in that run (the text around the tables
@@ -142,8 +182,10 @@ def main(argv=None) -> int:
                    help="real data folder (default: $HCT_DATA_DIR or ../shared/data)")
     p.add_argument("--quick", action="store_true", help="small run (< 2 min)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2; 1 = no workers)")
     p.add_argument("--quiet", action="store_true")
     a = p.parse_args(argv)
     cmd = "python -m hct.eval" + ("" if argv is None else "") + " ".join([""] + (sys.argv[1:] if argv is None else list(argv)))
-    run(out_dir=a.out, data_dir=a.data, quick=a.quick, progress=not a.quiet, seed=a.seed, command=cmd.strip())
+    run(out_dir=a.out, data_dir=a.data, quick=a.quick, progress=not a.quiet, seed=a.seed, command=cmd.strip(),
+        jobs=a.jobs)
     return 0
