@@ -4,6 +4,7 @@ self-contained, plus the classes behind them. Rules: docs/reliability.md."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -263,6 +264,8 @@ def test_a_fifo_input_is_refused_at_once(tmp_path, capsys, name, verb):
 
 def test_a_fifo_in_a_path_list_or_a_bag_folder_is_refused(tmp_path):
     import cv2
+
+    import hct.io.ros  # a lazy submodule: imported here, not by whichever test ran before
 
     img = tmp_path / "a.png"
     cv2.imwrite(str(img), noise())
@@ -957,3 +960,28 @@ def test_a_crafted_partition_of_empty_codes_is_refused_not_aborted(archive):
     assert part.stat().st_size < 1_000_000
     with pytest.raises(hct.dask.ArchiveError, match="1000000 rows, more than the 2 frames"):
         hct.dask.search(out, [_query(src)], 2)
+
+
+def test_folder_check_sees_a_manifest_created_while_it_lists(tmp_path, monkeypatch):
+    # The race of two runs into one new folder: the other run links its manifest in
+    # between this run's look for it and its listing. Listing first, then looking,
+    # cannot refuse that folder as "not an hct archive".
+    pytest.importorskip("hct.dask")
+    from hct.dask import archive
+    from hct.dask.manifest import MANIFEST
+
+    out = tmp_path / "arch"
+    out.mkdir()
+    real = os.listdir
+
+    def listdir_while_another_run_starts(path):
+        (out / MANIFEST).write_text("{}")
+        return real(path)
+
+    monkeypatch.setattr(archive.os, "listdir", listdir_while_another_run_starts)
+    archive._check_folder(str(out))  # no ArchiveError
+    monkeypatch.setattr(archive.os, "listdir", real)
+    (out / MANIFEST).unlink()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(archive.ArchiveError, match="not an hct archive"):
+        archive._check_folder(str(out))

@@ -160,9 +160,15 @@ def _choose(settings: Settings, path: str, start, stop, stride: int, options: di
 def _check_folder(out: str) -> None:
     if os.path.exists(out) and not os.path.isdir(out):
         raise ArchiveError(f"{out}: exists and is not a folder")
-    if os.path.isdir(out) and not os.path.exists(os.path.join(out, MANIFEST)):
-        if any(not n.startswith(".") for n in os.listdir(out)):
-            raise ArchiveError(f"{out}: a non-empty folder that is not an hct archive; refusing to write into it")
+    if not os.path.isdir(out):
+        return
+    # List first, then look for the manifest: a run starting beside this one creates the
+    # manifest before any other file, so a file listed here with no manifest after the
+    # listing is not an archive's (the other order refused a folder that another run had
+    # just made into an archive).
+    names = [n for n in os.listdir(out) if not n.startswith(".")]
+    if names and not os.path.exists(os.path.join(out, MANIFEST)):
+        raise ArchiveError(f"{out}: a non-empty folder that is not an hct archive; refusing to write into it")
 
 
 def _mismatch(old: Manifest, new: Manifest, out: str) -> ArchiveMismatchError:
