@@ -12,7 +12,8 @@ import numpy as np
 import hct
 from hct.codes.hull import _keypoint_attr, _positions_and_keypoints
 
-__all__ = ["Features", "extract_all", "codes_of", "similarity_matrix", "code_bytes", "Timer"]
+__all__ = ["Features", "extract_all", "codes_of", "similarity_matrix", "code_bytes", "Timer", "code_bits",
+           "hamming_matrix"]
 
 
 @dataclass
@@ -206,3 +207,15 @@ def census_codes(ctx, name: str, images_fn, kind: str, mask=None, mask_name: str
         return codes, (time.perf_counter() - t0) / max(1, len(imgs))
 
     return ctx.memo(key, make)
+
+
+def code_bits(code) -> np.ndarray:
+    """A census code's bits as a 0/1 uint8 vector, planes one after the other."""
+    return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
+
+
+def hamming_matrix(q: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Hamming distances of every row of ``q`` to every row of ``d`` (0/1 bit matrices)
+    as one matrix product: disagreements are ``a (1 - b) + (1 - a) b``."""
+    qf, df = q.astype(np.float32), d.astype(np.float32)
+    return qf @ (1 - df).T + (1 - qf) @ df.T

@@ -20,6 +20,7 @@ from hct.codes import grid
 
 from . import devsets
 from . import metrics as M
+from .common import code_bits, hamming_matrix
 from .report import Section
 
 __all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "round2_candidates", "score",
@@ -92,10 +93,6 @@ def round2_candidates() -> list[Candidate]:
 
 
 # ----------------------------------------------------------------------------- encoding
-def _bits(code) -> np.ndarray:
-    return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
-
-
 def patch_normalise(image: np.ndarray, cols: int, rows: int) -> np.ndarray:
     """Each channel minus its local mean over a window of 2 x 2 cells, divided by the
     local standard deviation, clipped to +-3 and scaled to uint16 (a P pre-filter)."""
@@ -145,18 +142,13 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
             if cand.proto == "patch":
                 im = patch_normalise(im, cand.opts["cols"], cand.opts["rows"])
             h, w = im.shape[:2]
-            out.append([_bits(grid.encode(im, **cand.opts, field=f))
+            out.append([code_bits(grid.encode(im, **cand.opts, field=f))
                         for f in _fields(cand.proto, role, w, h, cand.opts["cols"])])
         mats = [np.array([o[k] for o in out]) for k in range(len(out[0]))]
         nbytes = len(bytes(hct.encode_image(images[0], kind="grid", **cand.opts)))
         return mats, float(nbytes), (time.perf_counter() - t0) / len(images)
 
     return ctx.memo(key, make)
-
-
-def _hamming(q: np.ndarray, d: np.ndarray) -> np.ndarray:
-    qf, df = q.astype(np.float32), d.astype(np.float32)
-    return qf @ (1 - df).T + (1 - qf) @ df.T
 
 
 def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
@@ -169,7 +161,7 @@ def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
         out = np.empty((len(dq), len(dd)), np.float64)
         np.put_along_axis(out, np.asarray(ids), np.asarray(dist, np.float64), axis=1)
         return out
-    return np.min([_hamming(q, dd[0]) for q in dq], axis=0)
+    return np.min([hamming_matrix(q, dd[0]) for q in dq], axis=0)
 
 
 def code_bytes(ctx, ds: devsets.DevSet, cand: Candidate) -> float:

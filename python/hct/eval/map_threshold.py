@@ -11,23 +11,18 @@ import hct
 from hct.scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 
 from . import devsets
+from .common import code_bits, hamming_matrix
 from .datasets import _read, load_corridor, load_nordland, pepper_routes
 from .report import Section
 
 __all__ = ["levels", "runs", "choose", "run"]
 
 
-def _bits(code) -> np.ndarray:
-    return np.frombuffer("".join(code.bits).encode(), np.uint8) - 48
-
-
 def levels(codes) -> tuple[float, float, int]:
     """(median similarity of consecutive codes, median of pairs ``gap`` or more apart, gap)."""
-    b = np.stack([_bits(c) for c in codes]).astype(np.float32)
+    b = np.stack([code_bits(c) for c in codes])
     n, nbits = b.shape
-    # Hamming distance as a matrix product: disagreements = a(1-b) + (1-a)b
-    dis = b @ (1 - b).T + (1 - b) @ b.T
-    sim = 1.0 - dis / nbits
+    sim = 1.0 - hamming_matrix(b, b) / nbits
     gap = 50 if n >= 60 else 25
     iu = np.triu_indices(n, k=gap)
     return float(np.median(np.diag(sim, 1))), float(np.median(sim[iu])), gap

@@ -93,7 +93,14 @@ fn check<P: Pixel + Into<u64>>(
 }
 
 /// The pass split into bands of rows on threads gives the same sums as one pass.
-fn same_in_bands<P: Pixel + Into<u64>>(new: &Layout, old: &layout_v1::Layout, px: &[P], ch: usize, stride: usize, what: &str) {
+fn same_in_bands<P: Pixel + Into<u64>>(
+    new: &Layout,
+    old: &layout_v1::Layout,
+    px: &[P],
+    ch: usize,
+    stride: usize,
+    what: &str,
+) {
     let want = old.structure(px, ch, stride).unwrap();
     let colour = old.sums(px, ch, stride, Stat::Opponent).unwrap().split_off(new.counts().len());
     for bands in [1, 2, 3, 7] {

@@ -179,13 +179,7 @@ impl Layout {
     /// red minus green, then `2 B - R - G`, as the statistic asks (0 for a gray image).
     /// `pixels` is row-major with `channels` interleaved values per pixel (1: gray,
     /// 3: BGR, 4: BGRA, alpha ignored) and `stride` values per image row.
-    pub fn sums<P: Pixel>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-        stat: Stat,
-    ) -> Result<Vec<i64>> {
+    pub fn sums<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<i64>> {
         if stat.structured() {
             return Ok(self.structure(pixels, channels, stride)?.gray);
         }
@@ -247,13 +241,7 @@ impl Layout {
     /// The statistic's mean of every cell (channel-major, row-major), for display.
     /// For `Structure`: gray, gradient magnitude, and the two orientation sums, each
     /// per pixel, with derivatives in pixel values per pixel (central differences).
-    pub fn means<P: Pixel>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-        stat: Stat,
-    ) -> Result<Vec<f64>> {
+    pub fn means<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
         if stat.structured() {
             let s = self.structure(pixels, channels, stride)?;
             let n = self.counts.len();

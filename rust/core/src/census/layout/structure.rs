@@ -22,13 +22,8 @@ impl Layout {
     /// are exact integers; the magnitude and orientation terms are f64, computed
     /// per pixel by the same operations wherever that pixel lands, and summed per
     /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
-    pub fn structure<P: Pixel>(
-        &self,
-        pixels: &[P],
-        channels: usize,
-        stride: usize,
-    ) -> Result<StructureSums> {
-        Ok(self.structure_pass(pixels, channels, stride, false)?.0)
+    pub fn structure<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<StructureSums> {
+        Ok(self.structure_pass(pixels, channels, stride, false, None)?.0)
     }
 
     /// `structure`, and in the same pass the colour cell sums of `Stat::StructureColour`:
@@ -40,7 +35,7 @@ impl Layout {
         channels: usize,
         stride: usize,
     ) -> Result<(StructureSums, Vec<i64>)> {
-        self.structure_pass(pixels, channels, stride, true)
+        self.structure_pass(pixels, channels, stride, true, None)
     }
 
     /// `structure_colour` summed in at most `bands` bands of image rows on rayon's
@@ -53,20 +48,24 @@ impl Layout {
         stride: usize,
         bands: usize,
     ) -> Result<(StructureSums, Vec<i64>)> {
-        self.check_pixels(pixels, channels, stride)?;
-        Ok(self.banded(pixels, channels, stride, true, bands))
+        self.structure_pass(pixels, channels, stride, true, Some(bands))
     }
 
+    /// The checked pass; `bands: None` takes as many bands as threads, each of at
+    /// least `MIN_BAND_PIXELS` covered pixels.
     fn structure_pass<P: Pixel>(
         &self,
         pixels: &[P],
         channels: usize,
         stride: usize,
         colour: bool,
+        bands: Option<usize>,
     ) -> Result<(StructureSums, Vec<i64>)> {
         self.check_pixels(pixels, channels, stride)?;
-        let covered: u64 = self.counts.iter().sum();
-        let bands = rayon::current_num_threads().min((covered / MIN_BAND_PIXELS) as usize);
+        let bands = bands.unwrap_or_else(|| {
+            let covered: u64 = self.counts.iter().sum();
+            rayon::current_num_threads().min((covered / MIN_BAND_PIXELS) as usize)
+        });
         Ok(self.banded(pixels, channels, stride, colour, bands))
     }
 
