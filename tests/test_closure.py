@@ -113,3 +113,60 @@ def test_step_refuses_other_kinds_and_non_codes():
     loop.step(_code(np.zeros(BITS, bool)))
     with pytest.raises(TypeError):
         loop.step("0101")
+
+
+def _tunnels(seed: int):
+    """Three stretches of one look-alike scene (noisy copies of a single code, as the
+    black frames of tunnels) between random walks: frames 0-7, 128-135, 256-263."""
+    rng = np.random.default_rng(seed)
+    t = rng.integers(0, 2, BITS).astype(bool)
+    dark = lambda: [noisy(rng, t) for _ in range(8)]  # noqa: E731
+    bits = dark() + walk(rng, 120) + dark() + walk(rng, 120) + dark()
+    return [_code(b) for b in bits]
+
+
+def _closures(loop: LoopCloser, codes) -> list:
+    return [h for h in (loop.step(c) for c in codes) if h is not None and not h.tracked]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_kind_of_place_seen_twice_before_does_not_close(seed):
+    codes = _tunnels(seed)
+    # One earlier look-alike stretch is a closure: nothing tells it from a true return.
+    first = _closures(LoopCloser(window=10, min_similarity=0.75), codes[:136])
+    assert first and all(128 <= h.frame < 136 and h.match < 8 for h in first)
+    # Two earlier stretches that are different places (no places given: frames far apart
+    # in time are different places) make the third ambiguous; without the margin it closes.
+    gated = _closures(LoopCloser(window=10, min_similarity=0.75), codes)
+    plain = _closures(LoopCloser(window=10, min_similarity=0.75, min_margin=0.0), codes)
+    assert not [h for h in gated if h.frame >= 256]
+    assert [h for h in plain if h.frame >= 256]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_earlier_passes_on_one_place_are_one_place(seed):
+    # The mapper's view: the second stretch was put onto the first one's node, so the
+    # third pass matches one place twice, and closes.
+    codes = _tunnels(seed)
+    node = np.arange(len(codes))
+    node[128:136] = 0
+    node[:8] = 0
+    loop = LoopCloser(window=10, min_similarity=0.75)
+    loop.track_places(lambda n: node[:n])
+    assert [h for h in _closures(loop, codes) if h.frame >= 256]
+
+
+def test_the_mapper_closes_a_third_pass_of_a_loop():
+    rng = np.random.default_rng(4)
+    a, b, c = walk(rng, 60), walk(rng, 60), walk(rng, 60)
+    run = a + b + [noisy(rng, x) for x in a] + c + [noisy(rng, x) for x in a]
+    m = build_map([_code(x) for x in run], settings=HULL, **DET)
+    first = set(m.assignment[:60])
+    assert sum(k in first for k in m.assignment[120:180]) >= 50
+    assert sum(k in first for k in m.assignment[240:]) >= 50
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("nan"), float("inf")])
+def test_min_margin_must_be_finite_and_non_negative(bad):
+    with pytest.raises(ValueError, match="min_margin"):
+        LoopCloser(min_margin=bad)

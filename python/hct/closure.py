@@ -8,7 +8,9 @@ frames -- the robot retracing an earlier stretch, in the same or the opposite
 direction, at the same speed, half of it or twice it -- whose mean similarity stands
 ``min_z`` standard deviations above the frames' similarity to the rest of the run. One look-alike frame is not enough; a run of them has to
 line up, which is what keeps false closures rare (SeqSLAM's idea, Milford & Wyeth 2012,
-used here for detection rather than localisation).
+used here for detection rather than localisation). And the run must match one place:
+when a line at another place stands almost as high (``min_margin``), the frames look
+like a *kind* of place (tunnels, blank frames, look-alike doors) and nothing closes.
 
 Example
 -------
@@ -35,7 +37,8 @@ import numpy as np
 from . import _core
 from .scene import DEFAULT_MIN_SIMILARITY
 
-__all__ = ["Closure", "LoopCloser", "DEFAULT_WINDOW", "DEFAULT_LENGTH", "DEFAULT_MIN_Z", "SLOPES"]
+__all__ = ["Closure", "LoopCloser", "DEFAULT_WINDOW", "DEFAULT_LENGTH", "DEFAULT_MIN_Z", "DEFAULT_MIN_MARGIN",
+           "SLOPES"]
 
 #: Recent frames that cannot close (the frame itself not counted).
 DEFAULT_WINDOW = 30
@@ -47,6 +50,9 @@ SLOPES = (0.5, 1.0, 2.0)
 #: How many standard deviations the run's mean similarity must stand above the frames'
 #: similarity to the rest of the run, to start a closure.
 DEFAULT_MIN_Z = 3.5
+#: How far (in the same standard deviations) a closure's line must stand above the best
+#: line at any other place (docs/design.md, "A closure needs one place").
+DEFAULT_MIN_MARGIN = 1.0
 #: Frames either side of the expected next match that a tracked closure may continue on.
 REACH = 2
 
@@ -110,6 +116,12 @@ class LoopCloser:
         tracked needs it too: with less, tracks wandered onto look-alike places of the
         demo, docs/design.md). This is what carries across code
         kinds and data sets, whose similarity levels differ (docs/design.md).
+    min_margin : float >= 0
+        A closure that starts (not a tracked continuation) also needs its line's mean z
+        to stand at least this far above every line at another place: ending more than
+        ``window`` frames from the line's frames and, given :meth:`track_places`, on
+        none of their places. Black tunnel frames match every earlier tunnel; this is
+        what keeps them from closing (docs/design.md). 0 turns the test off.
 
     Notes
     -----
@@ -119,7 +131,8 @@ class LoopCloser:
     """
 
     def __init__(self, *, window: int = DEFAULT_WINDOW, length: int = DEFAULT_LENGTH,
-                 min_similarity: float | None = None, min_z: float = DEFAULT_MIN_Z):
+                 min_similarity: float | None = None, min_z: float = DEFAULT_MIN_Z,
+                 min_margin: float = DEFAULT_MIN_MARGIN):
         self.window = _check_int("window", window, 0)
         self.length = _check_int("length", length, 1)
         if min_similarity is not None:
@@ -130,6 +143,10 @@ class LoopCloser:
         self.min_z = float(min_z)
         if not np.isfinite(self.min_z):
             raise ValueError(f"min_z must be finite, got {min_z!r}")
+        self.min_margin = float(min_margin)
+        if not (np.isfinite(self.min_margin) and self.min_margin >= 0):
+            raise ValueError(f"min_margin must be a finite number >= 0, got {min_margin!r}")
+        self._places = None
         self._codes: list[_core.Code] = []
         self._index = _core.Index()
         self._rows: deque[np.ndarray] = deque(maxlen=self.length)
@@ -151,6 +168,12 @@ class LoopCloser:
         self._index.extend(codes)
         self._seeded = len(codes)
 
+    def track_places(self, places) -> None:
+        """Tell the closer where earlier frames are: ``places(n)`` returns the place (a node
+        id) of frames 0 .. n - 1 as an int array. Frames on one place are then one place for
+        ``min_margin`` however far apart in time (a loop's earlier passes)."""
+        self._places = places
+
     @property
     def frames_seen(self) -> int:
         return len(self._codes)
@@ -158,7 +181,7 @@ class LoopCloser:
     def params(self) -> dict:
         """The parameters as a plain dict (recorded in maps)."""
         return {"window": self.window, "length": self.length, "min_similarity": self.min_similarity,
-                "min_z": self.min_z}
+                "min_z": self.min_z, "min_margin": self.min_margin}
 
     def _row(self, code: _core.Code) -> np.ndarray:
         # Similarity to every frame now eligible (frames 0 .. len(index) - 1), as a z-score
@@ -208,6 +231,8 @@ class LoopCloser:
         q = np.arange(self.length)
         ends = np.arange(n) if near is None else np.arange(max(0, near - REACH), min(n, near + REACH + 1))
         best = None
+        # per end, the best mean z of any line (new closures only: the margin test)
+        end_z = np.full(n, -np.inf) if near is None else None
         for slope in SLOPES:
             step = np.rint(slope * q).astype(np.int64)
             for sign in (1, -1):
@@ -219,6 +244,9 @@ class LoopCloser:
                 jj = j[ok]
                 sim = np.mean(np.stack([rows[k][0, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
                 z = np.mean(np.stack([rows[k][1, jj[:, k]] for k in range(self.length)], axis=1), axis=1)
+                if end_z is not None:
+                    e = ends[ok]
+                    end_z[e] = np.maximum(end_z[e], z)
                 good = (sim >= self.min_similarity) & (z >= z_min)
                 if not good.any():
                     continue
@@ -228,5 +256,18 @@ class LoopCloser:
         if best is None:
             return None
         sim, z, path, sign = best
+        if end_z is not None and self.min_margin > 0 and self._elsewhere(end_z, path) > z - self.min_margin:
+            return None  # as good a match at another place: a kind of place, not this one
         self._sign = sign
         return Closure(frame=pos, path=tuple(int(p) for p in path[::-1]), score=sim, z=z)
+
+    def _elsewhere(self, end_z: np.ndarray, path: np.ndarray) -> float:
+        """The best line's z among those ending at another place than ``path``'s frames."""
+        n = len(end_z)
+        other = np.ones(n, bool)
+        for p in path:
+            other[max(0, p - self.window):p + self.window + 1] = False
+        if self._places is not None:
+            places = np.asarray(self._places(n))
+            other &= ~np.isin(places, places[path])
+        return float(end_z[other].max()) if other.any() else -np.inf

@@ -78,6 +78,8 @@ class Mapper:
                 history, nodes = list(base.codes), list(range(len(base.nodes)))
             closer.seed(history)
             self._history_node = nodes
+        if closer is not None:
+            closer.track_places(self._places)
         self._base_codes = () if base is None else base.codes
 
     # -- nodes -----------------------------------------------------------------
@@ -90,6 +92,10 @@ class Mapper:
         if history_pos < len(self._history_node):
             return self._history_node[history_pos]
         return self.assignment[history_pos - len(self._history_node)]
+
+    def _places(self, n: int) -> np.ndarray:
+        hist = self._history_node[:n]
+        return np.asarray(hist + self.assignment[:n - len(hist)], dtype=np.int64)
 
     @property
     def current(self) -> int | None:
