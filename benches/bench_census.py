@@ -4,7 +4,8 @@ one run, and check that the answers agree.
     python benches/bench_census.py [--quick]
 
 Rows:
-- ``hct.encode_image(kind="polar")`` and ``kind="grid"`` on a rendered 640x480 frame
+- ``hct.encode_image(kind="polar")`` and ``kind="grid"`` (its default working scale, and
+  ``scale=1``: full resolution) on a rendered 640x480 frame
   against ``cv2.SIFT_create().detectAndCompute`` on the same frame (the keypoints the
   hull code and SIFT matching need), both at their default threads (the grid pass uses
   rayon's threads from 2^16 pixels per band, SIFT ``cv2.getNumThreads()``), and both on
@@ -76,22 +77,24 @@ def paired(fast, slow, rounds: int, per_round: int = 10) -> tuple[float, float]:
     return statistics.median(tf), statistics.median(ts)
 
 
-def grid_against_sift(repeats: int) -> tuple[float, float]:
-    """(grid encode, SIFT detectAndCompute) medians on the 640x480 frame, in this process."""
+def grid_against_sift(repeats: int, scale="auto") -> tuple[float, float]:
+    """(grid encode, SIFT detectAndCompute) medians on the 640x480 frame, in this process.
+    ``scale=1``: the grid code at full resolution instead of the default working scale."""
     img, _ = frame_640x480()
     gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     sift = cv2.SIFT_create()
-    return paired(lambda: hct.encode_image(img, kind="grid"), lambda: sift.detectAndCompute(gray, None),
+    return paired(lambda: hct.encode_image(img, kind="grid", scale=scale), lambda: sift.detectAndCompute(gray, None),
                   max(3, repeats // 2))
 
 
-def one_thread(repeats: int) -> tuple[float, float]:
+def one_thread(repeats: int, scale="auto") -> tuple[float, float]:
     """``grid_against_sift`` in a child process where both run on one thread."""
     code = ("import sys; sys.path.insert(0, sys.argv[1]); import cv2; cv2.setNumThreads(1); "
-            "import bench_census as b; print(*b.grid_against_sift(int(sys.argv[2])))")
+            "import bench_census as b; s = sys.argv[3]; "
+            "print(*b.grid_against_sift(int(sys.argv[2]), s if s == 'auto' else int(s)))")
     env = dict(os.environ, RAYON_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(repeats)], env=env,
-                         check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(repeats), str(scale)],
+                         env=env, check=True, capture_output=True, text=True).stdout
     t_grid, t_sift = map(float, out.split())
     return t_grid, t_sift
 
@@ -104,6 +107,8 @@ def bench_encode(repeats: int) -> list[str]:
                              lambda: sift.detectAndCompute(gray, None), max(3, repeats // 2))
     t_grid, t_sift_g = grid_against_sift(repeats)
     t_grid1, t_sift1 = one_thread(repeats)
+    t_full, t_sift_f = grid_against_sift(repeats, scale=1)
+    t_full1, t_sift_f1 = one_thread(repeats, scale=1)
     sift_what = f"SIFT detectAndCompute ({cv2.getNumThreads()} threads)"
     rows = [
         f"| encode_image polar (640x480 BGR, ring given) | {t_polar * 1e3:.3f} ms | {sift_what} "
@@ -112,6 +117,10 @@ def bench_encode(repeats: int) -> list[str]:
         f"{t_sift_g * 1e3:.1f} ms | {t_sift_g / t_grid:.0f}x |",
         f"| encode_image grid (640x480 BGR), 1 thread | {t_grid1 * 1e3:.3f} ms | SIFT detectAndCompute, "
         f"1 thread {t_sift1 * 1e3:.1f} ms | {t_sift1 / t_grid1:.0f}x |",
+        f"| encode_image grid, scale=1 (640x480 at full resolution) | {t_full * 1e3:.3f} ms | {sift_what} "
+        f"{t_sift_f * 1e3:.1f} ms | {t_sift_f / t_full:.0f}x |",
+        f"| encode_image grid, scale=1, 1 thread | {t_full1 * 1e3:.3f} ms | SIFT detectAndCompute, "
+        f"1 thread {t_sift_f1 * 1e3:.1f} ms | {t_sift_f1 / t_full1:.0f}x |",
     ]
     pano = ROOT.parent / "shared" / "data" / "tsunami" / "t0" / "00000000.jpg"
     if pano.exists():

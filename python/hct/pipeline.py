@@ -176,7 +176,7 @@ class Settings:
     >>> Settings.from_dict(s.to_dict()) == s
     True
     >>> Settings(code="grid", code_options={"cols": 16}).options
-    {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'stat': 'structure+colour'}
+    {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'scale': 'auto', 'stat': 'structure+colour'}
     >>> Settings().code
     'auto'
     """
@@ -313,6 +313,10 @@ class Settings:
             raise ValueError(f"unknown settings field(s): {', '.join(extra)}")
         kw = dict(d)
         kw.setdefault("code", "hull")
+        opts = kw.get("code_options")
+        if kw["code"] == "grid" and isinstance(opts, dict) and opts and "scale" not in opts:
+            # written before the grid kind had a working scale: its codes are full-resolution
+            kw["code_options"] = {**opts, "scale": 1}
         if kw.get("image_size") is not None:
             kw["image_size"] = tuple(kw["image_size"])
         return cls(**kw)
@@ -349,7 +353,7 @@ class Settings:
         >>> Settings(code="grid").check_compatible(Settings(code="polar"))
         Traceback (most recent call last):
         ...
-        hct.pipeline.SettingsMismatchError: settings differ in code, code_options: these codes were made with code='polar', code_options=(('bands', 4), ('planes', ((0, 1), (1, 0))), ('sectors', 64), ('stat', 'mean+rg')), but the reference uses code='grid', code_options=(('cols', 24), ('planes', ((1, 0),)), ('rows', 12), ('stat', 'structure+colour'))
+        hct.pipeline.SettingsMismatchError: settings differ in code, code_options: these codes were made with code='polar', code_options=(('bands', 4), ('planes', ((0, 1), (1, 0))), ('sectors', 64), ('stat', 'mean+rg')), but the reference uses code='grid', code_options=(('cols', 24), ('planes', ((1, 0),)), ('rows', 12), ('scale', 'auto'), ('stat', 'structure+colour'))
         """
         if not isinstance(other, Settings):
             raise TypeError(f"expected hct.pipeline.Settings, got {type(other).__name__}")

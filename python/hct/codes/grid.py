@@ -7,23 +7,35 @@ The default (docs/design.md, "Defaults across data sets (issue 16)") is 24 x 12 
 the vertical plane, statistic ``"structure+colour"``: per cell the mean gray, the mean
 gradient magnitude, red minus green and blue minus yellow, each against the cell
 below, and two edge-orientation bits: 1,632 bits, 213 bytes.
+
+A large frame is first reduced (``scale="auto"``) so that every cell spans 8 to 16
+pixels in at least one direction, the cell sizes the defaults were chosen on: the code
+of a 640 x 480 frame is the code of its 320 x 240 area-average, and the encode time
+hardly grows with the sensor (docs/design.md, "The grid kind's working scale").
 """
 
 from __future__ import annotations
+
+import cv2
+import numpy as np
 
 from .. import _core
 from . import census
 from .base import CensusEncoder
 from .polar import _count
 
-__all__ = ["DEFAULTS", "GridEncoder", "encode"]
+__all__ = ["DEFAULTS", "GridEncoder", "MIN_CELL_PIXELS", "SCALES", "encode", "scale_of"]
 
 #: Default options, chosen across data sets (docs/design.md, "Defaults across data sets").
-DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour"}
+DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour", "scale": "auto"}
+#: Reduction factors ``scale`` may take.
+SCALES = (1, 2, 4, 8, 16)
+#: ``scale="auto"`` reduces while every cell keeps at least this many pixels each way.
+MIN_CELL_PIXELS = 8
 
 
 def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"], planes=DEFAULTS["planes"],
-           stat: str = DEFAULTS["stat"], field=None):
+           stat: str = DEFAULTS["stat"], field=None, scale=DEFAULTS["scale"]):
     """Grid census code of an image.
 
     Parameters
@@ -42,6 +54,11 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
         and red minus green. Colour channels are 0 in a gray image (all their bits 1).
     field : (x0, y0, x1, y1), optional
         The part of the image to use, in pixels (default: all of it).
+    scale : "auto" or {1, 2, 4, 8, 16}
+        Reduce the field by this factor (OpenCV's area average, the field cropped to
+        whole blocks) before the cells are taken. ``"auto"`` (default): the largest
+        factor that leaves every cell at least 8 pixels wide and tall (:func:`scale_of`);
+        1 for frames up to about 380 x 190 at the default 24 x 12 cells.
 
     Examples
     --------
@@ -58,9 +75,51 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
     h, w = img.shape[:2]
     fx = field_of(field, w, h)
     census.check_spec("grid", rows, cols, planes, stat)
+    f = scale_of(scale, fx, cols, rows)
+    if f > 1:
+        img, fx = _reduced(img, fx, f, cols, rows)
+        h, w = img.shape[:2]
     key = ("grid", w, h, fx, rows, cols)
     lay = census.layout(key, lambda: _core.grid_layout(w, h, fx, rows, cols))
     return census.encode_with(lay, img, "grid", planes, stat)
+
+
+def scale_of(scale, field, cols: int, rows: int) -> int:
+    """The reduction factor of ``scale`` for a field ``(x0, y0, x1, y1)`` of
+    ``cols x rows`` cells.
+
+    >>> scale_of("auto", (0, 0, 640, 480), 24, 12), scale_of("auto", (0, 0, 320, 240), 24, 12)
+    (2, 1)
+    >>> scale_of("auto", (0, 0, 1920, 1080), 24, 12), scale_of(4, (0, 0, 320, 240), 24, 12)
+    (8, 4)
+    """
+    scale = check_scale(scale)
+    if scale != "auto":
+        return scale
+    fw, fh = field[2] - field[0], field[3] - field[1]
+    f = 1
+    while 2 * f <= SCALES[-1] and fw // (2 * f) >= MIN_CELL_PIXELS * cols and fh // (2 * f) >= MIN_CELL_PIXELS * rows:
+        f *= 2
+    return f
+
+
+def check_scale(scale):
+    """``scale`` in canonical form: ``"auto"`` or an int of :data:`SCALES`."""
+    if isinstance(scale, str) and scale == "auto":
+        return scale
+    if not isinstance(scale, bool) and isinstance(scale, (int, np.integer)) and int(scale) in SCALES:
+        return int(scale)
+    raise ValueError(f"scale must be 'auto' or one of {', '.join(map(str, SCALES))}, got {scale!r}")
+
+
+def _reduced(img, field, f: int, cols: int, rows: int):
+    x0, y0, x1, y1 = field
+    w, h = (x1 - x0) // f, (y1 - y0) // f
+    if w < cols or h < rows:
+        raise ValueError(f"scale {f} leaves {w}x{h} pixels of the {x1 - x0}x{y1 - y0} field for {cols}x{rows} cells")
+    # whole blocks only: OpenCV's area average is then each block's rounded mean
+    out = cv2.resize(img[y0:y0 + h * f, x0:x0 + w * f], (w, h), interpolation=cv2.INTER_AREA)
+    return np.ascontiguousarray(out), (0, 0, w, h)
 
 
 def field_of(field, w: int, h: int) -> tuple[int, int, int, int]:
