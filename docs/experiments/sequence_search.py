@@ -12,6 +12,11 @@ docs/design.md, "Sequence search with an online speed prior")::
 
     PYTHONPATH=python:tests nice -n 5 python3 docs/experiments/sequence_search.py round2
 
+Round 4 (seqspin: hold, a hysteresis on the answer, H1-H3; docs/design.md, "Sequence
+filter on spins")::
+
+    PYTHONPATH=python:tests nice -n 5 python3 docs/experiments/sequence_search.py round4
+
 Not part of the package: a record of the experiment, kept to reproduce the table.
 """
 import json
@@ -237,6 +242,64 @@ def run_frames(c, p, search, L, **kw):
     return np.array(out)
 
 
+def hold(p, cost, g, a, gap, n, delta, max_step=2):
+    """Round 4's hysteresis: the cheapest unit one DP step from the previous answer ``a``
+    answers unless the cheapest end ``g`` beats it by more than ``delta`` a row."""
+    if a is None:
+        return g
+    seg = p["seg"]
+    M = p["M"]
+    idx = np.arange(M)
+    reach = (seg == seg[a]) & (np.abs(idx - a) <= max_step * gap)
+    reach[p["J"][p["I"] == a]] = True
+    local = np.where(reach, cost, INF)
+    j = int(np.argmin(local))
+    if np.isfinite(local[j]) and local[j] <= cost[g] + delta * n:
+        return j
+    return g
+
+
+def run_hold(c, p, L, *, delta, dp_only=False, H=100):
+    """run_online(prior=True) with round 4's hold on the answer: per query frame 1 / 0 / nan."""
+    Z, gaps, ok, seg = p["Z"], p["gaps"], c["ok"], p["seg"]
+    clock = np.cumsum(gaps)
+    hist, hits, a = [], [], None
+    for t in range(len(Z)):
+        lo = max(0, t - L + 1)
+        cost = today(p, Z[lo:t + 1], gaps[lo:t + 1])
+        j = int(np.argmin(cost))
+        hist = (hist + [(int(clock[t]), j)])[-H:]  # the estimator reads the DP's own answers
+        s, sure = speed_estimate(hist, seg)
+        if sure:
+            lc = lines(p, Z[lo:t + 1], gaps[lo:t + 1], slopes=s * np.array([0.8, 0.9, 1.0, 1.1, 1.2]))
+            sure = bool(np.isfinite(lc).any())
+            if sure:
+                cost, j = lc, int(np.argmin(lc))
+        a = j if (sure and dp_only) else hold(p, cost, j, a, int(gaps[t]) if t else 1, t + 1 - lo, delta)
+        hits.append(float(ok[t, a]) if ok[t, a] >= 0 else np.nan)
+    return np.array(hits)
+
+
+ROUND4 = {"H1": dict(delta=0.25), "H2": dict(delta=0.1), "H3": dict(delta=0.25, dp_only=True)}
+
+
+def round4(seeds=range(4)):
+    """Issue 17 round 4 (docs/design.md, "Sequence filter on spins"): one JSON line per set,
+    percent right at length 20 with the speed prior."""
+    for seed in seeds:
+        for c in cached(seed):
+            p = prep(c)
+            res = {"today": run_online(c, p, 20, prior=True)[0]}
+            res.update({n: run_hold(c, p, 20, **kw) for n, kw in ROUND4.items()})
+            row = dict(set=c["set"])
+            for n, h in res.items():
+                row[n] = round(100 * float(np.nanmean(h)), 2)
+                if "Nordland" in c["set"]:
+                    row[n + " first/second 600"] = [round(100 * float(np.nanmean(h[:600])), 2),
+                                                    round(100 * float(np.nanmean(h[600:])), 2)]
+            print(json.dumps(row), flush=True)
+
+
 ROUND2 = {"P": dict(prior=True), "Q": dict(prior=False, columns=True), "P+Q": dict(prior=True, columns=True)}
 
 
@@ -267,6 +330,9 @@ SEARCHES = {
 }
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["round4"]:
+        round4([int(a) for a in sys.argv[2:]] or range(4))
+        sys.exit()
     if sys.argv[1:] == ["round2"]:
         round2()
         sys.exit()
