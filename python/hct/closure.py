@@ -188,7 +188,12 @@ class LoopCloser:
         # against the row's own mean and spread: how far this earlier frame stands out
         # from the run's other frames, whatever the code kind's level of similarity.
         n = len(self._index)
-        sim = 1.0 - self._index.distances(code) / code.total_bits if n else np.zeros(0)
+        if not n:
+            sim = np.zeros(0)
+        elif code.total_bits:
+            sim = 1.0 - self._index.distances(code) / code.total_bits
+        else:  # codes without bits (a hull code of no keypoints) are equal, as hct.similarity says
+            sim = np.ones(n)
         sd = sim.std() if n >= 2 else 0.0
         z = (sim - sim.mean()) / sd if sd > 0 else np.zeros(n)
         return np.stack([sim, z])
