@@ -146,4 +146,6 @@ class GridEncoder(CensusEncoder):
 
     def describe(self) -> str:
         o = self.options
-        return f"grid census {o['cols']}x{o['rows']} cells, stat {o['stat']}"
+        scale = o.get("scale", "auto")  # maps from before the option: scale 1, said so
+        return f"grid census {o['cols']}x{o['rows']} cells, stat {o['stat']}" + (
+            "" if scale == "auto" else f", scale {scale}")

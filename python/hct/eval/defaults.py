@@ -276,9 +276,15 @@ def choose(ctx, kind: str) -> dict | None:
     return ctx.memo(("defaults", kind), make)
 
 
+#: Options the candidates leave at the kind's default: the grid's working scale, which is 1
+#: on every dev set (their cells are below 16 px; docs/design.md, "The grid kind's working scale").
+_UNSWEPT = {"scale"}
+
+
 def _same(a: dict, b: dict) -> bool:
-    norm = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in a.items()}
-    normb = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in b.items()}
+    """Whether candidate options ``a`` are the kind's defaults ``b`` (up to :data:`_UNSWEPT`)."""
+    norm = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in a.items() if k not in _UNSWEPT}
+    normb = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in b.items() if k not in _UNSWEPT}
     return norm == normb
 
 
