@@ -126,6 +126,7 @@ def _tunnels(seed: int):
 
 
 def _closures(loop: LoopCloser, codes) -> list:
+    # (the tunnels here are less alike than the walk's steps: step_floor=False in the margin tests)
     return [h for h in (loop.step(c) for c in codes) if h is not None and not h.tracked]
 
 
@@ -133,12 +134,12 @@ def _closures(loop: LoopCloser, codes) -> list:
 def test_a_kind_of_place_seen_twice_before_does_not_close(seed):
     codes = _tunnels(seed)
     # One earlier look-alike stretch is a closure: nothing tells it from a true return.
-    first = _closures(LoopCloser(window=10, min_similarity=0.75), codes[:136])
+    first = _closures(LoopCloser(window=10, min_similarity=0.75, step_floor=False), codes[:136])
     assert first and all(128 <= h.frame < 136 and h.match < 8 for h in first)
     # Two earlier stretches that are different places (no places given: frames far apart
     # in time are different places) make the third ambiguous; without the margin it closes.
-    gated = _closures(LoopCloser(window=10, min_similarity=0.75), codes)
-    plain = _closures(LoopCloser(window=10, min_similarity=0.75, min_margin=0.0), codes)
+    gated = _closures(LoopCloser(window=10, min_similarity=0.75, step_floor=False), codes)
+    plain = _closures(LoopCloser(window=10, min_similarity=0.75, min_margin=0.0, step_floor=False), codes)
     assert not [h for h in gated if h.frame >= 256]
     assert [h for h in plain if h.frame >= 256]
 
@@ -151,7 +152,7 @@ def test_earlier_passes_on_one_place_are_one_place(seed):
     node = np.arange(len(codes))
     node[128:136] = 0
     node[:8] = 0
-    loop = LoopCloser(window=10, min_similarity=0.75)
+    loop = LoopCloser(window=10, min_similarity=0.75, step_floor=False)
     loop.track_places(lambda n: node[:n])
     assert [h for h in _closures(loop, codes) if h.frame >= 256]
 
@@ -170,3 +171,36 @@ def test_the_mapper_closes_a_third_pass_of_a_loop():
 def test_min_margin_must_be_finite_and_non_negative(bad):
     with pytest.raises(ValueError, match="min_margin"):
         LoopCloser(min_margin=bad)
+
+
+def test_a_revisit_less_alike_than_the_next_frame_does_not_close():
+    # Steps of 9 flips in 96 bits; a return whose frames differ from the earlier pass by
+    # 24 bits is above the detector's floor but less alike than consecutive frames are.
+    for seed in range(3):
+        rng = np.random.default_rng(20 + seed)
+        a, b = walk(rng, 60), walk(rng, 60)
+        faint = [noisy(rng, x, flips=24) for x in a[:40]]
+        close = [noisy(rng, x, flips=4) for x in a[:40]]
+        weak = _closures(LoopCloser(min_similarity=0.6, min_z=2.5), [_code(x) for x in a + b + faint])
+        plain = _closures(LoopCloser(min_similarity=0.6, min_z=2.5, step_floor=False),
+                          [_code(x) for x in a + b + faint])
+        assert plain and not weak
+        assert _closures(LoopCloser(min_similarity=0.6, min_z=2.5), [_code(x) for x in a + b + close])
+
+
+def test_the_step_floor_is_the_median_step_similarity():
+    rng = np.random.default_rng(5)
+    codes = [_code(x) for x in walk(rng, 41)]
+    loop = LoopCloser(min_similarity=0.0)
+    for c in codes:
+        loop.step(c)
+    steps = [hct.similarity(p, q) for p, q in zip(codes, codes[1:])]
+    assert loop.params()["step_floor"] == 1
+    lower_middle = sorted(steps)[(len(steps) - 1) // 2]  # 40 steps: the 20th from the bottom
+    assert loop._floor == np.floor(lower_middle * 4096) / 4096
+
+
+@pytest.mark.parametrize("bad", [None, 1, "yes"])
+def test_step_floor_must_be_a_bool(bad):
+    with pytest.raises(TypeError, match="step_floor"):
+        LoopCloser(step_floor=bad)

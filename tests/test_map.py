@@ -126,7 +126,7 @@ def test_build_map_structure_from_codes():
     assert m.frame_codes == (A, A, A, B, B, C, C, C, C) and m.has_frame_codes
     assert m.settings == s and m.frames_read == 9 and m.frames_skipped == 0
     assert m.detection == {"criterion": "distance", "eta1": 0.75, "eta2": 0.25, "min_similarity": 0.7, "min_gap": 1,
-                           "closure": "30,5,0.7,3.5,1.0"}
+                           "closure": "30,5,0.7,3.5,1.0,1"}
     assert m.loop_edges == ()
     assert m.codes == (A, B, C) and m.labels == ("x", "y", "z")
     assert m.neighbours(1) == (0, 2) and m.neighbours(0) == (1,)

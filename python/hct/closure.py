@@ -8,7 +8,8 @@ frames -- the robot retracing an earlier stretch, in the same or the opposite
 direction, at the same speed, half of it or twice it -- whose mean similarity stands
 ``min_z`` standard deviations above the frames' similarity to the rest of the run. One look-alike frame is not enough; a run of them has to
 line up, which is what keeps false closures rare (SeqSLAM's idea, Milford & Wyeth 2012,
-used here for detection rather than localisation). And the run must match one place:
+used here for detection rather than localisation). The run must look at least as alike
+as the run's consecutive frames typically do (their median similarity), and it must match one place:
 when a line at another place stands almost as high (``min_margin``), the frames look
 like a *kind* of place (tunnels, blank frames, look-alike doors) and nothing closes.
 
@@ -55,6 +56,8 @@ DEFAULT_MIN_Z = 3.5
 DEFAULT_MIN_MARGIN = 1.0
 #: Frames either side of the expected next match that a tracked closure may continue on.
 REACH = 2
+#: Bins of the step-similarity histogram (the median is taken to 1 / STEP_BINS).
+STEP_BINS = 4096
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,12 @@ class LoopCloser:
         tracked needs it too: with less, tracks wandered onto look-alike places of the
         demo, docs/design.md). This is what carries across code
         kinds and data sets, whose similarity levels differ (docs/design.md).
+    step_floor : bool
+        The matched run's mean similarity must also reach the median similarity of this
+        session's consecutive frames so far (in steps of 1/4096, rounded down), when that
+        is above ``min_similarity``: a revisit must look at least as alike as the next frame
+        typically does. Weak look-alikes 2-5 m off closed on held-out demo layouts without
+        it (docs/design.md, "A closure must look like the run's next frame").
     min_margin : float >= 0
         A closure that starts (not a tracked continuation) also needs its line's mean z
         to stand at least this far above every line at another place: ending more than
@@ -132,7 +141,7 @@ class LoopCloser:
 
     def __init__(self, *, window: int = DEFAULT_WINDOW, length: int = DEFAULT_LENGTH,
                  min_similarity: float | None = None, min_z: float = DEFAULT_MIN_Z,
-                 min_margin: float = DEFAULT_MIN_MARGIN):
+                 min_margin: float = DEFAULT_MIN_MARGIN, step_floor: bool = True):
         self.window = _check_int("window", window, 0)
         self.length = _check_int("length", length, 1)
         if min_similarity is not None:
@@ -147,6 +156,11 @@ class LoopCloser:
         if not (np.isfinite(self.min_margin) and self.min_margin >= 0):
             raise ValueError(f"min_margin must be a finite number >= 0, got {min_margin!r}")
         self._places = None
+        if not isinstance(step_floor, (bool, np.bool_)):
+            raise TypeError(f"step_floor must be True or False, got {step_floor!r}")
+        self.step_floor = bool(step_floor)
+        self._steps = np.zeros(STEP_BINS + 1, np.int64)  # this session's step similarities
+        self._floor = -np.inf
         self._codes: list[_core.Code] = []
         self._index = _core.Index()
         self._rows: deque[np.ndarray] = deque(maxlen=self.length)
@@ -181,7 +195,7 @@ class LoopCloser:
     def params(self) -> dict:
         """The parameters as a plain dict (recorded in maps)."""
         return {"window": self.window, "length": self.length, "min_similarity": self.min_similarity,
-                "min_z": self.min_z, "min_margin": self.min_margin}
+                "min_z": self.min_z, "min_margin": self.min_margin, "step_floor": int(self.step_floor)}
 
     def _row(self, code: _core.Code) -> np.ndarray:
         # Similarity to every frame now eligible (frames 0 .. len(index) - 1), as a z-score
@@ -207,7 +221,11 @@ class LoopCloser:
         pos = len(self._codes)
         if self._codes and self._codes[0].kind != code.kind:
             raise ValueError(f"frame {pos}: a {code.kind} code in a run of {self._codes[0].kind} codes")
+        if pos > self._seeded:  # a step of this session
+            sim = _core.similarity(self._codes[-1], code)
+            self._steps[int(np.floor(min(max(sim, 0.0), 1.0) * STEP_BINS))] += 1
         self._codes.append(code)
+        self._floor = max(self.min_similarity, self._median_step()) if self.step_floor else self.min_similarity
         # Frames 0 .. eligible - 1 may be matched by this frame: the seeded ones, and this
         # session's up to `window` frames back.
         eligible = self._seeded + max(0, pos - self._seeded - self.window)
@@ -252,7 +270,7 @@ class LoopCloser:
                 if end_z is not None:
                     e = ends[ok]
                     end_z[e] = np.maximum(end_z[e], z)
-                good = (sim >= self.min_similarity) & (z >= z_min)
+                good = (sim >= self._floor) & (z >= z_min)
                 if not good.any():
                     continue
                 t = int(np.flatnonzero(good)[np.argmax(sim[good])])
@@ -265,6 +283,16 @@ class LoopCloser:
             return None  # as good a match at another place: a kind of place, not this one
         self._sign = sign
         return Closure(frame=pos, path=tuple(int(p) for p in path[::-1]), score=sim, z=z)
+
+    def _median_step(self) -> float:
+        """The median similarity of this session's consecutive frames (the lower of the two
+        middle ones when their number is even), to 1 / STEP_BINS; -inf before the first."""
+        n = int(self._steps.sum())
+        if not n:
+            return -np.inf
+        # counting from the highest bin, the median (or the lower middle one) is the n // 2 + 1-th
+        k = int(np.searchsorted(np.cumsum(self._steps[::-1]), n // 2 + 1))
+        return (STEP_BINS - k) / STEP_BINS
 
     def _elsewhere(self, end_z: np.ndarray, path: np.ndarray) -> float:
         """The best line's z among those ending at another place than ``path``'s frames."""

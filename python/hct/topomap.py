@@ -121,9 +121,9 @@ class Map:
     detection : dict
         Parameters of the scene-change detector (criterion, eta1, eta2,
         min_similarity, min_gap) and, under ``"closure"``, of loop closure as one short
-        string ``"window,length,min_similarity,min_z,min_margin"``, e.g.
-        ``"30,5,0.69,3.5,1.0"`` (absent when the map was built without it; maps made
-        before ``min_margin`` existed have four values).
+        string ``"window,length,min_similarity,min_z,min_margin,step_floor"``, e.g.
+        ``"30,5,0.69,3.5,1.0,1"`` (absent when the map was built without it; maps made
+        before ``min_margin`` and ``step_floor`` existed have four values).
 
     Notes
     -----
