@@ -32,7 +32,7 @@ __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
     None: (-5.204, 0.0, 10.804),
     "hmm": (-0.787, 0.0, 3.982),
-    "sequence": (-4.506, 3.688, 2.011),
+    "sequence": (-4.286, 4.408, 1.869),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.

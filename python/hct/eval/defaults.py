@@ -276,8 +276,9 @@ def choose(ctx, kind: str) -> dict | None:
     return ctx.memo(("defaults", kind), make)
 
 
-#: Options the candidates leave at the kind's default: the grid's working scale, which is 1
-#: on every dev set (their cells are below 16 px; docs/design.md, "The grid kind's working scale").
+#: Options the candidates leave at the kind's default: the grid's working scale ("auto"; it
+#: is 1 for the default's 24 x 12 cells on every dev set, docs/design.md, "The grid kind's
+#: working scale"), so the default is recognised among the candidates.
 _UNSWEPT = {"scale"}
 
 
