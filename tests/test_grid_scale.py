@@ -97,3 +97,22 @@ def test_maps_record_the_scale_and_old_maps_stay_full_resolution(tmp_path):
     # ... so a query is encoded as the map's frames were, at full resolution
     full = hct.encode_image(frames[0], kind="grid", scale=1)
     assert hct.encode_image(frames[0], kind="grid", **old.settings.options) == full
+
+
+def test_hct_map_reduce_sets_the_scale(tmp_path, capsys):
+    from cli_run import run
+
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for s in range(4):
+        cv2.imwrite(str(folder / f"{s:03d}.png"), frame(640, 480, seed=s))
+    for reduce, want in (("1", 1), ("4", 4), (None, "auto")):
+        out = tmp_path / f"m{reduce}.hctmap"
+        rc, _, err = run(capsys, "map", folder, "-o", out, "--code", "grid", *(["--reduce", reduce] if reduce else []))
+        assert rc == 0, err
+        m = Map.load(out)
+        assert m.settings.options["scale"] == want
+        assert m.frame_codes[0] == hct.encode_image(frame(640, 480, seed=0), kind="grid", scale=want)
+    rc, _, err = run(capsys, "map", folder, "-o", tmp_path / "x.hctmap", "--code", "polar", "--reduce", "2")
+    assert rc != 0 and "--reduce is for --code grid" in err
+    assert not (tmp_path / "x.hctmap").exists()

@@ -210,7 +210,29 @@ def code_options(p):
                         "default: the kind's (64x4 polar, 32x5 panorama, 24x12 grid)")
     g.add_argument("--field", type=field_arg, default=None, metavar="TOP,BOTTOM",
                    help="panorama: the rows used, as fractions of the height (default 0.2857,1: the top 2/7 dropped)")
+    g.add_argument("--reduce", type=scale_arg, default=None, metavar="auto|1|2|4|8|16",
+                   help="grid: area-average each frame by this factor before the cells are taken (the "
+                        "code option scale); 'auto' "
+                        "(default) the largest that keeps every cell at least 8 px wide and tall "
+                        "(640x480 -> 320x240, 1920x1080 -> 240x135); 1: full resolution, as before this option")
     return g
+
+
+def scale_arg(text: str):
+    """``--reduce``: ``auto`` or a reduction factor (the grid option ``scale``).
+
+    Examples
+    --------
+    >>> scale_arg("auto"), scale_arg("4")
+    ('auto', 4)
+    """
+    from ..codes.grid import SCALES
+
+    if text == "auto":
+        return text
+    if text.isdigit() and int(text) in SCALES:
+        return int(text)
+    raise argparse.ArgumentTypeError(f"expected auto or one of {', '.join(map(str, SCALES))}, got {text!r}")
 
 
 def settings_kw(args) -> dict:
@@ -228,6 +250,10 @@ def settings_kw(args) -> dict:
         if enc.FIELD is None:
             raise CLIError("--field is for --code panorama")
         opts[enc.FIELD] = args.field
+    if getattr(args, "reduce", None) is not None:
+        if "scale" not in enc.DEFAULTS:
+            raise CLIError("--reduce is for --code grid")
+        opts["scale"] = args.reduce
     kw = {"code": args.code, "code_options": opts or None}
     if enc.FEATURES:
         kw.update({"detector": detector_of(args), "strength": args.strength, "layers": args.layers,
