@@ -157,10 +157,14 @@ def test_earlier_passes_on_one_place_are_one_place(seed):
     assert [h for h in _closures(loop, codes) if h.frame >= 256]
 
 
-def test_the_mapper_closes_a_third_pass_of_a_loop():
-    rng = np.random.default_rng(4)
-    a, b, c = walk(rng, 60), walk(rng, 60), walk(rng, 60)
-    run = a + b + [noisy(rng, x) for x in a] + c + [noisy(rng, x) for x in a]
+@pytest.mark.parametrize("seed", range(4))
+def test_the_mapper_closes_a_third_pass_of_a_loop(seed):
+    # Three passes over one stretch, each a noisy copy of it: the third matches the first
+    # two alike, and only their being one place (the mapper's nodes) lets it close.
+    rng = np.random.default_rng(40 + seed)
+    base, b, c = walk(rng, 60), walk(rng, 60), walk(rng, 60)
+    passes = [[noisy(rng, x, flips=5) for x in base] for _ in range(3)]
+    run = passes[0] + b + passes[1] + c + passes[2]
     m = build_map([_code(x) for x in run], settings=HULL, **DET)
     first = set(m.assignment[:60])
     assert sum(k in first for k in m.assignment[120:180]) >= 50
@@ -190,14 +194,33 @@ def test_a_revisit_less_alike_than_the_next_frame_does_not_close():
 
 def test_the_step_floor_is_the_median_step_similarity():
     rng = np.random.default_rng(5)
-    codes = [_code(x) for x in walk(rng, 41)]
-    loop = LoopCloser(min_similarity=0.0)
+    codes = [_code(x) for x in walk(rng, 41, flips=30)]
+    steps = [1 - hct.distance(q, p) / q.total_bits for p, q in zip(codes, codes[1:])]
+    lower_middle = sorted(steps)[(len(steps) - 1) // 2]  # 40 steps: the 20th from the bottom
+    loop = LoopCloser(min_similarity=0.5)  # the cap: halfway from 0.5 to 1
     for c in codes:
         loop.step(c)
-    steps = [hct.similarity(p, q) for p, q in zip(codes, codes[1:])]
     assert loop.params()["step_floor"] == 1
-    lower_middle = sorted(steps)[(len(steps) - 1) // 2]  # 40 steps: the 20th from the bottom
+    assert 0.5 < lower_middle < 0.75
     assert loop._floor == np.floor(lower_middle * 4096) / 4096
+    # steps more alike than halfway from the floor to 1: the cap
+    capped = LoopCloser(min_similarity=0.0)
+    for c in codes:
+        capped.step(c)
+    assert capped._floor == 0.5
+
+
+def test_a_high_frame_rate_still_closes():
+    # Every frame held three times with a bit of sensor noise: the steps are nearly 1, and
+    # the floor stops at halfway from the detector's floor to 1.
+    for seed in range(3):
+        rng = np.random.default_rng(30 + seed)
+        a, b = walk(rng, 60), walk(rng, 60)
+        run = a + b + [noisy(rng, x, flips=4) for x in a[:40]]
+        held = [noisy(rng, x, flips=1) for x in run for _ in range(3)]
+        m = build_map([_code(x) for x in held], settings=HULL, **DET)
+        first = set(m.assignment[:180])
+        assert sum(k in first for k in m.assignment[360:]) >= 90
 
 
 @pytest.mark.parametrize("bad", [None, 1, "yes"])

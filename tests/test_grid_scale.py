@@ -116,3 +116,34 @@ def test_hct_map_reduce_sets_the_scale(tmp_path, capsys):
     rc, _, err = run(capsys, "map", folder, "-o", tmp_path / "x.hctmap", "--code", "polar", "--reduce", "2")
     assert rc != 0 and "--reduce is for --code grid" in err
     assert not (tmp_path / "x.hctmap").exists()
+
+
+def test_extend_accepts_the_maps_own_options_and_refuses_others(tmp_path, capsys):
+    from cli_run import run
+
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for s in range(4):
+        cv2.imwrite(str(folder / f"{s:03d}.png"), frame(640, 480, seed=10 + s))
+    old = tmp_path / "old.hctmap"
+    assert run(capsys, "map", folder, "-o", old, "--code", "grid", "--reduce", "1")[0] == 0
+    for k, same in enumerate((["--reduce", "1"], ["--cells", "24x12"], [])):
+        rc, _, err = run(capsys, "map", folder, "--extend", old, "-o", tmp_path / f"new{k}.hctmap", *same)
+        assert rc == 0, (same, err)
+    for other in (["--reduce", "2"], ["--cells", "16x8"]):
+        out = tmp_path / f"x{other[1]}.hctmap"
+        rc, _, err = run(capsys, "map", folder, "--extend", old, "-o", out, *other)
+        assert rc != 0 and "differs from the map's" in err and not out.exists()
+
+
+def test_a_gain_change_flips_few_bits_of_a_reduced_frame_and_none_at_full_resolution():
+    # The block means are rounded (OpenCV's area average), so a gain is exact only at
+    # scale 1; on reduced frames it may flip a near-tie (README, docs/design.md).
+    flips = []
+    for s in range(5):
+        img = frame(640, 480, seed=100 + s)
+        for g in (2, 3, 257):
+            bright = img.astype(np.uint16) * g
+            assert hct.encode_image(bright, kind="grid", scale=1) == hct.encode_image(img, kind="grid", scale=1)
+            flips.append(hct.distance(hct.encode_image(bright, kind="grid"), hct.encode_image(img, kind="grid")))
+    assert max(flips) <= 16  # 1 % of 1,632 bits

@@ -122,9 +122,11 @@ class LoopCloser:
     step_floor : bool
         The matched run's mean similarity must also reach the median similarity of this
         session's consecutive frames so far (in steps of 1/4096, rounded down), when that
-        is above ``min_similarity``: a revisit must look at least as alike as the next frame
-        typically does. Weak look-alikes 2-5 m off closed on held-out demo layouts without
-        it (docs/design.md, "A closure must look like the run's next frame").
+        is above ``min_similarity``, but never more than halfway from ``min_similarity``
+        to 1 (frames of a high frame rate are nearly equal): a revisit must look at least
+        as alike as the next frame typically does. Weak look-alikes 2-5 m off closed on
+        held-out demo layouts without it (docs/design.md, "A closure must look like the
+        run's next frame").
     min_margin : float >= 0
         A closure that starts (not a tracked continuation) also needs its line's mean z
         to stand at least this far above every line at another place: ending more than
@@ -185,7 +187,9 @@ class LoopCloser:
     def track_places(self, places) -> None:
         """Tell the closer where earlier frames are: ``places(n)`` returns the place (a node
         id) of frames 0 .. n - 1 as an int array. Frames on one place are then one place for
-        ``min_margin`` however far apart in time (a loop's earlier passes)."""
+        ``min_margin`` however far apart in time (a loop's earlier passes).
+        :class:`hct.mapping.Mapper` (``build_map``) sets it to its nodes, replacing one set
+        before."""
         self._places = places
 
     @property
@@ -206,8 +210,8 @@ class LoopCloser:
             sim = np.zeros(0)
         elif code.total_bits:
             sim = 1.0 - self._index.distances(code) / code.total_bits
-        else:  # codes without bits (a hull code of no keypoints) are equal, as hct.similarity says
-            sim = np.ones(n)
+        else:  # a code without bits (a hull code of no keypoints): hct.similarity's 1 or 0
+            sim = np.array([_core.similarity(code, c) for c in self._codes[:n]])
         sd = sim.std() if n >= 2 else 0.0
         z = (sim - sim.mean()) / sd if sd > 0 else np.zeros(n)
         return np.stack([sim, z])
@@ -221,11 +225,17 @@ class LoopCloser:
         pos = len(self._codes)
         if self._codes and self._codes[0].kind != code.kind:
             raise ValueError(f"frame {pos}: a {code.kind} code in a run of {self._codes[0].kind} codes")
-        if pos > self._seeded:  # a step of this session
-            sim = _core.similarity(self._codes[-1], code)
+        if pos > self._seeded:  # a step of this session, measured as a row measures (_row)
+            prev = self._codes[-1]
+            bits = code.total_bits
+            sim = 1.0 - _core.distance(code, prev) / bits if bits else _core.similarity(code, prev)
             self._steps[int(np.floor(min(max(sim, 0.0), 1.0) * STEP_BINS))] += 1
         self._codes.append(code)
-        self._floor = max(self.min_similarity, self._median_step()) if self.step_floor else self.min_similarity
+        self._floor = self.min_similarity
+        if self.step_floor:
+            # at a high frame rate the steps are near 1: never above halfway to identity
+            cap = (1.0 + self.min_similarity) / 2
+            self._floor = max(self.min_similarity, min(self._median_step(), cap))
         # Frames 0 .. eligible - 1 may be matched by this frame: the seeded ones, and this
         # session's up to `window` frames back.
         eligible = self._seeded + max(0, pos - self._seeded - self.window)
@@ -302,5 +312,7 @@ class LoopCloser:
             other[max(0, p - self.window):p + self.window + 1] = False
         if self._places is not None:
             places = np.asarray(self._places(n))
+            if places.shape != (n,):
+                raise ValueError(f"track_places: places({n}) gave shape {places.shape}, expected ({n},)")
             other &= ~np.isin(places, places[path])
         return float(end_z[other].max()) if other.any() else -np.inf

@@ -477,7 +477,7 @@ def _extension_settings(base: "Map", settings: Settings | None, given: dict) -> 
             f"extend: the map was made with other settings ({_describe(base.settings)}) than the ones "
             f"given ({_describe(settings)}); a map only grows with codes of its own kind and settings"
         )
-    clash = {k: v for k, v in given.items() if v is not None and getattr(base.settings, k) != v}
+    clash = {k: v for k, v in given.items() if v is not None and not _same_field(base.settings, k, v)}
     if clash:
         k, v = next(iter(clash.items()))
         raise ValueError(
@@ -485,6 +485,24 @@ def _extension_settings(base: "Map", settings: Settings | None, given: dict) -> 
             f"with codes of its own kind and settings"
         )
     return base.settings
+
+
+def _same_field(s: Settings, name: str, value) -> bool:
+    """Whether a field given with ``extend`` agrees with the map's settings; code options
+    are compared option by option, in canonical form (``--cells 24x12`` agrees with a
+    24 x 12 map whatever its other options)."""
+    if name != "code_options":
+        return getattr(s, name) == value
+    from .codes import encoder_class
+
+    if not isinstance(value, dict) or s.code == "auto":
+        return False
+    enc = encoder_class(s.code)
+    mine = s.options
+    try:
+        return all(k in mine and enc.normalise(k, v) == mine[k] for k, v in value.items())
+    except (TypeError, ValueError):
+        return False
 
 
 def _describe(s: Settings) -> str:

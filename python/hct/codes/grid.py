@@ -8,15 +8,15 @@ the vertical plane, statistic ``"structure+colour"``: per cell the mean gray, th
 gradient magnitude, red minus green and blue minus yellow, each against the cell
 below, and two edge-orientation bits: 1,632 bits, 213 bytes.
 
-A large frame is first reduced (``scale="auto"``) so that every cell spans 8 to 16
-pixels in at least one direction, the cell sizes the defaults were chosen on: the code
+A large frame is first reduced (``scale="auto"``) so that every cell spans at least 8
+pixels each way and less than 16 in one of them (up to the largest factor, 16), the
+cell sizes the defaults were chosen on: the code
 of a 640 x 480 frame is the code of its 320 x 240 area-average, and the encode time
 hardly grows with the sensor (docs/design.md, "The grid kind's working scale").
 """
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from .. import _core
@@ -58,7 +58,8 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
         Reduce the field by this factor (OpenCV's area average, the field cropped to
         whole blocks) before the cells are taken. ``"auto"`` (default): the largest
         factor that leaves every cell at least 8 pixels wide and tall (:func:`scale_of`);
-        1 for frames up to about 380 x 190 at the default 24 x 12 cells.
+        at the default 24 x 12 cells, 1 when the field is narrower than 384 or lower
+        than 192 pixels.
 
     Examples
     --------
@@ -117,6 +118,8 @@ def _reduced(img, field, f: int, cols: int, rows: int):
     w, h = (x1 - x0) // f, (y1 - y0) // f
     if w < cols or h < rows:
         raise ValueError(f"scale {f} leaves {w}x{h} pixels of the {x1 - x0}x{y1 - y0} field for {cols}x{rows} cells")
+    import cv2  # here: `import hct` does not load OpenCV
+
     # whole blocks only: OpenCV's area average is then each block's rounded mean
     out = cv2.resize(img[y0:y0 + h * f, x0:x0 + w * f], (w, h), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(out), (0, 0, w, h)
