@@ -12,7 +12,7 @@ def add_eval(sub, common, fmt):
                                 "figures to OUTDIR (results.md and img/*.png). The real data is looked for in\n"
                                 "--data-dir, $HCT_DATA_DIR, or ../shared/data beside the checkout; sections\n"
                                 "whose data is missing are reported as skipped. Sections run on --jobs worker\n"
-                                "processes. The full run needs about 14 CPU-minutes (821-941 s measured), so\n"
+                                "processes. The full run needs about 14 CPU-minutes (821-954 s measured), so\n"
                                 "about 7-8 minutes on 2 cores (420-493 s measured); --quick about 35 s\n"
                                 "(33 s measured).",
                     example="hct eval -o eval/ --data-dir ../shared/data --quick")
