@@ -8,10 +8,11 @@ frames -- the robot retracing an earlier stretch, in the same or the opposite
 direction, at the same speed, half of it or twice it -- whose mean similarity stands
 ``min_z`` standard deviations above the frames' similarity to the rest of the run. One look-alike frame is not enough; a run of them has to
 line up, which is what keeps false closures rare (SeqSLAM's idea, Milford & Wyeth 2012,
-used here for detection rather than localisation). The run must look at least as alike
-as the run's consecutive frames typically do (their median similarity), and it must match one place:
-when a line at another place stands almost as high (``min_margin``), the frames look
-like a *kind* of place (tunnels, blank frames, look-alike doors) and nothing closes.
+used here for detection rather than localisation). The run must also look at least as
+alike as the run's consecutive frames typically do (their median similarity,
+``step_floor``), and it must match one place: when a line at another place stands
+almost as high (``min_margin``), the frames look like a *kind* of place (tunnels, blank
+frames, look-alike doors) and nothing closes.
 
 Example
 -------
