@@ -226,13 +226,12 @@ def scale_arg(text: str):
     >>> scale_arg("auto"), scale_arg("4")
     ('auto', 4)
     """
-    from ..codes.grid import SCALES
+    from ..codes.grid import check_scale
 
-    if text == "auto":
-        return text
-    if text.isdigit() and int(text) in SCALES:
-        return int(text)
-    raise argparse.ArgumentTypeError(f"expected auto or one of {', '.join(map(str, SCALES))}, got {text!r}")
+    try:
+        return check_scale(int(text) if text.isdigit() else text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def settings_kw(args) -> dict:

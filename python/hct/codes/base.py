@@ -72,10 +72,6 @@ class Encoder:
             return check_planes(value)
         if name == "stat":
             return check_stat(value)
-        if name == "scale":
-            from .grid import check_scale
-
-            return check_scale(value)
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= 1024:
             raise ValueError(f"Settings.code_options: {name} must be an int in 1..1024, got {value!r}")
         return int(value)

@@ -147,6 +147,10 @@ class GridEncoder(CensusEncoder):
     DEFAULTS = DEFAULTS
     encode_image = staticmethod(encode)
 
+    @classmethod
+    def normalise(cls, name: str, value):
+        return check_scale(value) if name == "scale" else super().normalise(name, value)
+
     def describe(self) -> str:
         o = self.options
         scale = o.get("scale", "auto")  # maps from before the option: scale 1, said so

@@ -284,9 +284,11 @@ _UNSWEPT = {"scale"}
 
 def _same(a: dict, b: dict) -> bool:
     """Whether candidate options ``a`` are the kind's defaults ``b`` (up to :data:`_UNSWEPT`)."""
-    norm = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in a.items() if k not in _UNSWEPT}
-    normb = {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in b.items() if k not in _UNSWEPT}
-    return norm == normb
+
+    def norm(d: dict) -> dict:
+        return {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in d.items() if k not in _UNSWEPT}
+
+    return norm(a) == norm(b)
 
 
 def run(ctx) -> Section:
