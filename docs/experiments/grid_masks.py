@@ -1,0 +1,114 @@
+"""Issue 16 round 4: masks of weak grid bits (docs/design.md, "Third sweep: masks of weak
+bits"). Bits and contrasts from ``hct.eval.grid2``'s recipes; the distance is the
+fractional Hamming distance over the bits masked in neither code (or weighted). Scored
+on the grid dev sets of ``python3 -m hct.eval.defaults --cache SETS --out SWEEP`` and
+ranked with that sweep's candidates by the unchanged rule (``defaults.select``).
+
+    PYTHONPATH=python python3 docs/experiments/grid_masks.py /tmp/sets.pkl /tmp/sweep.pkl
+
+Not part of the package: a record of the experiment.
+"""
+import json
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hct.eval import defaults, grid2
+from hct.eval import metrics as M
+
+
+def part_bits_contrast(cells, part):
+    cols, rows, source, chans, rel = part
+    m, n = cells.get(cols, rows, source)
+    out = []
+    for c in chans:
+        if c == "ori":
+            out += [(m[4] >= 0, np.abs(m[4])), (m[5] >= 0, np.abs(m[5]))]
+            continue
+        t = m[grid2._CH[c]]
+        if c in ("gray", "grad"):
+            t = grid2._norm(t, n)
+        if rel == "V":
+            d = t[:-1] - t[1:]
+        elif rel == "H":
+            d = t[:, :-1] - t[:, 1:]
+        else:
+            d = t - grid2._ring_mean(t)
+        out.append((d >= 0, np.abs(d)))
+    return out
+
+
+def weights(con, how):
+    if how == "soft":
+        med = np.median(con)
+        return np.minimum(1.0, con / med) if med > 0 else np.ones_like(con)
+    return (con > np.quantile(con, float(how))).astype(float)  # ties at the cut are weak
+
+
+def encode(images, parts, how, cells=None):
+    B, W = [], []
+    for k, im in enumerate(images):
+        cl = cells[k] if cells is not None else grid2.Cells(im)
+        bs, ws = [], []
+        for p in parts:
+            for b, con in part_bits_contrast(cl, p):
+                bs.append(b.ravel())
+                ws.append(weights(con.ravel(), how))
+        B.append(np.concatenate(bs))
+        W.append(np.concatenate(ws))
+    return np.array(B, np.float32), np.array(W, np.float32)
+
+
+def distances(Bq, Wq, Bd, Wd):
+    a1, b1 = Wq * Bq, Wd * Bd
+    num = a1 @ Wd.T + Wq @ b1.T - 2 * (a1 @ b1.T)
+    den = Wq @ Wd.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / den, 0.0)
+
+
+RECIPES = {"s+c 24x12 V": (grid2.BASE, grid2.ORI),
+           "s+c 24x12 V two scales blur3": grid2.recipes()["s+c 24x12 V two scales blur3"]}
+MASKS = {"M25": "0.25", "M50": "0.5", "W": "soft"}
+
+
+def main(sets_file, sweep_file):
+    sets = pickle.loads(Path(sets_file).read_bytes())
+    sw = pickle.loads(Path(sweep_file).read_bytes())
+    r1 = {n: {s: v["R@1"] for s, v in per.items()} for n, per in sw["res"].items()}
+    nb = dict(sw["nb"])
+    order = [n for n, _ in sw["names"]]
+    adoptable = {n for n, p in sw["names"] if p is None}
+    new = {}
+    for rname, parts in RECIPES.items():
+        for mname, how in MASKS.items():
+            name = f"{rname} {mname}"
+            r1[name], new[name] = {}, {}
+            for ds in sets:
+                Bq, Wq = encode(ds.queries, parts, how)
+                Bd, Wd = encode(ds.db, parts, how)
+                if mname == "M25":  # the unmasked prototype must equal the sweep's own recipe scores
+                    ones_q, ones_d = np.ones_like(Wq), np.ones_like(Wd)
+                    S0 = -distances(Bq, ones_q, Bd, ones_d)
+                    ref = r1.get(rname if rname != "s+c 24x12 V" else "structure+colour 24x12 V", {}).get(ds.name)
+                    got = M.recall_at_k(S0, ds.positives, 1)
+                    assert ref is None or abs(got - ref) < 1e-9, (rname, ds.name, got, ref)
+                S = -distances(Bq, Wq, Bd, Wd)
+                r1[name][ds.name] = M.recall_at_k(S, ds.positives, 1)
+                new[name][ds.name] = [round(r1[name][ds.name], 3), round(M.recall_at_k(S, ds.positives, 5), 3)]
+            nb[name] = grid2.n_bytes(parts)
+            order.append(name)
+            print(json.dumps({name: new[name]}), flush=True)
+    best, info = defaults.select(r1, nb, order, adoptable)
+    best_any, _ = defaults.select(r1, nb, order)
+    rows = sorted(r1, key=lambda n: (info[n]["worst"], info[n]["mean"], nb[n]))
+    for n in rows[:12] + [n for n in new if n not in rows[:12]]:
+        print(f"{n:<44} {nb[n]:.0f} B  " + "  ".join(f"{s} {r1[n][s]:.3f} ({info[n]['ranks'][s]})" for s in info[n]["ranks"])
+              + f"  worst {info[n]['worst']} mean {info[n]['mean']:.1f}")
+    print(f"chosen among adoptable: {best}; including prototypes: {best_any}; of {len(r1)} candidates")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:3])
