@@ -5,6 +5,7 @@ on the grid dev sets of ``python3 -m hct.eval.defaults --cache SETS --out SWEEP`
 ranked with that sweep's candidates by the unchanged rule (``defaults.select``).
 
     PYTHONPATH=python python3 docs/experiments/grid_masks.py /tmp/sets.pkl /tmp/sweep.pkl
+    PYTHONPATH=python python3 docs/experiments/grid_masks.py /tmp/sets.pkl /tmp/sweep.pkl --4b
 
 Not part of the package: a record of the experiment.
 """
@@ -41,6 +42,8 @@ def part_bits_contrast(cells, part):
 
 
 def weights(con, how):
+    if how == "soft3":
+        return np.round(3 * weights(con, "soft")) / 3
     if how == "soft":
         med = np.median(con)
         return np.minimum(1.0, con / med) if med > 0 else np.ones_like(con)
@@ -61,7 +64,13 @@ def encode(images, parts, how, cells=None):
     return np.array(B, np.float32), np.array(W, np.float32)
 
 
-def distances(Bq, Wq, Bd, Wd):
+def distances(Bq, Wq, Bd, Wd, query_only=False):
+    if query_only:  # the stored code plain: sum w_q [b_q != b_d] / sum w_q
+        a1 = Wq * Bq
+        num = a1 @ (1 - Bd).T + (Wq - a1) @ Bd.T
+        den = Wq.sum(axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(den > 0, num / den, 0.0)
     a1, b1 = Wq * Bq, Wd * Bd
     num = a1 @ Wd.T + Wq @ b1.T - 2 * (a1 @ b1.T)
     den = Wq @ Wd.T
@@ -72,6 +81,8 @@ def distances(Bq, Wq, Bd, Wd):
 RECIPES = {"s+c 24x12 V": (grid2.BASE, grid2.ORI),
            "s+c 24x12 V two scales blur3": grid2.recipes()["s+c 24x12 V two scales blur3"]}
 MASKS = {"M25": "0.25", "M50": "0.5", "W": "soft"}
+ROUND4B = {"Wq": "soft", "Wq3": "soft3"}  # query-side weights (round 4b)
+OVER_BUDGET = {"W"}  # needs both codes' weights: a second plane, over 256 B
 
 
 def main(sets_file, sweep_file):
@@ -82,8 +93,9 @@ def main(sets_file, sweep_file):
     order = [n for n, _ in sw["names"]]
     adoptable = {n for n, p in sw["names"] if p is None}
     new = {}
+    todo = dict(MASKS, **ROUND4B) if "--4b" in sys.argv else MASKS
     for rname, parts in RECIPES.items():
-        for mname, how in MASKS.items():
+        for mname, how in todo.items():
             name = f"{rname} {mname}"
             r1[name], new[name] = {}, {}
             for ds in sets:
@@ -95,12 +107,17 @@ def main(sets_file, sweep_file):
                     ref = r1.get(rname if rname != "s+c 24x12 V" else "structure+colour 24x12 V", {}).get(ds.name)
                     got = M.recall_at_k(S0, ds.positives, 1)
                     assert ref is None or abs(got - ref) < 1e-9, (rname, ds.name, got, ref)
-                S = -distances(Bq, Wq, Bd, Wd)
+                S = -distances(Bq, Wq, Bd, Wd, query_only=mname in ROUND4B)
                 r1[name][ds.name] = M.recall_at_k(S, ds.positives, 1)
                 new[name][ds.name] = [round(r1[name][ds.name], 3), round(M.recall_at_k(S, ds.positives, 5), 3)]
             nb[name] = grid2.n_bytes(parts)
             order.append(name)
             print(json.dumps({name: new[name]}), flush=True)
+    if "--4b" in sys.argv:  # round 4b: the over-budget rows reported, not ranked
+        for n in [n for n in r1 if any(n == f"{r} {m}" for r in RECIPES for m in OVER_BUDGET)]:
+            del r1[n]
+            order.remove(n)
+            new.pop(n, None)
     best, info = defaults.select(r1, nb, order, adoptable)
     best_any, _ = defaults.select(r1, nb, order)
     rows = sorted(r1, key=lambda n: (info[n]["worst"], info[n]["mean"], nb[n]))
