@@ -82,7 +82,7 @@ RECIPES = {"s+c 24x12 V": (grid2.BASE, grid2.ORI),
            "s+c 24x12 V two scales blur3": grid2.recipes()["s+c 24x12 V two scales blur3"]}
 MASKS = {"M25": "0.25", "M50": "0.5", "W": "soft"}
 ROUND4B = {"Wq": "soft", "Wq3": "soft3"}  # query-side weights (round 4b)
-OVER_BUDGET = {"W"}  # needs both codes' weights: a second plane, over 256 B
+OVER_BUDGET = {"W", "M25", "M50"}  # need both codes' weights or masks: a second plane, over 256 B
 
 
 def main(sets_file, sweep_file):
