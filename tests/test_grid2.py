@@ -54,3 +54,57 @@ def test_byte_counts_are_those_of_one_census_code():
     img = np.zeros((120, 160, 3), np.uint8)
     assert grid2.n_bytes((grid2.BASE, grid2.ORI)) == len(bytes(hct.encode_image(img, kind="grid"))) == 213
     assert all(grid2.n_bytes(p) <= 256 for p in grid2.recipes().values())
+
+
+# ------------------------------------------------------------- round 4b: query weights
+def test_query_weights_are_gain_invariant_and_bounded():
+    rng = np.random.default_rng(5)
+    # 8-bit values in uint16, so that x 3 and the blur's x 16 stay exact
+    img = rng.integers(0, 256, (96, 128, 3), dtype=np.uint16)
+    parts = grid2.recipes()["s+c 24x12 V two scales blur3"]
+    b1, w1 = grid2.bits_and_weights(img, parts)
+    b3, w3 = grid2.bits_and_weights(img * 3, parts)
+    assert np.array_equal(b1, b3) and np.allclose(w1, w3, rtol=0, atol=1e-12)
+    assert len(b1) == grid2.n_bits(parts) and w1.min() >= 0 and w1.max() == 1
+    # each group (a channel of a part) keeps its stronger half at full weight
+    c = grid2.Cells(img)
+    terms = [d.ravel() for p in parts for d in grid2.part_terms(c, p)]
+    start = 0
+    for d in terms:
+        g = w1[start:start + len(d)]
+        assert np.mean(g == 1.0) >= 0.5
+        start += len(d)
+    _, t3 = grid2.bits_and_weights(img, parts, "soft3")
+    assert set(np.unique(t3)) <= {0.0, 1 / 3, 2 / 3, 1.0}
+
+
+def test_query_weighted_distance_with_unit_weights_is_the_hamming_fraction():
+    rng = np.random.default_rng(6)
+    bq, bd = rng.integers(0, 2, (4, 50)), rng.integers(0, 2, (7, 50))
+    want = (bq[:, None, :] != bd[None, :, :]).mean(axis=2)
+    assert np.allclose(grid2.query_weighted(bq, np.ones((4, 50)), bd), want)
+    # a bit of zero weight never counts; a query with no weight at all is at distance 0
+    w = np.ones((4, 50))
+    w[:, 0] = 0
+    assert np.allclose(grid2.query_weighted(bq, w, bd), (bq[:, None, 1:] != bd[None, :, 1:]).mean(axis=2))
+    assert np.all(grid2.query_weighted(bq, np.zeros((4, 50)), bd) == 0)
+
+
+def test_round4b_candidates_score_through_the_sweep_path(tmp_path):
+    from hct.eval import defaults
+    from hct.eval.common import Context
+    from hct.eval.devsets import DevSet
+
+    rng = np.random.default_rng(7)
+    db = [rng.integers(0, 256, (48, 96, 3), dtype=np.uint8) for _ in range(5)]
+    queries = [np.clip(im.astype(int) * 2 // 3 + 20, 0, 255).astype(np.uint8) for im in db]  # darker
+    ds = DevSet("toy", db, queries, [{i} for i in range(5)])
+    ctx = Context(data_dir=None, img_dir=tmp_path, quick=True, log=lambda *_: None)
+    cands = defaults.round4b_candidates()
+    assert [c.proto for c in cands] == ["weights"] * 4 and all(defaults.code_bytes(ctx, ds, c) <= 256 for c in cands)
+    c = cands[0]
+    bw = [grid2.bits_and_weights(im, c.opts["parts"], c.opts["weights"]) for im in queries]
+    bd = np.array([grid2.bits_and_weights(im, c.opts["parts"])[0] for im in db])
+    want = grid2.query_weighted(np.array([b for b, _ in bw]), np.array([w for _, w in bw]), bd)
+    assert np.allclose(defaults.distances(ctx, ds, c), want)
+    assert defaults.score(ctx, ds, c)["R@1"] == 1.0  # a tone change of the same images

@@ -20,33 +20,9 @@ from hct.eval import defaults, grid2
 from hct.eval import metrics as M
 
 
-def part_bits_contrast(cells, part):
-    cols, rows, source, chans, rel = part
-    m, n = cells.get(cols, rows, source)
-    out = []
-    for c in chans:
-        if c == "ori":
-            out += [(m[4] >= 0, np.abs(m[4])), (m[5] >= 0, np.abs(m[5]))]
-            continue
-        t = m[grid2._CH[c]]
-        if c in ("gray", "grad"):
-            t = grid2._norm(t, n)
-        if rel == "V":
-            d = t[:-1] - t[1:]
-        elif rel == "H":
-            d = t[:, :-1] - t[:, 1:]
-        else:
-            d = t - grid2._ring_mean(t)
-        out.append((d >= 0, np.abs(d)))
-    return out
-
-
 def weights(con, how):
-    if how == "soft3":
-        return np.round(3 * weights(con, "soft")) / 3
-    if how == "soft":
-        med = np.median(con)
-        return np.minimum(1.0, con / med) if med > 0 else np.ones_like(con)
+    if how in ("soft", "soft3"):
+        return grid2.group_weights(con, how)
     return (con > np.quantile(con, float(how))).astype(float)  # ties at the cut are weak
 
 
@@ -54,23 +30,15 @@ def encode(images, parts, how, cells=None):
     B, W = [], []
     for k, im in enumerate(images):
         cl = cells[k] if cells is not None else grid2.Cells(im)
-        bs, ws = [], []
-        for p in parts:
-            for b, con in part_bits_contrast(cl, p):
-                bs.append(b.ravel())
-                ws.append(weights(con.ravel(), how))
-        B.append(np.concatenate(bs))
-        W.append(np.concatenate(ws))
+        terms = [d.ravel() for p in parts for d in grid2.part_terms(cl, p)]
+        B.append(np.concatenate([d >= 0 for d in terms]))
+        W.append(np.concatenate([weights(np.abs(d), how) for d in terms]))
     return np.array(B, np.float32), np.array(W, np.float32)
 
 
 def distances(Bq, Wq, Bd, Wd, query_only=False):
-    if query_only:  # the stored code plain: sum w_q [b_q != b_d] / sum w_q
-        a1 = Wq * Bq
-        num = a1 @ (1 - Bd).T + (Wq - a1) @ Bd.T
-        den = Wq.sum(axis=1, keepdims=True)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(den > 0, num / den, 0.0)
+    if query_only:  # the stored code plain (hct.eval.grid2, round 4b)
+        return grid2.query_weighted(Bq, Wq, Bd)
     a1, b1 = Wq * Bq, Wd * Bd
     num = a1 @ Wd.T + Wq @ b1.T - 2 * (a1 @ b1.T)
     den = Wq @ Wd.T
@@ -97,6 +65,8 @@ def main(sets_file, sweep_file):
     for rname, parts in RECIPES.items():
         for mname, how in todo.items():
             name = f"{rname} {mname}"
+            if name in r1:  # a sweep of today's hct.eval.defaults has the round-4b rows already
+                continue
             r1[name], new[name] = {}, {}
             for ds in sets:
                 Bq, Wq = encode(ds.queries, parts, how)

@@ -37,7 +37,7 @@ class Candidate:
     name: str
     kind: str
     opts: dict = field(hash=False, compare=False)
-    proto: str | None = None  # "patch", "shift", "windows", "parts" (hct.eval.grid2)
+    proto: str | None = None  # "patch", "shift", "windows", "parts", "weights" (hct.eval.grid2)
 
 
 # -------------------------------------------------------------------------- candidates
@@ -92,6 +92,17 @@ def round2_candidates() -> list[Candidate]:
     return [Candidate(n, "grid", {"parts": parts}, "parts") for n, parts in grid2.recipes().items()]
 
 
+def round4b_candidates() -> list[Candidate]:
+    """Round 4b's P candidates (docs/design.md "Third sweep"): query-side weights of weak
+    bits on the default recipe and on round 2's best prototype; the stored code plain."""
+    from . import grid2
+
+    recipes = {"s+c 24x12 V": (grid2.BASE, grid2.ORI),
+               "s+c 24x12 V two scales blur3": grid2.recipes()["s+c 24x12 V two scales blur3"]}
+    return [Candidate(f"{name} {tag}", "grid", {"parts": parts, "weights": rounding}, "weights")
+            for name, parts in recipes.items() for tag, rounding in (("Wq", "soft"), ("Wq3", "soft3"))]
+
+
 # ----------------------------------------------------------------------------- encoding
 def patch_normalise(image: np.ndarray, cols: int, rows: int) -> np.ndarray:
     """Each channel minus its local mean over a window of 2 x 2 cells, divided by the
@@ -137,6 +148,14 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
                               zip(images, ctx.memo(("grid2-cells", ds.name, role),
                                                    lambda: [grid2.Cells(im) for im in images]))])]
             return mats, float(grid2.n_bytes(cand.opts["parts"])), (time.perf_counter() - t0) / len(images)
+        if cand.proto == "weights":  # [bits, weights]; the stored (db) codes use the bits only
+            from . import grid2
+
+            cells = ctx.memo(("grid2-cells", ds.name, role), lambda: [grid2.Cells(im) for im in images])
+            bw = [grid2.bits_and_weights(im, cand.opts["parts"], cand.opts["weights"], c)
+                  for im, c in zip(images, cells)]
+            mats = [np.array([b for b, _ in bw]), np.array([w for _, w in bw])]
+            return mats, float(grid2.n_bytes(cand.opts["parts"])), (time.perf_counter() - t0) / len(images)
         out = []
         for im in images:
             if cand.proto == "patch":
@@ -161,6 +180,10 @@ def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
         out = np.empty((len(dq), len(dd)), np.float64)
         np.put_along_axis(out, np.asarray(ids), np.asarray(dist, np.float64), axis=1)
         return out
+    if cand.proto == "weights":
+        from . import grid2
+
+        return grid2.query_weighted(dq[0], dq[1], dd[0])
     return np.min([hamming_matrix(q, dd[0]) for q in dq], axis=0)
 
 
@@ -260,11 +283,11 @@ def choose(ctx, kind: str) -> dict | None:
             res.update(r2)
             nb.update(n2)
             cands = cands + extra
-            extra = round2_candidates()  # docs/design.md "Second sweep"
-            r2, n2 = sweep(ctx, sets, extra)
-            res.update(r2)
-            nb.update(n2)
-            cands = cands + extra
+            for extra in (round2_candidates(), round4b_candidates()):  # "Second sweep", "Third sweep"
+                r2, n2 = sweep(ctx, sets, extra)
+                res.update(r2)
+                nb.update(n2)
+                cands = cands + extra
         r1 = {n: {s: v["R@1"] for s, v in d.items()} for n, d in res.items()}
         order = [c.name for c in cands]
         chosen, info = select(r1, nb, order, {c.name for c in cands if not c.proto})
@@ -297,8 +320,8 @@ def run(ctx) -> Section:
         "Every candidate of the list fixed in docs/design.md (\"Defaults across data sets\", written before "
         "the results) is scored on every dev set. The rule: per set, rank by R@1 (rounded to 2 decimals; equal "
         "scores share a rank); choose the best worst rank over the sets, then the best mean rank, then fewer "
-        "bytes. *P* marks prototypes (a pre-filter, several query fields, or a code of parts): ranked, not "
-        "adoptable. Bytes: `len(bytes(code))`."
+        "bytes. *P* marks prototypes (a pre-filter, several query fields, a code of parts, or query-side "
+        "weights of weak bits): ranked, not adoptable. Bytes: `len(bytes(code))` (of the stored code)."
         + (" **Quick run**: small subsets and candidate lists; the choice here is not the real one." if ctx.quick
            else "")
     )

@@ -1,7 +1,8 @@
-"""Round-2 grid prototypes (issue 16, docs/design.md "Second sweep"): codes made of
-*parts*, each part a set of channels of the core's exact cell means on one grid,
-compared with one neighbour relation, the gradient channels optionally taken from a
-smoothed image. NumPy bits, scored as plain Hamming distance of the concatenation.
+"""Round-2 and round-4b grid prototypes (issue 16, docs/design.md "Second sweep",
+"Third sweep"): codes made of *parts*, each part a set of channels of the core's exact
+cell means on one grid, compared with one neighbour relation, the gradient channels
+optionally taken from a smoothed image. NumPy bits, scored as plain Hamming distance of
+the concatenation -- or, for round 4b, weighted by the query's own bit contrasts.
 
 A part is ``(cols, rows, source, channels, relation)``: ``source`` in ``raw``,
 ``blur3`` (3 x 3 binomial), ``blurcell`` (Gaussian, sigma half a cell); channels of
@@ -141,27 +142,76 @@ def _ring_mean(t: np.ndarray) -> np.ndarray:
     return s / n
 
 
-def part_bits(cells: Cells, part) -> np.ndarray:
+def part_terms(cells: Cells, part) -> list[np.ndarray]:
+    """Per channel of the part, the differences whose signs are its bits (``d >= 0``;
+    for ``ori`` the cell's two orientation terms): their magnitudes are the bits'
+    contrasts, which the query weights of round 4b use."""
     cols, rows, source, chans, rel = part
     m, n = cells.get(cols, rows, source)
     out = []
     for c in chans:
         if c == "ori":
-            out += [(m[4] >= 0).ravel(), (m[5] >= 0).ravel()]
+            out += [m[4], m[5]]
             continue
         t = m[_CH[c]]
         if c in ("gray", "grad"):
             t = _norm(t, n)  # within a band the division cancels; across bands it is the core's rule
         if rel == "V":
-            out.append((t[:-1] >= t[1:]).ravel())
+            out.append(t[:-1] - t[1:])
         elif rel == "H":
-            out.append((t[:, :-1] >= t[:, 1:]).ravel())
+            out.append(t[:, :-1] - t[:, 1:])
         else:
-            out.append((t >= _ring_mean(t)).ravel())
-    return np.concatenate(out)
+            out.append(t - _ring_mean(t))
+    return out
+
+
+def part_bits(cells: Cells, part) -> np.ndarray:
+    return np.concatenate([(d >= 0).ravel() for d in part_terms(cells, part)])
 
 
 def bits(image: np.ndarray, parts, cells: Cells | None = None) -> np.ndarray:
     """The 0/1 vector of the recipe ``parts`` for one image."""
     cells = cells if cells is not None else Cells(image)
     return np.concatenate([part_bits(cells, p) for p in parts]).astype(np.uint8)
+
+
+# ------------------------------------------------------------------ query weights (round 4b)
+def group_weights(contrast: np.ndarray, rounding: str = "soft") -> np.ndarray:
+    """Weights of one group's bits (docs/design.md, "Third sweep"): contrast over the
+    group's median, at most 1; ``"soft3"`` rounds them to thirds (two bit planes)."""
+    med = float(np.median(contrast))
+    w = np.minimum(1.0, contrast / med) if med > 0 else np.ones_like(contrast)
+    return np.round(3 * w) / 3 if rounding == "soft3" else w
+
+
+def bits_and_weights(image: np.ndarray, parts, rounding: str = "soft",
+                     cells: Cells | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The recipe's 0/1 bits and its query weights (one group per channel of a part).
+
+    A gain of the image changes neither: it scales every contrast of a group alike.
+
+    >>> img = np.random.default_rng(0).integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    >>> b, w = bits_and_weights(img, (BASE, ORI))
+    >>> b.shape == w.shape == (1632,), float(w.max()), bool(np.all(w >= 0))
+    (True, 1.0, True)
+    """
+    cells = cells if cells is not None else Cells(image)
+    terms = [d.ravel() for p in parts for d in part_terms(cells, p)]
+    b = np.concatenate([d >= 0 for d in terms]).astype(np.uint8)
+    return b, np.concatenate([group_weights(np.abs(d), rounding) for d in terms])
+
+
+def query_weighted(bq: np.ndarray, wq: np.ndarray, bd: np.ndarray) -> np.ndarray:
+    """``(queries, db)`` distances ``sum w_q [b_q != b_d] / sum w_q``: the query's own
+    weights, the stored codes plain (0 where a query has no weight at all).
+
+    >>> query_weighted(np.array([[1, 0, 1]]), np.array([[1.0, 0.5, 0.0]]), np.array([[0, 0, 0], [1, 1, 0]]))
+    array([[0.66666667, 0.33333333]])
+    """
+    bq, wq, bd = (np.asarray(a, np.float64) for a in (bq, wq, bd))
+    a1 = wq * bq
+    num = a1 @ (1.0 - bd).T + (wq - a1) @ bd.T
+    den = wq.sum(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+
