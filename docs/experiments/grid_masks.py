@@ -7,6 +7,14 @@ ranked with that sweep's candidates by the unchanged rule (``defaults.select``).
     PYTHONPATH=python python3 docs/experiments/grid_masks.py /tmp/sets.pkl /tmp/sweep.pkl
     PYTHONPATH=python python3 docs/experiments/grid_masks.py /tmp/sets.pkl /tmp/sweep.pkl --4b
 
+The analyses beside round 4b (not part of the rule; design.md, "Measured, round 4b"),
+each ``grid_masks.py SETS SWEEP --NAME``: ``--paired`` (queries won / lost against the
+default, Nordland's halves), ``--swap`` (query and reference roles swapped),
+``--noblur`` (the two-scale recipe without the blur), ``--bootstrap`` (the rule on 300
+resamples; re-runs the sweep in process, minutes) and ``--sequences`` (the Pepper,
+Corridor and Nordland sequence cases on these distances; needs
+``HCT_SEQSEARCH_CACHE`` and ``PYTHONPATH=python:tests:docs/experiments``).
+
 Not part of the package: a record of the experiment.
 """
 import json
@@ -33,7 +41,7 @@ def encode(images, parts, how, cells=None):
         terms = [d.ravel() for p in parts for d in grid2.part_terms(cl, p)]
         B.append(np.concatenate([d >= 0 for d in terms]))
         W.append(np.concatenate([weights(np.abs(d), how) for d in terms]))
-    return np.array(B, np.float32), np.array(W, np.float32)
+    return np.array(B, np.float64), np.array(W, np.float64)  # float64, as hct eval
 
 
 def distances(Bq, Wq, Bd, Wd, query_only=False):
@@ -97,5 +105,110 @@ def main(sets_file, sweep_file):
     print(f"chosen among adoptable: {best}; including prototypes: {best_any}; of {len(r1)} candidates")
 
 
+def hits(S, positives):
+    return np.array([bool(set(M.top_k(r, 1).tolist()) & set(positives[q])) for q, r in enumerate(S)])
+
+
+def weighted(parts, how, queries, db):
+    """Query-side weighted distances (how None: plain Hamming fraction)."""
+    Bq, Wq = encode(queries, parts, how or "soft")
+    Bd, _ = encode(db, parts, "soft")
+    return distances(Bq, np.ones_like(Wq) if how is None else Wq, Bd, None, query_only=True)
+
+
+VARIANTS = [("plain", None), ("Wq", "soft"), ("Wq3", "soft3")]
+
+
+def paired(sets):
+    base = {ds.name: hits(-weighted(RECIPES["s+c 24x12 V"], None, ds.queries, ds.db), ds.positives) for ds in sets}
+    for rname, parts in RECIPES.items():
+        for mname, how in VARIANTS:
+            row = {}
+            for ds in sets:
+                h, b = hits(-weighted(parts, how, ds.queries, ds.db), ds.positives), base[ds.name]
+                row[ds.name] = dict(won=int((h & ~b).sum()), lost=int((~h & b).sum()), n=len(h))
+                if ds.name == "Nordland":
+                    row[ds.name]["halves"] = [round(float(h[:len(h) // 2].mean()), 3),
+                                              round(float(h[len(h) // 2:].mean()), 3)]
+            print(f"{rname} {mname}", json.dumps(row), flush=True)
+
+
+def swap(sets):
+    for ds in (d for d in sets if d.name in ("Corridor", "Nordland")):
+        pos = [set() for _ in ds.db]
+        for q, p in enumerate(ds.positives):
+            for r in p:
+                pos[r].add(q)
+        keep = [r for r in range(len(ds.db)) if pos[r]]
+        row = {f"{rname} {mname}": round(M.recall_at_k(-weighted(parts, how, [ds.db[r] for r in keep], ds.queries),
+                                                       [pos[r] for r in keep], 1), 3)
+               for rname, parts in RECIPES.items() for mname, how in VARIANTS}
+        print(ds.name, "swapped", len(keep), json.dumps(row), flush=True)
+
+
+def noblur(sets):
+    parts = grid2.recipes()["s+c 24x12 V two scales"]
+    for mname, how in VARIANTS[1:]:
+        print("two scales", mname, json.dumps({ds.name: round(M.recall_at_k(
+            -weighted(parts, how, ds.queries, ds.db), ds.positives, 1), 3) for ds in sets}), flush=True)
+
+
+def bootstrap(sets, n=300):
+    from collections import Counter
+
+    from hct._datadir import default_data_dir
+    from hct.eval import devsets
+    from hct.eval.common import Context
+
+    devsets.grid_sets = lambda _ctx: sets
+    ctx = Context(data_dir=default_data_dir(), img_dir=Path("/tmp"), quick=False, log=lambda *_: None)
+    out = defaults.choose(ctx, "grid")
+    H = {c.name: {ds.name: hits(-defaults.distances(ctx, ds, c), ds.positives) for ds in sets} for c in out["cands"]}
+    nb, order = dict(out["nb"]), [c.name for c in out["cands"]]
+    adopt = {c.name for c in out["cands"] if not c.proto}
+    rng = np.random.default_rng(0)
+    wa, wad = Counter(), Counter()
+    for _ in range(n):
+        idx = {ds.name: rng.integers(0, len(ds.queries), len(ds.queries)) for ds in sets}
+        rb = {k: {s: float(h[idx[s]].mean()) for s, h in v.items()} for k, v in H.items()}
+        wa[defaults.select(rb, nb, order)[0]] += 1
+        wad[defaults.select(rb, nb, order, adopt)[0]] += 1
+    print("including P:", wa.most_common(8))
+    print("adoptable:", wad.most_common(5))
+
+
+def sequences():
+    import sequence_search as S  # docs/experiments
+
+    from hct._datadir import default_data_dir
+    from hct.eval.common import Context
+    from hct.eval.sequence import cases
+
+    ctx = Context(data_dir=default_data_dir(), img_dir=S.CACHE / "img", quick=False, seed=0, log=lambda *_: None)
+    cached = {c["set"]: c for c in S.cached(0)}
+    for case in (c for c in cases(ctx) if c.group in ("Pepper", "Corridor", "Nordland") and "default" in c.code):
+        c = cached[f"{case.test} [{case.code}] s0"]
+        row = {"set": case.test}
+        for rname, parts in RECIPES.items():
+            for mname, how in VARIANTS:
+                D = weighted(parts, how, case.query_images, case.map_images)
+                if rname == "s+c 24x12 V" and how is None:
+                    assert np.max(np.abs(D - c["D"])) < 1e-6  # the package's own distances
+                cc = dict(c, D=D)
+                seq = S.run_online(cc, S.prep(cc), 20, prior=True)[0]
+                single = np.array([float(c["ok"][t, j]) if c["ok"][t, j] >= 0 else np.nan
+                                   for t, j in enumerate(np.argmin(D, axis=1))])
+                row[f"{rname} {mname}"] = [round(100 * float(np.nanmean(seq)), 1),
+                                           round(100 * float(np.nanmean(single)), 1)]
+        print(json.dumps(row), flush=True)
+
+
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    flag = next((a for a in sys.argv[3:] if a.startswith("--") and a != "--4b"), None)
+    if flag is None:
+        main(*sys.argv[1:3])
+    elif flag == "--sequences":
+        sequences()
+    else:
+        {"--paired": paired, "--swap": swap, "--noblur": noblur, "--bootstrap": bootstrap}[flag](
+            pickle.loads(Path(sys.argv[1]).read_bytes()))
