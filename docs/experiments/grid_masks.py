@@ -112,7 +112,7 @@ def hits(S, positives):
 def weighted(parts, how, queries, db):
     """Query-side weighted distances (how None: plain Hamming fraction)."""
     Bq, Wq = encode(queries, parts, how or "soft")
-    Bd, _ = encode(db, parts, "soft")
+    Bd = np.array([grid2.bits(im, parts) for im in db])  # the stored codes: bits only
     return distances(Bq, np.ones_like(Wq) if how is None else Wq, Bd, None, query_only=True)
 
 

@@ -148,14 +148,17 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
                               zip(images, ctx.memo(("grid2-cells", ds.name, role),
                                                    lambda: [grid2.Cells(im) for im in images]))])]
             return mats, float(grid2.n_bytes(cand.opts["parts"])), (time.perf_counter() - t0) / len(images)
-        if cand.proto == "weights":  # [bits, weights]; the stored (db) codes use the bits only
+        if cand.proto == "weights":  # queries: [bits, weights]; the stored (db) codes: [bits]
             from . import grid2
 
+            parts = cand.opts["parts"]
             cells = ctx.memo(("grid2-cells", ds.name, role), lambda: [grid2.Cells(im) for im in images])
-            bw = [grid2.bits_and_weights(im, cand.opts["parts"], cand.opts["weights"], c)
-                  for im, c in zip(images, cells)]
-            mats = [np.array([b for b, _ in bw]), np.array([w for _, w in bw])]
-            return mats, float(grid2.n_bytes(cand.opts["parts"])), (time.perf_counter() - t0) / len(images)
+            if role == "db":
+                mats = [np.array([grid2.bits(im, parts, c) for im, c in zip(images, cells)])]
+            else:
+                bw = [grid2.bits_and_weights(im, parts, cand.opts["weights"], c) for im, c in zip(images, cells)]
+                mats = [np.array([b for b, _ in bw]), np.array([w for _, w in bw])]
+            return mats, float(grid2.n_bytes(parts)), (time.perf_counter() - t0) / len(images)
         out = []
         for im in images:
             if cand.proto == "patch":

@@ -214,4 +214,3 @@ def query_weighted(bq: np.ndarray, wq: np.ndarray, bd: np.ndarray) -> np.ndarray
     den = wq.sum(axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-
