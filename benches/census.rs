@@ -92,7 +92,7 @@ fn bench_bands(c: &mut Criterion) {
         let grid = Layout::grid(w, h, [0, 0, w, h], 12, 24).unwrap();
         for bands in [1, 2] {
             g.bench_function(format!("grid {w}x{h} structure+colour, {bands} band(s)"), |b| {
-                b.iter(|| grid.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, bands).unwrap())
+                b.iter(|| grid.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, false, bands).unwrap())
             });
         }
         g.bench_function(format!("grid {w}x{h} structure+colour code, default bands"), |b| {
@@ -107,7 +107,7 @@ fn bench_bands(c: &mut Criterion) {
     let pspec = Spec::new(Kind::Panorama, 8, 32, planes, Stat::Structure).unwrap();
     for bands in [1, 2] {
         g.bench_function(format!("panorama 1024x224 32x8 structure+colour pass, {bands} band(s)"), |b| {
-            b.iter(|| pano.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, bands).unwrap())
+            b.iter(|| pano.structure_colour_in_bands(black_box(&bgr), 3, 3 * w, false, bands).unwrap())
         });
     }
     g.bench_function("panorama 1024x224 32x8 structure code, default bands", |b| {

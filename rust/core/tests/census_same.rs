@@ -104,7 +104,7 @@ fn same_in_bands<P: Pixel + Into<u64>>(
     let want = old.structure(px, ch, stride).unwrap();
     let colour = old.sums(px, ch, stride, Stat::Opponent).unwrap().split_off(new.counts().len());
     for bands in [1, 2, 3, 7] {
-        let (sums, c) = new.structure_colour_in_bands(px, ch, stride, bands).unwrap();
+        let (sums, c) = new.structure_colour_in_bands(px, ch, stride, false, bands).unwrap();
         same_sums(&sums, &want, &format!("{what}, {bands} bands"));
         assert_eq!(c, colour, "{what}, {bands} bands: colour sums");
     }

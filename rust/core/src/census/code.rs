@@ -2,6 +2,7 @@
 
 use super::layout::{Layout, StructureSums};
 use super::spec::{Kind, MAX_BITS, Plane, Spec, Stat};
+use super::weights::QueryWeights;
 use crate::bytes::{pack_bits, padding_is_zero, read_bits, read_varint, write_varint};
 use crate::error::{DecodeError, HctError, Result};
 
@@ -35,6 +36,18 @@ impl CensusCode {
         if let Some(i) = cells.iter().position(|v| v.is_nan()) {
             return Err(HctError::InvalidArgument(format!("cell {i} is NaN")));
         }
+        if spec.stat == Stat::TwoScale {
+            let m = n / spec.stat.cell_values();
+            let mut bits = CensusCode::from_cells(spec.fine(), cells)?.bools();
+            let coarse = spec.coarse().expect("a two-scale spec has a coarse part");
+            // the coarse cells' gray and |g|: the means of their 2 x 2 cells (no orientation)
+            let join = |ch: usize| coarse_cells(&spec, &cells[ch * m..(ch + 1) * m], |a, b| a + b);
+            let mut cc: Vec<f64> = join(0).into_iter().chain(join(1)).map(|v| v / 4.0).collect();
+            cc.resize(cc.len() * 2, 0.0);
+            let cb = CensusCode::from_cells(coarse.clone(), &cc)?.bools();
+            bits.extend(&cb[..cb.len() - 2 * m / 4]);
+            return Ok(CensusCode::from_bools(spec, &bits));
+        }
         if spec.stat.structured() {
             let m = n / spec.stat.cell_values();
             let band = float_band_ge(&spec, &cells[..2 * m], None);
@@ -58,25 +71,14 @@ impl CensusCode {
         channels: usize,
         stride: usize,
     ) -> Result<CensusCode> {
-        if layout.cells() != (spec.rows as usize, spec.cols as usize) {
-            return Err(HctError::InvalidArgument(format!(
-                "the layout has {:?} (rows, cols) cells, the code {} x {}",
-                layout.cells(),
-                spec.rows,
-                spec.cols
-            )));
-        }
+        check_layout(&spec, layout)?;
         if spec.stat.structured() {
             if spec.kind == Kind::Panorama && !layout.wraps() {
                 return Err(HctError::InvalidArgument(
                     "a panorama structure code needs a panorama layout (columns wrap at the seam)".into(),
                 ));
             }
-            let (sums, colour) = if spec.stat == Stat::StructureColour {
-                layout.structure_colour(pixels, channels, stride)?
-            } else {
-                (layout.structure(pixels, channels, stride)?, Vec::new())
-            };
+            let (sums, colour) = structure_sums(&spec, layout, pixels, channels, stride)?;
             return CensusCode::from_structure(spec, &sums, &colour, layout.counts());
         }
         let sums = layout.sums(pixels, channels, stride, spec.stat)?;
@@ -93,66 +95,40 @@ impl CensusCode {
     /// minus green then `2 B - R - G` cell sums for `Stat::StructureColour` (as
     /// `Layout::sums` gives them after gray), compared exactly and plainly; empty for
     /// `Stat::Structure`.
+    ///
+    /// For `Stat::TwoScale` the sums are those of `Layout::structure_colour_smoothed`;
+    /// the coarse part's sums are the exact sums of its 2 x 2 cells.
     pub fn from_structure(spec: Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<CensusCode> {
-        if !spec.stat.structured() {
-            return Err(HctError::InvalidArgument(format!("structure sums for a {} code", spec.stat.name())));
-        }
-        let (rows, cols) = (spec.rows as usize, spec.cols as usize);
-        let cells = rows * cols;
-        if sums.gray.len() != cells
-            || sums.grad.len() != cells
-            || sums.orient.len() != 2 * cells
-            || counts.len() != cells
-        {
-            return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
-        }
-        let want_colour = if spec.stat == Stat::StructureColour { 2 * cells } else { 0 };
-        if colour.len() != want_colour {
-            return Err(HctError::LengthMismatch {
-                what: "colour cell sums",
-                expected: want_colour,
-                got: colour.len(),
-            });
-        }
-        if counts.contains(&0) {
-            return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
-        }
-        if sums.gray.iter().any(|&g| g < 0) || sums.grad.iter().chain(&sums.orient).any(|v| !v.is_finite()) {
-            return Err(HctError::InvalidArgument(
-                "structure sums must be finite and the gray sums non-negative".into(),
-            ));
-        }
-        let band_n: Vec<u128> =
-            (0..rows).map(|r| counts[r * cols..(r + 1) * cols].iter().map(|&c| c as u128).sum()).collect();
-        let band_s: Vec<u128> =
-            (0..rows).map(|r| sums.gray[r * cols..(r + 1) * cols].iter().map(|&g| g as u128).sum()).collect();
-        let gray_ge = |i: usize, j: usize| -> bool {
-            let (a, b) = (i / cols, j / cols);
-            let (si, sj, ni, nj) = (sums.gray[i] as u128, sums.gray[j] as u128, counts[i] as u128, counts[j] as u128);
-            if a == b {
-                return si * nj >= sj * ni;
-            }
-            match (band_s[a] == 0, band_s[b] == 0) {
-                (true, true) | (false, true) => true,
-                (true, false) => sj == 0,
-                // s_i N_a / (n_i S_a) >= s_j N_b / (n_j S_b)
-                _ => mul_wide(si * band_n[a], nj * band_s[b]) >= mul_wide(sj * band_n[b], ni * band_s[a]),
-            }
-        };
-        let means: Vec<f64> = sums.grad.iter().zip(counts).map(|(&g, &c)| g / c as f64).collect();
-        let grad_ge = float_band_ge(&spec, &means, Some((&sums.grad, counts)));
-        let colour_ge = |i: usize, j: usize| {
-            let (a, b) = (i - 2 * cells, j - 2 * cells);
-            colour[a] as i128 * counts[b % cells] as i128 >= colour[b] as i128 * counts[a % cells] as i128
-        };
-        let ge = |i: usize, j: usize| match i / cells {
-            0 => gray_ge(i, j),
-            1 => grad_ge(i - cells, j - cells),
-            _ => colour_ge(i, j),
-        };
-        let mut bits = census_bits(&spec, |i, j| ge(i, j));
-        bits.extend(sums.orient.iter().map(|&v| v >= 0.0));
+        let bits = structure_bools(&spec, sums, colour, counts)?;
         Ok(CensusCode::from_bools(spec, &bits))
+    }
+
+    /// The code of an image as `from_image`, and the query weights of its bits
+    /// (`QueryWeights::of_structure`): for structured grid codes only.
+    pub fn from_image_weighted<P: super::layout::Pixel>(
+        spec: Spec,
+        layout: &Layout,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+    ) -> Result<(CensusCode, QueryWeights)> {
+        if !(spec.stat.structured() && spec.kind == Kind::Grid) {
+            return Err(HctError::InvalidArgument(format!(
+                "query weights are for grid codes of a structure statistic, not {}",
+                spec.describe()
+            )));
+        }
+        check_layout(&spec, layout)?;
+        let (sums, colour) = structure_sums(&spec, layout, pixels, channels, stride)?;
+        let code = CensusCode::from_structure(spec.clone(), &sums, &colour, layout.counts())?;
+        let weights = QueryWeights::of_structure(&spec, &sums, &colour, layout.counts())?;
+        Ok((code, weights))
+    }
+
+    /// The bits in order (row by row).
+    pub fn bools(&self) -> Vec<bool> {
+        let rb = self.spec.row_bits();
+        (0..self.spec.bit_rows()).flat_map(|r| (0..rb).map(move |c| (r, c))).map(|(r, c)| self.bit(r, c)).collect()
     }
 
     /// The census of cells given as exact ratios `sums[i] / counts[i % cells]` (as a
@@ -314,6 +290,137 @@ impl CensusCode {
     }
 }
 
+fn check_layout(spec: &Spec, layout: &Layout) -> Result<()> {
+    if layout.cells() != (spec.rows as usize, spec.cols as usize) {
+        return Err(HctError::InvalidArgument(format!(
+            "the layout has {:?} (rows, cols) cells, the code {} x {}",
+            layout.cells(),
+            spec.rows,
+            spec.cols
+        )));
+    }
+    Ok(())
+}
+
+/// The structure pass a structured spec asks for.
+fn structure_sums<P: super::layout::Pixel>(
+    spec: &Spec,
+    layout: &Layout,
+    pixels: &[P],
+    channels: usize,
+    stride: usize,
+) -> Result<(StructureSums, Vec<i64>)> {
+    match spec.stat {
+        Stat::TwoScale => layout.structure_colour_smoothed(pixels, channels, stride),
+        Stat::StructureColour => layout.structure_colour(pixels, channels, stride),
+        _ => Ok((layout.structure(pixels, channels, stride)?, Vec::new())),
+    }
+}
+
+/// Per coarse cell (row-major, `rows/2 x cols/2`), `add` over its 2 x 2 cells of
+/// `v` (one channel of the spec's cells), in the order (top left, top right, bottom
+/// left, bottom right).
+pub(crate) fn coarse_cells<T: Copy>(spec: &Spec, v: &[T], add: impl Fn(T, T) -> T) -> Vec<T> {
+    let (rows, cols) = (spec.rows as usize, spec.cols as usize);
+    let mut out = Vec::with_capacity(rows * cols / 4);
+    for r in (0..rows).step_by(2) {
+        for c in (0..cols).step_by(2) {
+            let at = |dr: usize, dc: usize| v[(r + dr) * cols + c + dc];
+            out.push(add(add(add(at(0, 0), at(0, 1)), at(1, 0)), at(1, 1)));
+        }
+    }
+    out
+}
+
+/// The coarse part of a `TwoScale` code's sums: gray and `|g|` of 2 x 2 cells, no
+/// orientation (zeros), and the joined pixel counts.
+pub(crate) fn coarse_sums(spec: &Spec, sums: &StructureSums, counts: &[u64]) -> (StructureSums, Vec<u64>) {
+    let gray = coarse_cells(spec, &sums.gray, |a, b| a + b);
+    let grad = coarse_cells(spec, &sums.grad, |a, b| a + b);
+    let n = gray.len();
+    (StructureSums { gray, grad, orient: vec![0.0; 2 * n] }, coarse_cells(spec, counts, |a, b| a + b))
+}
+
+/// The bits of a structured code, in order (`CensusCode::from_structure`).
+fn structure_bools(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<Vec<bool>> {
+    if spec.stat == Stat::TwoScale {
+        check_structure(spec, sums, colour, counts)?;
+        let mut bits = structure_bools(&spec.fine(), sums, colour, counts)?;
+        let coarse = spec.coarse().expect("a two-scale spec has a coarse part");
+        let (cs, cn) = coarse_sums(spec, sums, counts);
+        let cb = structure_bools(&coarse, &cs, &[], &cn)?;
+        bits.extend(&cb[..cb.len() - cs.orient.len()]);
+        return Ok(bits);
+    }
+    check_structure(spec, sums, colour, counts)?;
+    let (rows, cols) = (spec.rows as usize, spec.cols as usize);
+    let cells = rows * cols;
+    let band_n: Vec<u128> =
+        (0..rows).map(|r| counts[r * cols..(r + 1) * cols].iter().map(|&c| c as u128).sum()).collect();
+    let band_s: Vec<u128> =
+        (0..rows).map(|r| sums.gray[r * cols..(r + 1) * cols].iter().map(|&g| g as u128).sum()).collect();
+    let gray_ge = |i: usize, j: usize| -> bool {
+        let (a, b) = (i / cols, j / cols);
+        let (si, sj, ni, nj) = (sums.gray[i] as u128, sums.gray[j] as u128, counts[i] as u128, counts[j] as u128);
+        if a == b {
+            return si * nj >= sj * ni;
+        }
+        match (band_s[a] == 0, band_s[b] == 0) {
+            (true, true) | (false, true) => true,
+            (true, false) => sj == 0,
+            // s_i N_a / (n_i S_a) >= s_j N_b / (n_j S_b)
+            _ => mul_wide(si * band_n[a], nj * band_s[b]) >= mul_wide(sj * band_n[b], ni * band_s[a]),
+        }
+    };
+    let means: Vec<f64> = sums.grad.iter().zip(counts).map(|(&g, &c)| g / c as f64).collect();
+    let grad_ge = float_band_ge(spec, &means, Some((&sums.grad, counts)));
+    let colour_ge = |i: usize, j: usize| {
+        let (a, b) = (i - 2 * cells, j - 2 * cells);
+        colour[a] as i128 * counts[b % cells] as i128 >= colour[b] as i128 * counts[a % cells] as i128
+    };
+    let ge = |i: usize, j: usize| match i / cells {
+        0 => gray_ge(i, j),
+        1 => grad_ge(i - cells, j - cells),
+        _ => colour_ge(i, j),
+    };
+    let mut bits = census_bits(spec, |i, j| ge(i, j));
+    bits.extend(sums.orient.iter().map(|&v| v >= 0.0));
+    Ok(bits)
+}
+
+/// The lengths and values of a structured code's sums.
+fn check_structure(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<()> {
+    if !spec.stat.structured() {
+        return Err(HctError::InvalidArgument(format!("structure sums for a {} code", spec.stat.name())));
+    }
+    let (rows, cols) = (spec.rows as usize, spec.cols as usize);
+    let cells = rows * cols;
+    if sums.gray.len() != cells
+        || sums.grad.len() != cells
+        || sums.orient.len() != 2 * cells
+        || counts.len() != cells
+    {
+        return Err(HctError::LengthMismatch { what: "cells", expected: cells, got: counts.len() });
+    }
+    let want_colour = if spec.stat.coloured() { 2 * cells } else { 0 };
+    if colour.len() != want_colour {
+        return Err(HctError::LengthMismatch {
+            what: "colour cell sums",
+            expected: want_colour,
+            got: colour.len(),
+        });
+    }
+    if counts.contains(&0) {
+        return Err(HctError::InvalidArgument("a cell with no pixel has no mean".into()));
+    }
+    if sums.gray.iter().any(|&g| g < 0) || sums.grad.iter().chain(&sums.orient).any(|v| !v.is_finite()) {
+        return Err(HctError::InvalidArgument(
+            "structure sums must be finite and the gray sums non-negative".into(),
+        ));
+    }
+    Ok(())
+}
+
 /// `a * b` in 256 bits as (high, low), compared lexicographically.
 fn mul_wide(a: u128, b: u128) -> (u128, u128) {
     const M: u128 = u64::MAX as u128;
@@ -370,9 +477,9 @@ fn float_band_ge<'a>(
     }
 }
 
-/// Per plane, `ge(cell, neighbour)` for every cell that has that neighbour, in row
+/// Per channel and plane, `ge(cell, neighbour)` for every cell that has that neighbour, in row
 /// order (columns wrap for cyclic kinds).
-fn census_bits(spec: &Spec, ge: impl Fn(usize, usize) -> bool) -> Vec<bool> {
+pub(crate) fn census_bits<T>(spec: &Spec, ge: impl Fn(usize, usize) -> T) -> Vec<T> {
     let cols = spec.cols as usize;
     let cells = spec.rows as usize * cols;
     let mut bits = Vec::with_capacity(spec.total_bits());

@@ -3,7 +3,8 @@
 use super::code::CensusCode;
 use super::distance::{Rotations, best_shift_dispatch, rank_bound, row_ranks};
 use super::spec::Spec;
-use crate::error::Result;
+use super::weights::QueryWeights;
+use crate::error::{HctError, Result};
 use crate::hull::index::Hit;
 use crate::topk::TopK;
 use rayon::prelude::*;
@@ -116,6 +117,48 @@ impl CensusIndex {
                 },
             )
             .collect())
+    }
+
+    /// The weighted distance (`QueryWeights::distance`) of `query` to every stored code.
+    pub fn query_distances(&self, query: &CensusCode, weights: &QueryWeights) -> Result<Vec<u64>> {
+        self.check_weighted(query, weights)?;
+        let Some(spec) = self.spec.as_ref() else { return Ok(Vec::new()) };
+        let w = spec.words();
+        Ok((0..self.len)
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map(|id| weights.distance(query.words(), &self.words[id * w..(id + 1) * w]))
+            .collect())
+    }
+
+    /// The `k` nearest codes by (weighted distance, id), on the calling thread.
+    pub fn search_weighted(&self, query: &CensusCode, weights: &QueryWeights, k: usize) -> Result<Vec<Hit>> {
+        self.check_weighted(query, weights)?;
+        let k = k.min(self.len);
+        if k == 0 {
+            return Ok(Vec::new());
+        }
+        let w = self.spec.as_ref().expect("a non-empty index has a spec").words();
+        let shared = AtomicU64::new(u64::MAX);
+        let mut top = TopK::new(k, 0, &shared);
+        for id in 0..self.len {
+            let distance = weights.distance(query.words(), &self.words[id * w..(id + 1) * w]) as usize;
+            if distance < top.cutoff() {
+                top.offer(Hit { distance, id });
+            }
+        }
+        Ok(top.into_sorted())
+    }
+
+    fn check_weighted(&self, query: &CensusCode, weights: &QueryWeights) -> Result<()> {
+        self.check_query(query)?;
+        if !weights.fits(query.spec()) {
+            return Err(HctError::InvalidArgument(format!(
+                "the query weights do not fit a {} code",
+                query.spec().describe()
+            )));
+        }
+        Ok(())
     }
 
     /// As `search`, on the calling thread only.

@@ -240,17 +240,22 @@ impl Layout {
 
     /// The statistic's mean of every cell (channel-major, row-major), for display.
     /// For `Structure`: gray, gradient magnitude, and the two orientation sums, each
-    /// per pixel, with derivatives in pixel values per pixel (central differences).
+    /// per pixel, with derivatives in pixel values per pixel (central differences);
+    /// for `TwoScale` the cells of its fine grid (the coarse part is made of them).
     pub fn means<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize, stat: Stat) -> Result<Vec<f64>> {
         if stat.structured() {
-            let s = self.structure(pixels, channels, stride)?;
+            let s = if stat.smoothed() {
+                self.structure_colour_smoothed(pixels, channels, stride)?.0
+            } else {
+                self.structure(pixels, channels, stride)?
+            };
             let n = self.counts.len();
             let unit = GRAY_ONE as f64;
             let mut out: Vec<f64> =
                 s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
             let d = 2.0 * unit;
             out.extend(s.grad.iter().zip(&self.counts).map(|(&g, &c)| g / d / c as f64));
-            if stat == Stat::StructureColour {
+            if stat.coloured() {
                 let colour = self.sums(pixels, channels, stride, Stat::Opponent)?;
                 out.extend(colour[n..].iter().enumerate().map(|(i, &v)| v as f64 / self.counts[i % n] as f64));
             }

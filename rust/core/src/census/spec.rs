@@ -68,6 +68,14 @@ pub enum Stat {
     /// `Opponent`, compared plainly: they are signed), each getting every plane's
     /// bits; then the two orientation bit sets.
     StructureColour = 4,
+    /// `StructureColour` at two scales (issue 16, round 4c; grid kind only, even rows
+    /// and columns, at least 4 of each): the `StructureColour` bits of the spec's grid
+    /// and planes with the gradient channels (`|g|` and orientation) taken from the
+    /// gray image smoothed by the 3 x 3 binomial filter (gray and colour raw), then a
+    /// coarse part of `cols/2 x rows/2` cells, each the union of 2 x 2 cells, whose
+    /// gray and `|g|` are compared with the cell below and the cell to the right
+    /// (band-normalised across bands), whatever the spec's planes.
+    TwoScale = 5,
 }
 
 impl Stat {
@@ -78,6 +86,7 @@ impl Stat {
             2 => Some(Stat::Opponent),
             3 => Some(Stat::Structure),
             4 => Some(Stat::StructureColour),
+            5 => Some(Stat::TwoScale),
             _ => None,
         }
     }
@@ -89,6 +98,7 @@ impl Stat {
             "opponent" => Some(Stat::Opponent),
             "structure" => Some(Stat::Structure),
             "structure+colour" => Some(Stat::StructureColour),
+            "two-scale" => Some(Stat::TwoScale),
             _ => None,
         }
     }
@@ -100,6 +110,7 @@ impl Stat {
             Stat::Opponent => "opponent",
             Stat::Structure => "structure",
             Stat::StructureColour => "structure+colour",
+            Stat::TwoScale => "two-scale",
         }
     }
 
@@ -109,13 +120,23 @@ impl Stat {
             Stat::MeanRg => 2,
             Stat::Opponent => 3,
             Stat::Structure => 2,
-            Stat::StructureColour => 4,
+            Stat::StructureColour | Stat::TwoScale => 4,
         }
     }
 
     /// Whether cells carry the gradient statistics (and the orientation bits).
     pub fn structured(self) -> bool {
-        matches!(self, Stat::Structure | Stat::StructureColour)
+        matches!(self, Stat::Structure | Stat::StructureColour | Stat::TwoScale)
+    }
+
+    /// Whether the cells carry the colour channels after gray and `|g|`.
+    pub fn coloured(self) -> bool {
+        matches!(self, Stat::StructureColour | Stat::TwoScale)
+    }
+
+    /// Whether the gradient channels come from the smoothed gray image.
+    pub fn smoothed(self) -> bool {
+        self == Stat::TwoScale
     }
 
     /// Values per cell that `CensusCode::from_cells` takes (and `Layout::means`
@@ -127,7 +148,7 @@ impl Stat {
     /// Per-cell bit rows beyond the planes' (as a multiple of the cell rows).
     pub fn extra_row_sets(self) -> usize {
         match self {
-            Stat::Structure | Stat::StructureColour => 2,
+            Stat::Structure | Stat::StructureColour | Stat::TwoScale => 2,
             _ => 0,
         }
     }
@@ -178,6 +199,17 @@ impl Spec {
                         axes, which turn with a mirror ring (use mean, mean+rg or opponent)"
                 .into());
         }
+        if self.stat == Stat::TwoScale
+            && (self.kind != Kind::Grid || self.rows % 2 == 1 || self.cols % 2 == 1 || self.rows < 4 || self.cols < 4)
+        {
+            return bad(format!(
+                "the two-scale statistic is for grid codes of even rows and columns, at least 4 x 4 (its \
+                 coarse part joins 2 x 2 cells), got a {} code of {} x {} cells",
+                self.kind.name(),
+                self.cols,
+                self.rows
+            ));
+        }
         if self.planes.is_empty() {
             return bad("a census code needs at least one bit plane".into());
         }
@@ -211,6 +243,27 @@ impl Spec {
     fn total_bits_unchecked(&self) -> usize {
         self.stat.channels() * self.planes.iter().map(|&p| self.plane_shape(p)).map(|(r, c)| r * c).sum::<usize>()
             + self.stat.extra_row_sets() * self.rows as usize * self.cols as usize
+            + self.coarse().map_or(0, |c| 2 * c.planes.iter().map(|&p| c.plane_shape(p)).map(|(r, c)| r * c).sum::<usize>())
+    }
+
+    /// The fine part of a `TwoScale` code (its `StructureColour` bits); the spec
+    /// itself for other statistics.
+    pub fn fine(&self) -> Spec {
+        let stat = if self.stat == Stat::TwoScale { Stat::StructureColour } else { self.stat };
+        Spec { stat, ..self.clone() }
+    }
+
+    /// The coarse part of a `TwoScale` code as a spec of its own: `cols/2 x rows/2`
+    /// cells, planes V and H, gray and `|g|` (`Stat::Structure` without its
+    /// orientation bits).
+    pub fn coarse(&self) -> Option<Spec> {
+        (self.stat == Stat::TwoScale && self.rows >= 4 && self.cols >= 4).then(|| Spec {
+            kind: Kind::Grid,
+            rows: self.rows / 2,
+            cols: self.cols / 2,
+            planes: vec![Plane { dr: 1, dc: 0 }, Plane { dr: 0, dc: 1 }],
+            stat: Stat::Structure,
+        })
     }
 
     /// Rows of bits as stored. A cyclic code keeps one row per channel and plane row,

@@ -24,7 +24,7 @@ impl Layout {
     /// per pixel by the same operations wherever that pixel lands, and summed per
     /// cell in pixel order, so a roll by whole sectors gives bit-identical cell sums.
     pub fn structure<P: Pixel>(&self, pixels: &[P], channels: usize, stride: usize) -> Result<StructureSums> {
-        Ok(self.structure_pass(pixels, channels, stride, false, None)?.0)
+        Ok(self.structure_pass(pixels, channels, stride, false, false, None)?.0)
     }
 
     /// `structure`, and in the same pass the colour cell sums of `Stat::StructureColour`:
@@ -36,10 +36,24 @@ impl Layout {
         channels: usize,
         stride: usize,
     ) -> Result<(StructureSums, Vec<i64>)> {
-        self.structure_pass(pixels, channels, stride, true, None)
+        self.structure_pass(pixels, channels, stride, true, false, None)
     }
 
-    /// `structure_colour` summed in at most `bands` bands of image rows on rayon's
+    /// `structure_colour` with the gradient terms (`grad`, `orient`) of the gray image
+    /// smoothed by the 3 x 3 binomial filter `[1 2 1] x [1 2 1] / 16` (borders
+    /// replicated, rounded half up to the integer gray); gray and colour sums of the
+    /// raw image (`Stat::TwoScale`). Not for wrapping layouts: the smoothing does not
+    /// wrap.
+    pub fn structure_colour_smoothed<P: Pixel>(
+        &self,
+        pixels: &[P],
+        channels: usize,
+        stride: usize,
+    ) -> Result<(StructureSums, Vec<i64>)> {
+        self.structure_pass(pixels, channels, stride, true, true, None)
+    }
+
+    /// `structure_colour` (or with `smooth`, `structure_colour_smoothed`) summed in at most `bands` bands of image rows on rayon's
     /// threads (1: in this thread); the same bits for any `bands`. For tests and benches:
     /// `structure` and `structure_colour` choose the bands themselves.
     pub fn structure_colour_in_bands<P: Pixel>(
@@ -47,9 +61,10 @@ impl Layout {
         pixels: &[P],
         channels: usize,
         stride: usize,
+        smooth: bool,
         bands: usize,
     ) -> Result<(StructureSums, Vec<i64>)> {
-        self.structure_pass(pixels, channels, stride, true, Some(bands))
+        self.structure_pass(pixels, channels, stride, true, smooth, Some(bands))
     }
 
     /// The checked pass; `bands: None` takes as many bands as threads, each of at
@@ -60,6 +75,7 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        smooth: bool,
         bands: Option<usize>,
     ) -> Result<(StructureSums, Vec<i64>)> {
         self.check_pixels(pixels, channels, stride)?;
@@ -67,7 +83,7 @@ impl Layout {
             let covered: u64 = self.counts.iter().sum();
             rayon::current_num_threads().min((covered / MIN_BAND_PIXELS) as usize)
         });
-        Ok(self.banded(pixels, channels, stride, colour, bands))
+        Ok(self.banded(pixels, channels, stride, colour, smooth, bands))
     }
 
     /// The pass in bands of rows that own disjoint cells (split at `cuts`), on
@@ -80,10 +96,11 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        smooth: bool,
         bands: usize,
     ) -> (StructureSums, Vec<i64>) {
         let edges = self.band_edges(bands);
-        let band = |k: usize| self.dispatch(pixels, channels, stride, colour, edges[k]..edges[k + 1]);
+        let band = |k: usize| self.dispatch(pixels, channels, stride, colour, smooth, edges[k]..edges[k + 1]);
         if edges.len() == 2 {
             return band(0);
         }
@@ -124,14 +141,15 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        smooth: bool,
         rows: Range<usize>,
     ) -> (StructureSums, Vec<i64>) {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::has_avx2() {
             // SAFETY: the CPU supports AVX2.
-            return unsafe { self.pass_avx2(pixels, channels, stride, colour, rows) };
+            return unsafe { self.pass_avx2(pixels, channels, stride, colour, smooth, rows) };
         }
-        self.pass(pixels, channels, stride, colour, rows)
+        self.pass(pixels, channels, stride, colour, smooth, rows)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -142,9 +160,10 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        smooth: bool,
         rows: Range<usize>,
     ) -> (StructureSums, Vec<i64>) {
-        self.pass(pixels, channels, stride, colour, rows)
+        self.pass(pixels, channels, stride, colour, smooth, rows)
     }
 
     /// The pass over checked pixels, in blocks of up to `LANES` consecutive rows with
@@ -160,6 +179,7 @@ impl Layout {
         channels: usize,
         stride: usize,
         colour: bool,
+        smooth: bool,
         band: Range<usize>,
     ) -> (StructureSums, Vec<i64>) {
         let (w, h) = (self.width, self.height);
@@ -174,7 +194,11 @@ impl Layout {
         let c3 = if colour { SLOTS * ws } else { 0 };
         let buf = vec![0; SLOTS * ws];
         let mut rows = GrayRows { w, ws, have: [usize::MAX; SLOTS], buf, rg: vec![0; c3], by: vec![0; c3] };
+        let mut smoothed = SmoothRows { w, ws, have: [usize::MAX; SLOTS], buf: vec![0.0; if smooth { SLOTS * ws } else { 0 }] };
         let (mut gx, mut gy) = (vec![0i32; LANES * ws], vec![0i32; LANES * ws]);
+        // a smoothed image's derivatives: exact in f64 (sums of 16 gray values, / 16)
+        let fl = if smooth { LANES * ws } else { 0 };
+        let (mut gxf, mut gyf) = (vec![0f64; fl], vec![0f64; fl]);
         // column sums over a block's rows: gray (>= 0) below 2^32, colour below 2^19
         let (mut cg, mut crg, mut cby) = (vec![0u32; w], vec![0i32; w], vec![0i32; w]);
         let mut sums: Vec<RunSums> = Vec::new();
@@ -193,10 +217,24 @@ impl Layout {
                 for r in [lo, y + k, hi] {
                     rows.load(r, pixels, channels, stride);
                 }
-                row_dx(rows.get(y + k), self.wrap_x, &mut gx[k * ws..][..w]);
-                let dy = gy[k * ws..][..w].iter_mut();
-                for ((o, &p), &q) in dy.zip(rows.get(hi)).zip(rows.get(lo)) {
-                    *o = f * (p - q);
+                if smooth {
+                    // smoothed rows need the raw rows one further out: a block of LANES
+                    // rows reaches LANES + 4 = SLOTS raw rows, each in its own slot
+                    for r in [lo, y + k, hi] {
+                        smoothed.load(r, h, &mut rows, pixels, channels, stride);
+                    }
+                    rows.load(y + k, pixels, channels, stride);
+                    let (gxk, gyk) = (&mut gxf[k * ws..][..w], &mut gyf[k * ws..][..w]);
+                    row_dx(smoothed.get(y + k), self.wrap_x, gxk);
+                    for ((o, &p), &q) in gyk.iter_mut().zip(smoothed.get(hi)).zip(smoothed.get(lo)) {
+                        *o = f as f64 * (p - q);
+                    }
+                } else {
+                    row_dx(rows.get(y + k), self.wrap_x, &mut gx[k * ws..][..w]);
+                    let dy = gy[k * ws..][..w].iter_mut();
+                    for ((o, &p), &q) in dy.zip(rows.get(hi)).zip(rows.get(lo)) {
+                        *o = f * (p - q);
+                    }
                 }
             }
             // only the covered columns; lanes past the block's rows repeat its last row
@@ -206,6 +244,9 @@ impl Layout {
             let lane = |k: usize| k.min(used - 1);
             let dx: [&[i32]; LANES] = std::array::from_fn(|k| &gx[lane(k) * ws..][..w]);
             let dy: [&[i32]; LANES] = std::array::from_fn(|k| &gy[lane(k) * ws..][..w]);
+            let (fs, fw) = if smooth { (ws, w) } else { (0, 0) };
+            let dxf: [&[f64]; LANES] = std::array::from_fn(|k| &gxf[lane(k) * fs..][..fw]);
+            let dyf: [&[f64]; LANES] = std::array::from_fn(|k| &gyf[lane(k) * fs..][..fw]);
             let (cg, crg, cby) = (&mut cg[xa..xb], &mut crg[xa..xb], &mut cby[xa..xb]);
             for k in 0..used {
                 let first = k == 0;
@@ -224,7 +265,8 @@ impl Layout {
             sums.clear();
             for r in runs {
                 let span = r.x0 as usize - xa..r.x1 as usize - xa;
-                let f = sum_run(&dx, &dy, r.x0 as usize..r.x1 as usize);
+                let xs = r.x0 as usize..r.x1 as usize;
+                let f = if smooth { sum_run(&dxf, &dyf, xs) } else { sum_run(&dx, &dy, xs) };
                 let int = [
                     cg[span.clone()].iter().map(|&v| v as i64).sum(),
                     crg[span.clone()].iter().map(|&v| v as i64).sum(),
@@ -289,16 +331,35 @@ struct RunSums {
     int: [i64; 3],
 }
 
+/// A derivative: exact integers of the raw gray, or f64 of the smoothed one.
+trait Deriv: Copy {
+    fn f64(self) -> f64;
+}
+
+impl Deriv for i32 {
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Deriv for f64 {
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self
+    }
+}
+
 /// Per lane (row), the sums of `|g|`, `cos2` and `sin2` over columns `xs`, each from 0
 /// in pixel order.
 #[inline(always)]
-fn sum_run(gx: &[&[i32]; LANES], gy: &[&[i32]; LANES], xs: Range<usize>) -> [[f64; LANES]; 3] {
-    let gx: [&[i32]; LANES] = std::array::from_fn(|k| &gx[k][xs.clone()]);
-    let gy: [&[i32]; LANES] = std::array::from_fn(|k| &gy[k][xs.clone()]);
+fn sum_run<T: Deriv>(gx: &[&[T]; LANES], gy: &[&[T]; LANES], xs: Range<usize>) -> [[f64; LANES]; 3] {
+    let gx: [&[T]; LANES] = std::array::from_fn(|k| &gx[k][xs.clone()]);
+    let gy: [&[T]; LANES] = std::array::from_fn(|k| &gy[k][xs.clone()]);
     let (mut m, mut c, mut s) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for x in 0..xs.len() {
-        let a: [f64; LANES] = std::array::from_fn(|k| gx[k][x] as f64);
-        let b: [f64; LANES] = std::array::from_fn(|k| gy[k][x] as f64);
+        let a: [f64; LANES] = std::array::from_fn(|k| gx[k][x].f64());
+        let b: [f64; LANES] = std::array::from_fn(|k| gy[k][x].f64());
         let t = terms(a, b);
         for k in 0..LANES {
             m[k] += t[0][k];
@@ -327,10 +388,14 @@ fn terms(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 3] {
 /// The horizontal derivative of a row: `I[x+1] - I[x-1]`, wrapping when `wrap`, else
 /// one-sided `2 (I[1] - I[0])` and `2 (I[w-1] - I[w-2])` at the ends.
 #[inline(always)]
-fn row_dx(row: &[i32], wrap: bool, out: &mut [i32]) {
+fn row_dx<T: Copy + Default + std::ops::Sub<Output = T> + std::ops::Mul<Output = T> + From<i8>>(
+    row: &[T],
+    wrap: bool,
+    out: &mut [T],
+) {
     let w = row.len();
     if w == 1 {
-        out[0] = 0;
+        out[0] = T::default();
         return;
     }
     for ((o, &a), &b) in out[1..w - 1].iter_mut().zip(&row[2..]).zip(&row[..w - 2]) {
@@ -340,8 +405,49 @@ fn row_dx(row: &[i32], wrap: bool, out: &mut [i32]) {
         out[0] = row[1] - row[w - 1];
         out[w - 1] = row[0] - row[w - 2];
     } else {
-        out[0] = 2 * (row[1] - row[0]);
-        out[w - 1] = 2 * (row[w - 1] - row[w - 2]);
+        out[0] = T::from(2) * (row[1] - row[0]);
+        out[w - 1] = T::from(2) * (row[w - 1] - row[w - 2]);
+    }
+}
+
+/// Rows of the gray image smoothed by `[1 2 1] x [1 2 1] / 16`, borders replicated
+/// (`Stat::TwoScale`'s gradients), `SLOTS` rows kept at a time: exact in f64 (sums of
+/// 16 gray values below 2^30, divided by a power of two), so a gain of the image
+/// scales them exactly, as it does the raw gray.
+struct SmoothRows {
+    w: usize,
+    ws: usize,
+    have: [usize; SLOTS],
+    buf: Vec<f64>,
+}
+
+impl SmoothRows {
+    #[inline(always)]
+    fn load<P: Pixel>(&mut self, y: usize, h: usize, rows: &mut GrayRows, pixels: &[P], channels: usize, stride: usize) {
+        let slot = y % SLOTS;
+        if self.have[slot] == y {
+            return;
+        }
+        self.have[slot] = y;
+        let (a, c) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for r in [a, y, c] {
+            rows.load(r, pixels, channels, stride);
+        }
+        let (ra, rb, rc) = (rows.get(a), rows.get(y), rows.get(c));
+        let w = self.w;
+        let out = &mut self.buf[slot * self.ws..][..w];
+        let v = |i: usize| ra[i] as i64 + 2 * rb[i] as i64 + rc[i] as i64;
+        let (mut left, mut mid) = (v(0), v(0));
+        for (x, o) in out.iter_mut().enumerate() {
+            let right = v((x + 1).min(w - 1));
+            *o = (left + 2 * mid + right) as f64 / 16.0;
+            (left, mid) = (mid, right);
+        }
+    }
+
+    fn get(&self, y: usize) -> &[f64] {
+        debug_assert_eq!(self.have[y % SLOTS], y);
+        &self.buf[(y % SLOTS) * self.ws..][..self.w]
     }
 }
 
