@@ -29,6 +29,8 @@ from ._core import (
     omega,
     phi,
     psi,
+    query_distance,
+    query_similarity,
     rank_product,
     similarity,
 )
@@ -112,6 +114,8 @@ __all__ = [
     "omega",
     "phi",
     "psi",
+    "query_distance",
+    "query_similarity",
     "rank_product",
     "similarity",
     *_LAZY,

@@ -210,7 +210,7 @@ class LoopCloser:
         if not n:
             sim = np.zeros(0)
         elif code.total_bits:
-            sim = 1.0 - self._index.distances(code) / code.total_bits
+            sim = 1.0 - self._index.distances(code) / code.weight_total  # weighted by the query's own weights
         else:  # a code without bits (a hull code of no keypoints): hct.similarity's 1 or 0
             sim = np.array([_core.similarity(code, c) for c in self._codes[:n]])
         sd = sim.std() if n >= 2 else 0.0
@@ -229,7 +229,7 @@ class LoopCloser:
         if pos > self._seeded:  # a step of this session, measured as a row measures (_row)
             prev = self._codes[-1]
             bits = code.total_bits
-            sim = 1.0 - _core.distance(code, prev) / bits if bits else _core.similarity(code, prev)
+            sim = 1.0 - _core.query_distance(code, prev) / code.weight_total if bits else _core.similarity(code, prev)
             self._steps[int(np.floor(min(max(sim, 0.0), 1.0) * STEP_BINS))] += 1
         self._codes.append(code)
         self._floor = self.min_similarity

@@ -343,6 +343,8 @@ class Localizer:
         return out
 
     def _similarities(self, code: _core.Code, dist: np.ndarray) -> np.ndarray:
+        if code.weighted:  # as hct.query_similarity
+            return 1.0 - dist.astype(np.float64) / code.weight_total
         width = max(self._lengths.shape[1], code.num_layers)
         nodes = np.zeros((len(self.map), width), dtype=np.int64)
         nodes[:, : self._lengths.shape[1]] = self._lengths

@@ -139,7 +139,7 @@ class Mapper:
     def _known_start(self, code: _core.Code) -> int | None:
         if not self.base_nodes or self.scene.min_similarity is None:
             return None
-        sims = [_core.similarity(code, c) for c in self._base_codes]
+        sims = [_core.query_similarity(code, c) for c in self._base_codes]
         best = int(np.argmax(sims))
         return best if sims[best] >= self.scene.min_similarity else None
 

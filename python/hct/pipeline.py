@@ -316,7 +316,10 @@ class Settings:
         opts = kw.get("code_options")
         if kw["code"] == "grid" and isinstance(opts, dict) and opts and "scale" not in opts:
             # written before the grid kind had a working scale: its codes are full-resolution
-            kw["code_options"] = {**opts, "scale": 1}
+            opts = kw["code_options"] = {**opts, "scale": 1}
+        if kw["code"] == "grid" and isinstance(opts, dict) and opts and "weights" not in opts:
+            # written before query weights: its queries were plain codes
+            kw["code_options"] = {**opts, "weights": False}
         if kw.get("image_size") is not None:
             kw["image_size"] = tuple(kw["image_size"])
         return cls(**kw)

@@ -87,7 +87,8 @@ class SceneChangeDetector:
         Thresholds of Eq. 10 on Omega and Phi (``criterion="paper"``).
     min_similarity : float in [0, 1], optional
         Threshold of ``criterion="distance"``: a change when
-        ``hct.similarity(node_code, code) < min_similarity``. Default: the first
+        ``hct.query_similarity(code, node_code) < min_similarity`` (``hct.similarity``
+        for codes without query weights). Default: the first
         code's kind's :data:`DEFAULT_MIN_SIMILARITY`.
     min_gap : int >= 1
         Minimum number of frames from one node start to the next.
@@ -160,7 +161,8 @@ class SceneChangeDetector:
             return False
         if self.criterion == "paper":
             return bool(_core.is_scene_change(self._prev, code, self.eta1, self.eta2))
-        return _core.similarity(self.node_code, code) < self.min_similarity
+        # the new frame is the query: its own weights, if it has any, weigh the bits
+        return _core.query_similarity(code, self.node_code) < self.min_similarity
 
     def update(self, code: _core.Code) -> bool:
         """Consume the next frame's code; True when it starts a new node.

@@ -148,7 +148,7 @@ class SequenceMatcher:
 
 
 class UnitDistances:
-    """``1 - hct.similarity(query, c)`` for every code ``c`` of a list, from one index scan.
+    """``1 - hct.query_similarity(query, c)`` for every code ``c`` of a list, from one index scan.
 
     >>> import hct
     >>> d = UnitDistances([hct.Code.from_bits(["0000"]), hct.Code.from_bits(["0101"])])
@@ -167,6 +167,8 @@ class UnitDistances:
 
     def __call__(self, code: _core.Code) -> np.ndarray:
         d = self.index.distances(code)
+        if code.weighted:  # weighted by the query's own weights (grid codes)
+            return d / code.weight_total
         # the denominators depend on the query's layer lengths only (one for census codes)
         key = tuple(code.lengths)
         denom = self._denoms.get(key)

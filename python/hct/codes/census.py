@@ -26,7 +26,9 @@ __all__ = ["STATS", "as_image", "check_planes", "check_spec", "check_stat", "enc
 #: ``"structure+colour"`` (panorama and grid kinds): ``"structure"`` with the red minus
 #: green and blue minus yellow census bits of ``"opponent"`` added (docs/design.md,
 #: "Defaults across data sets (issue 16)").
-STATS = ("mean", "mean+rg", "opponent", "structure", "structure+colour")
+#: ``"two-scale"`` (grid kind): ``"structure+colour"`` with smoothed gradients and a
+#: coarse part of 2 x 2 cells (docs/design.md, "Building the round-4b winner").
+STATS = ("mean", "mean+rg", "opponent", "structure", "structure+colour", "two-scale")
 
 #: Layouts kept per process (one per image size and geometry).
 _layouts = LRU(16)
@@ -124,5 +126,5 @@ def layout(key: tuple, make):
     return _layouts.get(key, make)
 
 
-def encode_with(lay, image: np.ndarray, kind: str, planes, stat: str) -> _core.Code:
-    return _core.census_encode(lay, image, kind, list(planes), check_stat(stat))
+def encode_with(lay, image: np.ndarray, kind: str, planes, stat: str, *, weights: bool = False) -> _core.Code:
+    return _core.census_encode(lay, image, kind, list(planes), check_stat(stat), weights)

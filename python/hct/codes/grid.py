@@ -27,7 +27,8 @@ from .polar import _count
 __all__ = ["DEFAULTS", "GridEncoder", "MIN_CELL_PIXELS", "SCALES", "encode", "scale_of"]
 
 #: Default options, chosen across data sets (docs/design.md, "Defaults across data sets").
-DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour", "scale": "auto"}
+DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour", "scale": "auto",
+            "weights": False}
 #: Reduction factors ``scale`` may take.
 SCALES = (1, 2, 4, 8, 16)
 #: ``scale="auto"`` reduces while every cell keeps at least this many pixels each way.
@@ -35,7 +36,7 @@ MIN_CELL_PIXELS = 8
 
 
 def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"], planes=DEFAULTS["planes"],
-           stat: str = DEFAULTS["stat"], field=None, scale=DEFAULTS["scale"]):
+           stat: str = DEFAULTS["stat"], field=None, scale=DEFAULTS["scale"], weights: bool = DEFAULTS["weights"]):
     """Grid census code of an image.
 
     Parameters
@@ -47,11 +48,15 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
     planes : sequence of (dr, dc)
         ``(1, 0)``: each cell against the one below (default); ``(0, 1)``: against its
         right neighbour; larger offsets compare cells further apart.
-    stat : {"structure+colour", "structure", "opponent", "mean", "mean+rg"}
+    stat : {"structure+colour", "two-scale", "structure", "opponent", "mean", "mean+rg"}
         Cell statistic: gray, gradient magnitude, red minus green and blue minus
-        yellow, plus two orientation bits per cell (default); the same without the
-        colour channels; gray, red minus green and blue minus yellow; gray only; gray
-        and red minus green. Colour channels are 0 in a gray image (all their bits 1).
+        yellow, plus two orientation bits per cell (default); ``"two-scale"``: the
+        same with the gradients of the 3 x 3 binomial-smoothed image, plus gray and
+        gradient bits of a coarse grid of 2 x 2 cells against the cell below and to
+        the right (even ``cols`` and ``rows``, at least 4; docs/design.md, "Building
+        the round-4b winner"); the same without the colour channels; gray, red minus
+        green and blue minus yellow; gray only; gray and red minus green. Colour
+        channels are 0 in a gray image (all their bits 1).
     field : (x0, y0, x1, y1), optional
         The part of the image to use, in pixels (default: all of it).
     scale : "auto" or {1, 2, 4, 8, 16}
@@ -60,6 +65,13 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
         factor that leaves every cell at least 8 pixels wide and tall (:func:`scale_of`);
         at the default 24 x 12 cells, 1 when the field is narrower than 384 or lower
         than 192 pixels.
+    weights : bool
+        Give the code *query weights*: per bit how clear its comparison was
+        (``min(1, contrast / its group's median)``, in fifteenths), so that a search
+        with this code as the query counts a near tie less than a clear difference
+        (:meth:`hct.Index.search`, :func:`hct.query_similarity`). The bits, the bytes
+        and equality are those of the plain code; a stored code needs no weights. For
+        the structure statistics only.
 
     Examples
     --------
@@ -76,13 +88,24 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
     h, w = img.shape[:2]
     fx = field_of(field, w, h)
     census.check_spec("grid", rows, cols, planes, stat)
+    weights = check_weights(weights, stat)
     f = scale_of(scale, fx, cols, rows)
     if f > 1:
         img, fx = _reduced(img, fx, f, cols, rows)
         h, w = img.shape[:2]
     key = ("grid", w, h, fx, rows, cols)
     lay = census.layout(key, lambda: _core.grid_layout(w, h, fx, rows, cols))
-    return census.encode_with(lay, img, "grid", planes, stat)
+    return census.encode_with(lay, img, "grid", planes, stat, weights=weights)
+
+
+def check_weights(weights, stat: str) -> bool:
+    """``weights`` as a bool; only the structure statistics have query weights."""
+    if not isinstance(weights, (bool, np.bool_)):
+        raise ValueError(f"weights must be True or False, got {weights!r}")
+    if weights and not stat.startswith("structure") and stat != "two-scale":
+        raise ValueError(f"query weights are for the structure statistics (structure, structure+colour, two-scale), "
+                         f"not stat {stat!r}")
+    return bool(weights)
 
 
 def scale_of(scale, field, cols: int, rows: int) -> int:
@@ -149,10 +172,20 @@ class GridEncoder(CensusEncoder):
 
     @classmethod
     def normalise(cls, name: str, value):
-        return check_scale(value) if name == "scale" else super().normalise(name, value)
+        if name == "scale":
+            return check_scale(value)
+        if name == "weights":
+            return check_weights(value, "structure")
+        return super().normalise(name, value)
+
+    @classmethod
+    def check_options(cls, options: dict | None) -> dict:
+        out = super().check_options(options)
+        check_weights(out["weights"], out["stat"])
+        return out
 
     def describe(self) -> str:
         o = self.options
         scale = o.get("scale", "auto")  # maps from before the option: scale 1, said so
         return f"grid census {o['cols']}x{o['rows']} cells, stat {o['stat']}" + (
-            "" if scale == "auto" else f", scale {scale}")
+            "" if scale == "auto" else f", scale {scale}") + (", query weights" if o.get("weights") else "")

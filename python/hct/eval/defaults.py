@@ -23,7 +23,8 @@ from . import metrics as M
 from .common import code_bits, hamming_matrix
 from .report import Section
 
-__all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "round2_candidates", "score",
+__all__ = ["Candidate", "grid_candidates", "panorama_candidates", "prototypes", "round2_candidates",
+           "round4b_candidates", "round4c_candidates", "score",
            "select", "run"]
 
 V, H = (1, 0), (0, 1)
@@ -99,8 +100,18 @@ def round4b_candidates() -> list[Candidate]:
 
     recipes = {"s+c 24x12 V": (grid2.BASE, grid2.ORI),
                "s+c 24x12 V two scales blur3": grid2.recipes()["s+c 24x12 V two scales blur3"]}
-    return [Candidate(f"{name} {tag}", "grid", {"parts": parts, "weights": rounding}, "weights")
-            for name, parts in recipes.items() for tag, rounding in (("Wq", "soft"), ("Wq3", "soft3"))]
+    # the Wq rows are built now (round4c_candidates) and scored in their place
+    return [Candidate(f"{name} Wq3", "grid", {"parts": parts, "weights": "soft3"}, "weights")
+            for name, parts in recipes.items()]
+
+
+def round4c_candidates() -> list[Candidate]:
+    """The round-4b Wq prototypes as built in the core (docs/design.md, "Building the
+    round-4b winner"): query weights in fifteenths, on the default recipe and on the
+    ``two-scale`` statistic; adoptable."""
+    base = {"cols": 24, "rows": 12, "planes": (V,)}
+    return [Candidate("structure+colour 24x12 V weights", "grid", {**base, "stat": "structure+colour", "weights": True}),
+            Candidate("two-scale 24x12 V weights", "grid", {**base, "stat": "two-scale", "weights": True})]
 
 
 # ----------------------------------------------------------------------------- encoding
@@ -159,6 +170,10 @@ def _encode(ctx, ds: devsets.DevSet, role: str, cand: Candidate) -> tuple[list[n
                 bw = [grid2.bits_and_weights(im, parts, cand.opts["weights"], c) for im, c in zip(images, cells)]
                 mats = [np.array([b for b, _ in bw]), np.array([w for _, w in bw])]
             return mats, float(grid2.n_bytes(parts)), (time.perf_counter() - t0) / len(images)
+        if cand.opts.get("weights") is True:  # built query weights: the codes themselves (stored ones plain)
+            opts = {**cand.opts, "weights": role == "query"}
+            codes = [grid.encode(im, **opts) for im in images]
+            return codes, float(np.mean([len(bytes(c)) for c in codes])), (time.perf_counter() - t0) / len(images)
         out = []
         for im in images:
             if cand.proto == "patch":
@@ -187,6 +202,9 @@ def distances(ctx, ds: devsets.DevSet, cand: Candidate) -> np.ndarray:
         from . import grid2
 
         return grid2.query_weighted(dq[0], dq[1], dd[0])
+    if cand.opts.get("weights") is True:  # through the package: the index weighs each query's bits
+        idx = hct.Index(dd)
+        return np.array([idx.distances(q) / q.weight_total for q in dq], np.float64)
     return np.min([hamming_matrix(q, dd[0]) for q in dq], axis=0)
 
 
@@ -286,7 +304,8 @@ def choose(ctx, kind: str) -> dict | None:
             res.update(r2)
             nb.update(n2)
             cands = cands + extra
-            for extra in (round2_candidates(), round4b_candidates()):  # "Second sweep", "Third sweep"
+            # "Second sweep", "Third sweep", "Building the round-4b winner"
+            for extra in (round2_candidates(), round4b_candidates(), round4c_candidates()):
                 r2, n2 = sweep(ctx, sets, extra)
                 res.update(r2)
                 nb.update(n2)
@@ -312,6 +331,7 @@ def _same(a: dict, b: dict) -> bool:
     """Whether candidate options ``a`` are the kind's defaults ``b`` (up to :data:`_UNSWEPT`)."""
 
     def norm(d: dict) -> dict:
+        d = {"weights": False, **d}  # the first-pass candidates have plain queries
         return {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in d.items() if k not in _UNSWEPT}
 
     return norm(a) == norm(b)

@@ -2,7 +2,7 @@
 //! releases the GIL around real work; all logic lives in the core crate.
 
 use hct_core as core;
-use hct_core::census::{self, CensusCode, CensusIndex};
+use hct_core::census::{self, CensusCode, CensusIndex, QueryWeights};
 use num_bigint::BigUint;
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods,
@@ -70,6 +70,9 @@ fn interruptible<T: Send + 'static>(py: Python<'_>, f: impl FnOnce() -> T + Send
 /// Work below this many elementary steps runs inline: a thread costs tens of µs.
 const INLINE_WORK: usize = 1 << 20;
 
+/// A code to search with, and the weights of its bits when it carries them.
+type Query = (AnyCode, Option<Arc<QueryWeights>>);
+
 /// A code of any kind: the paper's hull census, or a census of image cells.
 #[derive(Clone, PartialEq, Eq, Hash)]
 enum AnyCode {
@@ -127,11 +130,18 @@ struct PyCode {
     code: AnyCode,
     /// Input index of each layer's keypoints, when the code came from `encode`.
     indices: Option<Arc<Vec<Vec<usize>>>>,
+    /// The query weights of its bits, when a grid code was encoded with them.
+    weights: Option<Arc<QueryWeights>>,
 }
 
 impl PyCode {
     fn plain(code: AnyCode) -> PyCode {
-        PyCode { code, indices: None }
+        PyCode { code, indices: None, weights: None }
+    }
+
+    /// The code as a query: its bits and its weights, if any.
+    fn query(&self) -> Query {
+        (self.code.clone(), self.weights.clone())
     }
 
     /// Per bit row (census) or per layer (hull): length, ones and bits.
@@ -147,11 +157,15 @@ impl PyCode {
 }
 
 fn codes_of(items: &Bound<'_, PyAny>) -> PyResult<Vec<AnyCode>> {
+    Ok(queries_of(items)?.into_iter().map(|q| q.0).collect())
+}
+
+fn queries_of(items: &Bound<'_, PyAny>) -> PyResult<Vec<Query>> {
     let mut out = Vec::new();
     for item in items.try_iter()? {
         let item = item?;
         match item.cast::<PyCode>() {
-            Ok(c) => out.push(c.get().code.clone()),
+            Ok(c) => out.push(c.get().query()),
             Err(_) => {
                 let name = item.get_type().name()?;
                 return Err(PyTypeError::new_err(format!("expected hct.Code, got {name}")));
@@ -230,6 +244,42 @@ impl PyCode {
             AnyCode::Hull(c) => c.total_bits(),
             AnyCode::Census(c) => c.total_bits(),
         }
+    }
+
+    /// Whether the code carries query weights of its bits (a grid code encoded with
+    /// ``weights=True``). They are not part of its bytes, equality or hash; searches and
+    /// :func:`hct.query_similarity` weigh the query's bits by them.
+    #[getter]
+    fn weighted(&self) -> bool {
+        self.weights.is_some()
+    }
+
+    /// The query weights of the bits in fifteenths (0-15, uint8), or None.
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<u8>>> {
+        self.weights.as_ref().map(|w| {
+            let a = PyArray1::from_vec(py, w.levels());
+            a.readwrite().make_nonwriteable();
+            a
+        })
+    }
+
+    /// The distance of a query to its complement: the summed weights (in fifteenths)
+    /// of a weighted code, else its bits. ``1 - distance / weight_total`` is a similarity.
+    #[getter]
+    fn weight_total(&self) -> u64 {
+        match &self.weights {
+            Some(w) => w.total(),
+            None => match &self.code {
+                AnyCode::Hull(c) => c.total_bits() as u64,
+                AnyCode::Census(c) => c.total_bits() as u64,
+            },
+        }
+    }
+
+    /// The same code without query weights (as it is stored).
+    fn without_weights(&self) -> PyCode {
+        PyCode { code: self.code.clone(), indices: self.indices.clone(), weights: None }
     }
 
     /// Per layer, the keypoint index of each bit (in code order), or None for codes not
@@ -371,7 +421,7 @@ fn encode_points(
         interruptible(py, move || core::encode(&points, &s, depth))?
     }
     .map_err(to_py)?;
-    let code = PyCode { code: AnyCode::Hull(encoded.code), indices: Some(Arc::new(encoded.indices)) };
+    let code = PyCode { code: AnyCode::Hull(encoded.code), indices: Some(Arc::new(encoded.indices)), weights: None };
     Ok((code, encoded.flat_layers))
 }
 
@@ -433,6 +483,32 @@ fn similarity(py: Python<'_>, a: &PyCode, b: &PyCode) -> PyResult<f64> {
         (AnyCode::Hull(x), AnyCode::Hull(y)) => Ok(py.detach(|| core::similarity(x, y))),
         (AnyCode::Census(x), AnyCode::Census(y)) => py.detach(|| census::similarity(x, y)).map_err(to_py),
         (x, y) => Err(mixed(x, y)),
+    }
+}
+
+/// The distance of a query to a stored code, weighted by the query's weights when it
+/// carries them (in fifteenths of a bit), else :func:`hct.distance`.
+#[pyfunction]
+fn query_distance(py: Python<'_>, query: &PyCode, code: &PyCode) -> PyResult<u64> {
+    match (&query.code, &code.code, &query.weights) {
+        (AnyCode::Census(x), AnyCode::Census(y), Some(w)) => {
+            x.spec().check_same(y.spec()).map_err(to_py)?;
+            Ok(w.distance(x.words(), y.words()))
+        }
+        _ => distance(py, query, code).map(|d| d as u64),
+    }
+}
+
+/// ``1 - query_distance(query, code) / query.weight_total`` for a weighted query (1.0
+/// when it has no weight at all), else :func:`hct.similarity`.
+#[pyfunction]
+fn query_similarity(py: Python<'_>, query: &PyCode, code: &PyCode) -> PyResult<f64> {
+    match &query.weights {
+        Some(w) => {
+            let d = query_distance(py, query, code)?;
+            Ok(if w.total() == 0 { 1.0 } else { 1.0 - d as f64 / w.total() as f64 })
+        }
+        None => similarity(py, query, code),
     }
 }
 
@@ -565,10 +641,13 @@ impl Backend {
         }
     }
 
-    fn distances(&self, q: &AnyCode) -> core::Result<Vec<usize>> {
+    fn distances(&self, (q, w): &Query) -> core::Result<Vec<usize>> {
         match (self, q) {
             (Backend::Empty, _) => Ok(Vec::new()),
-            (Backend::Census(i), AnyCode::Census(c)) => i.distances(c),
+            (Backend::Census(i), AnyCode::Census(c)) => match w {
+                Some(w) => Ok(i.query_distances(c, w)?.into_iter().map(|d| d as usize).collect()),
+                None => i.distances(c),
+            },
             (Backend::Hull(i), AnyCode::Hull(c)) => {
                 let mut d = vec![0; i.len()];
                 for h in i.search(c, i.len()) {
@@ -580,16 +659,24 @@ impl Backend {
         }
     }
 
-    fn search(&self, q: &AnyCode, k: usize) -> core::Result<Vec<core::Hit>> {
+    fn search(&self, (q, w): &Query, k: usize) -> core::Result<Vec<core::Hit>> {
         match (self, q) {
             (Backend::Empty, _) => Ok(Vec::new()),
             (Backend::Hull(i), AnyCode::Hull(c)) => Ok(i.search(c, k)),
-            (Backend::Census(i), AnyCode::Census(c)) => i.search(c, k),
+            (Backend::Census(i), AnyCode::Census(c)) => match w {
+                Some(w) => i.search_weighted(c, w, k),
+                None => i.search(c, k),
+            },
             (b, c) => Err(self.mismatch(b, c)),
         }
     }
 
-    fn search_batch(&self, qs: &[AnyCode], k: usize) -> core::Result<Vec<Vec<core::Hit>>> {
+    fn search_batch(&self, queries: &[Query], k: usize) -> core::Result<Vec<Vec<core::Hit>>> {
+        if queries.iter().any(|q| q.1.is_some()) {
+            // weighted queries: one scan each
+            return queries.iter().map(|q| self.search(q, k)).collect();
+        }
+        let qs: Vec<AnyCode> = queries.iter().map(|q| q.0.clone()).collect();
         match self {
             Backend::Empty => Ok(vec![Vec::new(); qs.len()]),
             Backend::Hull(i) => {
@@ -858,7 +945,7 @@ impl PyIndex {
     #[pyo3(signature = (query, k = Count(1)))]
     fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: Count) -> PyResult<Hits<'py>> {
         let k = k.0;
-        let q = query.code.clone();
+        let q = query.query();
         let hits = self.with_backend(py, 1, move |b| b.search(&q, k))?;
         Ok((
             PyArray1::from_iter(py, hits.iter().map(|h| h.id as i64)),
@@ -873,7 +960,7 @@ impl PyIndex {
     /// >>> index.distances(hct.Code.from_bits(["0111"])).tolist()
     /// [1, 0]
     fn distances<'py>(&self, py: Python<'py>, query: &PyCode) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let q = query.code.clone();
+        let q = query.query();
         let d = self.with_backend(py, 1, move |b| b.distances(&q))?;
         Ok(PyArray1::from_iter(py, d.iter().map(|&x| x as i64)))
     }
@@ -882,7 +969,7 @@ impl PyIndex {
     #[pyo3(signature = (queries, k = Count(1)))]
     fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: Count) -> PyResult<HitRows<'py>> {
         let k = k.0;
-        let qs = codes_of(queries)?;
+        let qs = queries_of(queries)?;
         let n = qs.len();
         let (rows, len) = self.with_backend(py, n, move |b| b.search_batch(&qs, k).map(|r| (r, b.len())))?;
         let width = k.min(len);
@@ -1085,8 +1172,9 @@ impl Pixels<'_> {
 }
 
 /// The census code of an image through `layout` (cells -> ordinal bits), GIL released.
+/// With `weights`, the code carries its query weights (structured grid codes only).
 #[pyfunction]
-#[pyo3(signature = (layout, image, kind, planes, stat = "mean"))]
+#[pyo3(signature = (layout, image, kind, planes, stat = "mean", weights = false))]
 fn census_encode(
     py: Python<'_>,
     layout: &PyLayout,
@@ -1094,8 +1182,16 @@ fn census_encode(
     kind: &str,
     planes: Vec<(u8, u8)>,
     stat: &str,
+    weights: bool,
 ) -> PyResult<PyCode> {
     let spec = spec_of(kind, layout.rows, layout.cols, &planes, stat)?;
+    if weights {
+        let (code, w) = with_pixels(py, layout, image, |l, px, ch| match px {
+            Pixels::U8(p) => CensusCode::from_image_weighted(spec.clone(), l, p, ch, l.width() * ch),
+            Pixels::U16(p) => CensusCode::from_image_weighted(spec.clone(), l, p, ch, l.width() * ch),
+        })?;
+        return Ok(PyCode { code: AnyCode::Census(code), indices: None, weights: Some(Arc::new(w)) });
+    }
     let code = with_pixels(py, layout, image, |l, px, ch| match px {
         Pixels::U8(p) => CensusCode::from_image(spec.clone(), l, p, ch, l.width() * ch),
         Pixels::U16(p) => CensusCode::from_image(spec.clone(), l, p, ch, l.width() * ch),
@@ -1154,6 +1250,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grid_layout, m)?)?;
     m.add_function(wrap_pyfunction!(census_cells, m)?)?;
     m.add_function(wrap_pyfunction!(census_encode, m)?)?;
+    m.add_function(wrap_pyfunction!(query_distance, m)?)?;
+    m.add_function(wrap_pyfunction!(query_similarity, m)?)?;
     m.add_function(wrap_pyfunction!(census_from_cells, m)?)?;
     m.add_function(wrap_pyfunction!(census_from_bits, m)?)?;
     m.add("FLAT_TOLERANCE", core::hull::encode::FLAT_TOLERANCE)?;
