@@ -96,8 +96,12 @@ def test_choice_refuses_frames_too_small_to_judge(capsys, tmp_path):
     cv2.imwrite(str(tmp_path / "tiny.png"), tiny)
     rc, _, err = run(capsys, "map", tmp_path / "tiny.png", "-o", tmp_path / "m.hctmap")
     assert rc == 2 and err.count("\n") == 1 and "too small to judge" in err
-    # Given the kind and cells that fit, it encodes.
-    assert hct.encode_image(np.zeros((2, 4), np.uint8), kind="grid", cols=4, rows=2).kind == "grid"
+    # Given the kind, cells and a statistic that fit, it encodes; the two-scale default
+    # needs even cells, at least 4 x 4, and says so.
+    assert hct.encode_image(np.zeros((2, 4), np.uint8), kind="grid", cols=4, rows=2,
+                            stat="structure+colour").kind == "grid"
+    with pytest.raises(ValueError, match=r"two-scale.*4 x 2 cells.*structure\+colour"):
+        hct.encode_image(np.zeros((2, 4), np.uint8), kind="grid", cols=4, rows=2)
 
 
 def test_choice_refuses_what_is_not_frames():

@@ -57,8 +57,8 @@ def test_bytes_round_trip_hash_pickle_and_params(kind):
 def test_default_sizes_are_the_documented_ones():
     c = codes_of_each_kind()
     assert (c["polar"].total_bits, len(bytes(c["polar"]))) == (896, 123)   # 64 x 4, az + rad, gray + RG
-    assert (c["grid"].total_bits, len(bytes(c["grid"]))) == (1632, 213)    # 24 x 12, vertical, structure+colour
-    assert c["grid"].params["stat"] == "structure+colour"
+    assert (c["grid"].total_bits, len(bytes(c["grid"]))) == (1884, 245)    # 24 x 12, vertical, two-scale
+    assert c["grid"].params["stat"] == "two-scale" and c["grid"].weighted
     assert (c["panorama"].params["cols"], c["panorama"].params["rows"]) == (32, 8)
     assert c["polar"].params == {"cols": 64, "rows": 4, "planes": ((0, 1), (1, 0)), "stat": "mean+rg"}
 
@@ -98,7 +98,13 @@ def test_index_is_exact_for_every_kind(kind):
     index = hct.Index(codes)
     assert index.kind == kind and len(index) == 12 and index[3] == codes[3]
     q = codes_of_each_kind(99)[kind]
-    want = sorted((naive_distance(q, c), i) for i, c in enumerate(codes))
+    plain = q.without_weights()
+    want = sorted((naive_distance(plain, c), i) for i, c in enumerate(codes))
+    ids, dists = index.search(plain, k=5)
+    assert list(zip(dists.tolist(), ids.tolist())) == want[:5]
+    # a grid query weighs its own bits: the weighted distance of every stored code
+    want = sorted((hct.query_distance(q, c), i) for i, c in enumerate(codes))
+    assert q.weighted == (kind == "grid")
     ids, dists = index.search(q, k=5)
     assert list(zip(dists.tolist(), ids.tolist())) == want[:5]
     ids, _ = index.search(q, k=2**40)   # more than stored: every code, no huge buffer
@@ -242,7 +248,7 @@ def test_a_10000_pixel_square_image_encodes():
     big = np.zeros((10000, 10000), np.uint8)
     big[:, 5000:] = 200
     c = hct.encode_image(big, kind="grid")
-    assert c.total_bits == 1632
+    assert c.total_bits == 1884
     p = hct.encode_image(big, kind="polar", mask=hct.RingMask(center=(5000.0, 5000.0), inner=500.0, outer=4900.0))
     assert p.kind == "polar"
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from cli_run import run
+from hct.scene import DEFAULT_MIN_SIMILARITY
 
 
 def _write_run(folder, scenes, per_scene, seed=0):
@@ -38,13 +39,13 @@ def test_one_node_from_many_frames_warns_naming_the_threshold(one_scene, tmp_pat
     rc, _, err = run(capsys, "map", one_scene, "--code", "grid", "-o", tmp_path / "m.hctmap", "-q")
     assert rc == 0
     assert err.startswith("hct: warning: 1 node from 24 frames") and err.count("\n") == 1
-    assert "raise --min-similarity" in err and "0.69" in err
+    assert "raise --min-similarity" in err and f"{DEFAULT_MIN_SIMILARITY['grid']}" in err
 
 
 def test_a_node_per_frame_warns(many_scenes, tmp_path, capsys):
     rc, _, err = run(capsys, "map", many_scenes, "--code", "grid", "--min-gap", "1", "-o", tmp_path / "m.hctmap", "-q")
     assert rc == 0
-    # 23 or 24: with the grid default of issue 16 one pair of these random scenes may be within 0.69
+    # 23 or 24: with the grid default of issue 16 one pair of these random scenes may be within the threshold
     assert re.search(r"\b2[34] nodes from 24 frames", err) and "lower --min-similarity" in err
 
 

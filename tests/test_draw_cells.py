@@ -78,7 +78,7 @@ def test_bit_raster_matches_code():
     n = len(c.bits)
     assert raster.shape == (n, 32) and starts == list(range(n))
     assert "".join("".join("01"[v] for v in row) for row in raster) == "".join(c.bits)
-    g = hct.encode_image(img, kind="grid")  # one row of 1632 bits wraps at 24 columns
+    g = hct.encode_image(img, kind="grid", stat="structure+colour")  # one row of 1632 bits wraps at 24
     raster, starts = draw._bit_raster(g, 24)
     assert raster.shape == (68, 24) and starts == [0]
     assert "".join("".join("01"[v] for v in row) for row in raster) == g.bits[0]

@@ -21,11 +21,11 @@ def core_bits(img, **opts) -> np.ndarray:
 @needs("corridor", "ref")
 @pytest.mark.parametrize("path", ["corridor/ref/0000000.jpg", "corridor/query/0000050.jpg",
                                   "nordland/winter", "pepper/tmap/Edge_01"])
-def test_base_recipe_is_the_default_code_bit_for_bit(path):
+def test_base_recipe_is_the_structure_colour_code_bit_for_bit(path):
     p = DATA / path
     p = sorted(x for x in p.iterdir() if x.suffix in (".jpg", ".png"))[7] if p.is_dir() else p
     img = cv2.imread(str(p))
-    assert np.array_equal(grid2.bits(img, (grid2.BASE, grid2.ORI)), core_bits(img))
+    assert np.array_equal(grid2.bits(img, (grid2.BASE, grid2.ORI)), core_bits(img, stat="structure+colour"))
 
 
 def test_parts_match_core_codes_on_random_images():
@@ -52,7 +52,10 @@ def test_ring_compares_with_the_mean_of_existing_neighbours():
 
 def test_byte_counts_are_those_of_one_census_code():
     img = np.zeros((120, 160, 3), np.uint8)
-    assert grid2.n_bytes((grid2.BASE, grid2.ORI)) == len(bytes(hct.encode_image(img, kind="grid"))) == 213
+    assert grid2.n_bytes((grid2.BASE, grid2.ORI)) == len(bytes(hct.encode_image(img, kind="grid",
+                                                                               stat="structure+colour"))) == 213
+    # the built two-scale default: the prototype's bytes
+    assert grid2.n_bytes(grid2.recipes()["s+c 24x12 V two scales blur3"]) == len(bytes(hct.encode_image(img, kind="grid"))) == 245
     assert all(grid2.n_bytes(p) <= 256 for p in grid2.recipes().values())
 
 
@@ -101,10 +104,32 @@ def test_round4b_candidates_score_through_the_sweep_path(tmp_path):
     ds = DevSet("toy", db, queries, [{i} for i in range(5)])
     ctx = Context(data_dir=None, img_dir=tmp_path, quick=True, log=lambda *_: None)
     cands = defaults.round4b_candidates()
-    assert [c.proto for c in cands] == ["weights"] * 4 and all(defaults.code_bytes(ctx, ds, c) <= 256 for c in cands)
+    assert [c.proto for c in cands] == ["weights"] * 2 and all(defaults.code_bytes(ctx, ds, c) <= 256 for c in cands)
     c = cands[0]
     bw = [grid2.bits_and_weights(im, c.opts["parts"], c.opts["weights"]) for im in queries]
     bd = np.array([grid2.bits_and_weights(im, c.opts["parts"])[0] for im in db])
     want = grid2.query_weighted(np.array([b for b, _ in bw]), np.array([w for _, w in bw]), bd)
     assert np.allclose(defaults.distances(ctx, ds, c), want)
     assert defaults.score(ctx, ds, c)["R@1"] == 1.0  # a tone change of the same images
+
+
+def test_built_query_weights_score_as_the_prototype_in_fifteenths(tmp_path):
+    """Round 4c: the built Wq candidate (structure+colour, weights=True) scored through the
+    package's index equals the round-4b prototype with its weights rounded to fifteenths."""
+    from hct.eval import defaults
+    from hct.eval.common import Context
+    from hct.eval.devsets import DevSet
+
+    rng = np.random.default_rng(8)
+    db = [cv2.GaussianBlur(rng.integers(0, 256, (48, 96, 3), dtype=np.uint8), (5, 5), 1.5) for _ in range(6)]
+    queries = [np.clip(im.astype(int) * 2 // 3 + 20, 0, 255).astype(np.uint8) for im in db]
+    ds = DevSet("toy", db, queries, [{i} for i in range(6)])
+    ctx = Context(data_dir=None, img_dir=tmp_path, quick=True, log=lambda *_: None)
+    built = {c.name: c for c in defaults.round4c_candidates()}
+    c = built["structure+colour 24x12 V weights"]
+    assert c.proto is None and c.opts["weights"] is True
+    bw = [grid2.bits_and_weights(im, (grid2.BASE, grid2.ORI)) for im in queries]
+    bd = np.array([grid2.bits(im, (grid2.BASE, grid2.ORI)) for im in db])
+    want = grid2.query_weighted(np.array([b for b, _ in bw]), np.round(15 * np.array([w for _, w in bw])) / 15, bd)
+    assert np.allclose(defaults.distances(ctx, ds, c), want, atol=2e-3)
+    assert defaults.code_bytes(ctx, ds, built["two-scale 24x12 V weights"]) == 245

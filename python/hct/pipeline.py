@@ -176,7 +176,7 @@ class Settings:
     >>> Settings.from_dict(s.to_dict()) == s
     True
     >>> Settings(code="grid", code_options={"cols": 16}).options
-    {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'scale': 'auto', 'stat': 'structure+colour'}
+    {'cols': 16, 'planes': ((1, 0),), 'rows': 12, 'scale': 'auto', 'stat': 'two-scale', 'weights': True}
     >>> Settings().code
     'auto'
     """
@@ -356,7 +356,7 @@ class Settings:
         >>> Settings(code="grid").check_compatible(Settings(code="polar"))
         Traceback (most recent call last):
         ...
-        hct.pipeline.SettingsMismatchError: settings differ in code, code_options: these codes were made with code='polar', code_options=(('bands', 4), ('planes', ((0, 1), (1, 0))), ('sectors', 64), ('stat', 'mean+rg')), but the reference uses code='grid', code_options=(('cols', 24), ('planes', ((1, 0),)), ('rows', 12), ('scale', 'auto'), ('stat', 'structure+colour'))
+        hct.pipeline.SettingsMismatchError: settings differ in code, code_options: these codes were made with code='polar', code_options=(('bands', 4), ('planes', ((0, 1), (1, 0))), ('sectors', 64), ('stat', 'mean+rg')), but the reference uses code='grid', code_options=(('cols', 24), ('planes', ((1, 0),)), ('rows', 12), ('scale', 'auto'), ('stat', 'two-scale'), ('weights', True))
         """
         if not isinstance(other, Settings):
             raise TypeError(f"expected hct.pipeline.Settings, got {type(other).__name__}")

@@ -62,8 +62,9 @@ DEFAULT_MIN_GAP = 5
 #: (median, Pepper data), so 0.6 asks for a frame clearly less similar to the node than
 #: a random one. Polar and panorama: chosen by the scene-change F1 on the demo tours
 #: (docs/results.md). Grid: halfway from the next frame to an unrelated one, averaged
-#: over five ordinary-camera runs (``hct.eval.map_threshold``, docs/design.md).
-DEFAULT_MIN_SIMILARITY = {"hull": 0.6, "polar": 0.58, "panorama": 0.58, "grid": 0.69}
+#: over five ordinary-camera runs, with the query-weighted similarity of the
+#: two-scale default (``hct.eval.map_threshold``, docs/design.md).
+DEFAULT_MIN_SIMILARITY = {"hull": 0.6, "polar": 0.58, "panorama": 0.58, "grid": 0.72}
 
 
 def _check_unit(name: str, v) -> float:

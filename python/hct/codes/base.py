@@ -16,7 +16,7 @@ Example
 >>> enc.prepare([])
 >>> code, n_keypoints = enc.encode(np.zeros((120, 160), np.uint8))
 >>> code.kind, n_keypoints, enc.describe()
-('grid', None, 'grid census 24x12 cells, stat structure+colour')
+('grid', None, 'grid census 24x12 cells, stat two-scale, query weights')
 """
 
 from __future__ import annotations

@@ -3,10 +3,14 @@ thumbnail of ``cols x rows`` cells and ordinal bits between neighbouring cells,
 compared by plain Hamming distance (no shift: a perspective camera that turns sees
 another scene, not a shifted one).
 
-The default (docs/design.md, "Defaults across data sets (issue 16)") is 24 x 12 cells,
-the vertical plane, statistic ``"structure+colour"``: per cell the mean gray, the mean
-gradient magnitude, red minus green and blue minus yellow, each against the cell
-below, and two edge-orientation bits: 1,632 bits, 213 bytes.
+The default (docs/design.md, "Defaults across data sets (issue 16)" and "Building the
+round-4b winner") is 24 x 12 cells, the vertical plane, statistic ``"two-scale"``: per
+cell the mean gray, the mean gradient magnitude (of the 3 x 3 binomial-smoothed image),
+red minus green and blue minus yellow, each against the cell below, two edge-orientation
+bits, and gray and gradient of a 12 x 6 grid of 2 x 2 cells against the cell below and
+to the right: 1,884 bits, 245 bytes. A code made from an image also carries *query
+weights* (``weights=True``): searched with, it counts a near tie less than a clear
+difference; stored, it is the plain code.
 
 A large frame is first reduced (``scale="auto"``) so that every cell spans at least 8
 pixels each way and less than 16 in one of them (up to the largest factor, 16), the
@@ -27,8 +31,8 @@ from .polar import _count
 __all__ = ["DEFAULTS", "GridEncoder", "MIN_CELL_PIXELS", "SCALES", "encode", "scale_of"]
 
 #: Default options, chosen across data sets (docs/design.md, "Defaults across data sets").
-DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "structure+colour", "scale": "auto",
-            "weights": False}
+DEFAULTS = {"cols": 24, "rows": 12, "planes": ((1, 0),), "stat": "two-scale", "scale": "auto",
+            "weights": "auto"}
 #: Reduction factors ``scale`` may take.
 SCALES = (1, 2, 4, 8, 16)
 #: ``scale="auto"`` reduces while every cell keeps at least this many pixels each way.
@@ -36,7 +40,7 @@ MIN_CELL_PIXELS = 8
 
 
 def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"], planes=DEFAULTS["planes"],
-           stat: str = DEFAULTS["stat"], field=None, scale=DEFAULTS["scale"], weights: bool = DEFAULTS["weights"]):
+           stat: str = DEFAULTS["stat"], field=None, scale=DEFAULTS["scale"], weights: bool | str = DEFAULTS["weights"]):
     """Grid census code of an image.
 
     Parameters
@@ -65,13 +69,14 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
         factor that leaves every cell at least 8 pixels wide and tall (:func:`scale_of`);
         at the default 24 x 12 cells, 1 when the field is narrower than 384 or lower
         than 192 pixels.
-    weights : bool
+    weights : "auto" or bool
         Give the code *query weights*: per bit how clear its comparison was
         (``min(1, contrast / its group's median)``, in fifteenths), so that a search
         with this code as the query counts a near tie less than a clear difference
         (:meth:`hct.Index.search`, :func:`hct.query_similarity`). The bits, the bytes
         and equality are those of the plain code; a stored code needs no weights. For
-        the structure statistics only.
+        the structure statistics only; ``"auto"`` (default): for those, and not for the
+        others.
 
     Examples
     --------
@@ -80,7 +85,9 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
     >>> c = hct.encode_image(img, kind="grid")
     >>> brighter = img.astype(np.uint16) * 3            # a gain change keeps every bit
     >>> c.kind, c.total_bits, len(bytes(c)), hct.distance(c, hct.encode_image(brighter, kind="grid"))
-    ('grid', 1632, 213, 0)
+    ('grid', 1884, 245, 0)
+    >>> c.weighted, hct.query_similarity(c, hct.encode_image(brighter, kind="grid"))
+    (True, 1.0)
     """
     img = census.as_image(image)
     cols, rows = _count("cols", cols), _count("rows", rows)
@@ -98,11 +105,17 @@ def encode(image, *, cols: int = DEFAULTS["cols"], rows: int = DEFAULTS["rows"],
     return census.encode_with(lay, img, "grid", planes, stat, weights=weights)
 
 
+#: The statistics that have query weights.
+WEIGHTED_STATS = ("structure", "structure+colour", "two-scale")
+
+
 def check_weights(weights, stat: str) -> bool:
-    """``weights`` as a bool; only the structure statistics have query weights."""
+    """``weights`` as a bool for ``stat`` (``"auto"``: whether the statistic has query weights)."""
+    if isinstance(weights, str) and weights == "auto":
+        return stat in WEIGHTED_STATS
     if not isinstance(weights, (bool, np.bool_)):
-        raise ValueError(f"weights must be True or False, got {weights!r}")
-    if weights and not stat.startswith("structure") and stat != "two-scale":
+        raise ValueError(f"weights must be 'auto', True or False, got {weights!r}")
+    if weights and stat not in WEIGHTED_STATS:
         raise ValueError(f"query weights are for the structure statistics (structure, structure+colour, two-scale), "
                          f"not stat {stat!r}")
     return bool(weights)
@@ -175,13 +188,13 @@ class GridEncoder(CensusEncoder):
         if name == "scale":
             return check_scale(value)
         if name == "weights":
-            return check_weights(value, "structure")
+            return value if isinstance(value, str) and value == "auto" else check_weights(value, "structure")
         return super().normalise(name, value)
 
     @classmethod
     def check_options(cls, options: dict | None) -> dict:
         out = super().check_options(options)
-        check_weights(out["weights"], out["stat"])
+        out["weights"] = check_weights(out["weights"], out["stat"])  # "auto" resolved: maps record a bool
         return out
 
     def describe(self) -> str:

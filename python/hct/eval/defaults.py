@@ -332,6 +332,8 @@ def _same(a: dict, b: dict) -> bool:
 
     def norm(d: dict) -> dict:
         d = {"weights": False, **d}  # the first-pass candidates have plain queries
+        if "stat" in d:
+            d["weights"] = grid.check_weights(d["weights"], d["stat"])
         return {k: (tuple(map(tuple, v)) if k == "planes" else v) for k, v in d.items() if k not in _UNSWEPT}
 
     return norm(a) == norm(b)

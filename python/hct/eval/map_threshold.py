@@ -22,7 +22,14 @@ def levels(codes) -> tuple[float, float, int]:
     """(median similarity of consecutive codes, median of pairs ``gap`` or more apart, gap)."""
     b = np.stack([code_bits(c) for c in codes])
     n, nbits = b.shape
-    sim = 1.0 - hamming_matrix(b, b) / nbits
+    if codes[0].weighted:
+        # the later frame is the query, as in the scene detector: sim[j, i] weighs frame j's bits
+        w = np.stack([c.weights for c in codes]).astype(np.float64)
+        bf = b.astype(np.float64)
+        num = (w * bf) @ (1.0 - bf).T + (w * (1.0 - bf)) @ bf.T
+        sim = (1.0 - num / w.sum(axis=1, keepdims=True)).T  # sim[i, j]: query j against frame i
+    else:
+        sim = 1.0 - hamming_matrix(b, b) / nbits
     gap = 50 if n >= 60 else 25
     iu = np.triu_indices(n, k=gap)
     return float(np.median(np.diag(sim, 1))), float(np.median(sim[iu])), gap

@@ -56,7 +56,9 @@ def run(ctx: Context) -> Section:
         def sim(which):
             ids, d = idx.search_batch([qs[i] for i in which], k=n)
             S = np.empty((len(which), n))
-            np.put_along_axis(S, np.asarray(ids), -np.asarray(d, float), axis=1)
+            # per query's own unit (its weight total), so that confidences compare across queries
+            unit = np.array([qs[i].weight_total for i in which], float)[:, None]
+            np.put_along_axis(S, np.asarray(ids), -np.asarray(d, float) / unit, axis=1)
             return S
 
         add(name, sim, np.mean([len(bytes(c)) for c in db]), t.seconds / (2 * n))

@@ -204,7 +204,8 @@ impl Spec {
         {
             return bad(format!(
                 "the two-scale statistic is for grid codes of even rows and columns, at least 4 x 4 (its \
-                 coarse part joins 2 x 2 cells), got a {} code of {} x {} cells",
+                 coarse part joins 2 x 2 cells), got a {} code of {} x {} cells; stat structure+colour \
+                 takes any grid",
                 self.kind.name(),
                 self.cols,
                 self.rows
