@@ -389,7 +389,7 @@ fn structure_bools(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[
 }
 
 /// The lengths and values of a structured code's sums.
-fn check_structure(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<()> {
+pub(crate) fn check_structure(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<()> {
     if !spec.stat.structured() {
         return Err(HctError::InvalidArgument(format!("structure sums for a {} code", spec.stat.name())));
     }

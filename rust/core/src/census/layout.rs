@@ -253,7 +253,8 @@ impl Layout {
             let unit = GRAY_ONE as f64;
             let mut out: Vec<f64> =
                 s.gray.iter().zip(&self.counts).map(|(&g, &c)| g as f64 / unit / c as f64).collect();
-            let d = 2.0 * unit;
+            // central differences count twice the step; the smoothed gray is 16 times its value
+            let d = if stat.smoothed() { 32.0 * unit } else { 2.0 * unit };
             out.extend(s.grad.iter().zip(&self.counts).map(|(&g, &c)| g / d / c as f64));
             if stat.coloured() {
                 let colour = self.sums(pixels, channels, stride, Stat::Opponent)?;

@@ -4,7 +4,7 @@
 //! stored code stays as it is; only the query carries weights, in whole fifteenths
 //! (four bit planes), so a weighted distance is an exact integer.
 
-use super::code::{CensusCode, census_bits, coarse_sums};
+use super::code::{census_bits, check_structure, coarse_sums};
 use super::layout::StructureSums;
 use super::spec::{Kind, Spec};
 use crate::error::{HctError, Result};
@@ -60,8 +60,7 @@ impl QueryWeights {
     /// plane of a two-scale code's coarse part -- `min(1, contrast / group median)`
     /// in fifteenths (`group_levels`).
     pub fn of_structure(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<QueryWeights> {
-        // the code's own checks (lengths, finite sums, no empty cell)
-        let _ = CensusCode::from_structure(spec.clone(), sums, colour, counts)?;
+        check_structure(spec, sums, colour, counts)?;
         let mut levels = Vec::with_capacity(spec.total_bits());
         for group in contrast_groups(&spec.fine(), sums, colour, counts, true) {
             levels.extend(group_levels(&group));
@@ -115,9 +114,10 @@ pub fn group_levels(contrast: &[f64]) -> Vec<u8> {
         return Vec::new();
     }
     let mut v = contrast.to_vec();
-    v.sort_by(f64::total_cmp);
     let n = v.len();
-    let med = if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 };
+    let (lower, &mut upper, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    // an even count: the mean of the two middle values (the largest of the lower half)
+    let med = if n % 2 == 1 { upper } else { (lower.iter().copied().fold(f64::MIN, f64::max) + upper) / 2.0 };
     contrast
         .iter()
         .map(|&c| if med > 0.0 { (LEVELS as f64 * (c / med).min(1.0)).round() as u8 } else { LEVELS })

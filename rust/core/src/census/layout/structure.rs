@@ -40,8 +40,9 @@ impl Layout {
     }
 
     /// `structure_colour` with the gradient terms (`grad`, `orient`) of the gray image
-    /// smoothed by the 3 x 3 binomial filter `[1 2 1] x [1 2 1] / 16` (borders
-    /// replicated, rounded half up to the integer gray); gray and colour sums of the
+    /// smoothed by the 3 x 3 binomial filter `[1 2 1] x [1 2 1]` (borders replicated;
+    /// 16 times the normalised filter, an exact sum, so the gradient sums are 16 times
+    /// those of the smoothed image); gray and colour sums of the
     /// raw image (`Stat::TwoScale`). Not for wrapping layouts: the smoothing does not
     /// wrap.
     pub fn structure_colour_smoothed<P: Pixel>(
@@ -194,10 +195,12 @@ impl Layout {
         let c3 = if colour { SLOTS * ws } else { 0 };
         let buf = vec![0; SLOTS * ws];
         let mut rows = GrayRows { w, ws, have: [usize::MAX; SLOTS], buf, rg: vec![0; c3], by: vec![0; c3] };
-        let mut smoothed = SmoothRows { w, ws, have: [usize::MAX; SLOTS], buf: vec![0.0; if smooth { SLOTS * ws } else { 0 }] };
+        // 8-bit pixels: the smoothed gray (16 times the filtered value, an exact sum)
+        // and its derivatives fit i32, the raw pass's path; 16-bit ones take f64 (exact too)
+        let wide = smooth && std::mem::size_of::<P>() > 1;
+        let mut smoothed = SmoothRows::new(w, ws, smooth, wide);
         let (mut gx, mut gy) = (vec![0i32; LANES * ws], vec![0i32; LANES * ws]);
-        // a smoothed image's derivatives: exact in f64 (sums of 16 gray values, / 16)
-        let fl = if smooth { LANES * ws } else { 0 };
+        let fl = if wide { LANES * ws } else { 0 };
         let (mut gxf, mut gyf) = (vec![0f64; fl], vec![0f64; fl]);
         // column sums over a block's rows: gray (>= 0) below 2^32, colour below 2^19
         let (mut cg, mut crg, mut cby) = (vec![0u32; w], vec![0i32; w], vec![0i32; w]);
@@ -224,15 +227,23 @@ impl Layout {
                         smoothed.load(r, h, &mut rows, pixels, channels, stride);
                     }
                     rows.load(y + k, pixels, channels, stride);
+                }
+                if wide {
                     let (gxk, gyk) = (&mut gxf[k * ws..][..w], &mut gyf[k * ws..][..w]);
-                    row_dx(smoothed.get(y + k), self.wrap_x, gxk);
-                    for ((o, &p), &q) in gyk.iter_mut().zip(smoothed.get(hi)).zip(smoothed.get(lo)) {
+                    let (mid, above, below) = (smoothed.wide(y + k), smoothed.wide(lo), smoothed.wide(hi));
+                    row_dx(mid, self.wrap_x, gxk);
+                    for ((o, &p), &q) in gyk.iter_mut().zip(below).zip(above) {
                         *o = f as f64 * (p - q);
                     }
                 } else {
-                    row_dx(rows.get(y + k), self.wrap_x, &mut gx[k * ws..][..w]);
+                    let (mid, above, below) = if smooth {
+                        (smoothed.narrow(y + k), smoothed.narrow(lo), smoothed.narrow(hi))
+                    } else {
+                        (rows.get(y + k), rows.get(lo), rows.get(hi))
+                    };
+                    row_dx(mid, self.wrap_x, &mut gx[k * ws..][..w]);
                     let dy = gy[k * ws..][..w].iter_mut();
-                    for ((o, &p), &q) in dy.zip(rows.get(hi)).zip(rows.get(lo)) {
+                    for ((o, &p), &q) in dy.zip(below).zip(above) {
                         *o = f * (p - q);
                     }
                 }
@@ -244,7 +255,7 @@ impl Layout {
             let lane = |k: usize| k.min(used - 1);
             let dx: [&[i32]; LANES] = std::array::from_fn(|k| &gx[lane(k) * ws..][..w]);
             let dy: [&[i32]; LANES] = std::array::from_fn(|k| &gy[lane(k) * ws..][..w]);
-            let (fs, fw) = if smooth { (ws, w) } else { (0, 0) };
+            let (fs, fw) = if wide { (ws, w) } else { (0, 0) };
             let dxf: [&[f64]; LANES] = std::array::from_fn(|k| &gxf[lane(k) * fs..][..fw]);
             let dyf: [&[f64]; LANES] = std::array::from_fn(|k| &gyf[lane(k) * fs..][..fw]);
             let (cg, crg, cby) = (&mut cg[xa..xb], &mut crg[xa..xb], &mut cby[xa..xb]);
@@ -266,7 +277,7 @@ impl Layout {
             for r in runs {
                 let span = r.x0 as usize - xa..r.x1 as usize - xa;
                 let xs = r.x0 as usize..r.x1 as usize;
-                let f = if smooth { sum_run(&dxf, &dyf, xs) } else { sum_run(&dx, &dy, xs) };
+                let f = if wide { sum_run(&dxf, &dyf, xs) } else { sum_run(&dx, &dy, xs) };
                 let int = [
                     cg[span.clone()].iter().map(|&v| v as i64).sum(),
                     crg[span.clone()].iter().map(|&v| v as i64).sum(),
@@ -410,18 +421,35 @@ fn row_dx<T: Copy + Default + std::ops::Sub<Output = T> + std::ops::Mul<Output =
     }
 }
 
-/// Rows of the gray image smoothed by `[1 2 1] x [1 2 1] / 16`, borders replicated
-/// (`Stat::TwoScale`'s gradients), `SLOTS` rows kept at a time: exact in f64 (sums of
-/// 16 gray values below 2^30, divided by a power of two), so a gain of the image
-/// scales them exactly, as it does the raw gray.
+/// Rows of the gray image smoothed by `[1 2 1] x [1 2 1]` (16 times the binomial
+/// filter's value: an exact integer sum), borders replicated (`Stat::TwoScale`'s
+/// gradients), `SLOTS` rows kept at a time: in i32 for 8-bit pixels (below 2^26), in
+/// f64 for 16-bit ones (`wide`; below 2^34, exact). A gain of the image scales them
+/// exactly, as it does the raw gray.
 struct SmoothRows {
     w: usize,
     ws: usize,
     have: [usize; SLOTS],
-    buf: Vec<f64>,
+    narrow: Vec<i32>,
+    wide: Vec<f64>,
+    /// The vertical pass of one row (8-bit pixels).
+    column: Vec<i32>,
 }
 
 impl SmoothRows {
+    fn new(w: usize, ws: usize, smooth: bool, wide: bool) -> SmoothRows {
+        let n = |on: bool| if on { SLOTS * ws } else { 0 };
+        let narrow = smooth && !wide;
+        SmoothRows {
+            w,
+            ws,
+            have: [usize::MAX; SLOTS],
+            narrow: vec![0; n(narrow)],
+            wide: vec![0.0; n(wide)],
+            column: vec![0; if narrow { w } else { 0 }],
+        }
+    }
+
     #[inline(always)]
     fn load<P: Pixel>(&mut self, y: usize, h: usize, rows: &mut GrayRows, pixels: &[P], channels: usize, stride: usize) {
         let slot = y % SLOTS;
@@ -435,19 +463,43 @@ impl SmoothRows {
         }
         let (ra, rb, rc) = (rows.get(a), rows.get(y), rows.get(c));
         let w = self.w;
-        let out = &mut self.buf[slot * self.ws..][..w];
+        let at = slot * self.ws;
+        if self.wide.is_empty() {
+            // the vertical pass, then the horizontal one with replicated ends (both vectorise)
+            let v = &mut self.column[..w];
+            for (((o, &p), &q), &r) in v.iter_mut().zip(ra).zip(rb).zip(rc) {
+                *o = p + 2 * q + r;
+            }
+            let out = &mut self.narrow[at..at + w];
+            if w == 1 {
+                out[0] = 4 * v[0];
+                return;
+            }
+            for (((o, &l), &m), &r) in out[1..w - 1].iter_mut().zip(&v[..w - 2]).zip(&v[1..w - 1]).zip(&v[2..]) {
+                *o = l + 2 * m + r;
+            }
+            out[0] = 3 * v[0] + v[1];
+            out[w - 1] = v[w - 2] + 3 * v[w - 1];
+            return;
+        }
         let v = |i: usize| ra[i] as i64 + 2 * rb[i] as i64 + rc[i] as i64;
+        let out = &mut self.wide[at..at + w];
         let (mut left, mut mid) = (v(0), v(0));
         for (x, o) in out.iter_mut().enumerate() {
             let right = v((x + 1).min(w - 1));
-            *o = (left + 2 * mid + right) as f64 / 16.0;
+            *o = (left + 2 * mid + right) as f64;
             (left, mid) = (mid, right);
         }
     }
 
-    fn get(&self, y: usize) -> &[f64] {
+    fn narrow(&self, y: usize) -> &[i32] {
         debug_assert_eq!(self.have[y % SLOTS], y);
-        &self.buf[(y % SLOTS) * self.ws..][..self.w]
+        &self.narrow[(y % SLOTS) * self.ws..][..self.w]
+    }
+
+    fn wide(&self, y: usize) -> &[f64] {
+        debug_assert_eq!(self.have[y % SLOTS], y);
+        &self.wide[(y % SLOTS) * self.ws..][..self.w]
     }
 }
 
