@@ -1,6 +1,6 @@
 //! Criterion benches of the census kinds: cell sums of a 640x480 frame, the code,
-//! the structure pass in one or two bands of rows, a pairwise distance, and an exact
-//! k=10 scan of 1,000,000 polar codes.
+//! the structure pass in one or two bands of rows, a pairwise distance, an exact
+//! k=10 scan of 1,000,000 polar codes, and a weighted grid scan.
 //! `cargo bench --bench census` at the repository root.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -63,7 +63,21 @@ fn bench_encode(c: &mut Criterion) {
             CensusCode::from_sums(gspec.clone(), &sums, grid.counts()).unwrap()
         })
     });
-    // the grid default since issue 16
+    // the grid default since issue 16 round 4c, at its working scale (320 x 240), with
+    // and without its query weights, against the structure+colour code before it
+    let (sw, sh) = (320usize, 240usize);
+    let small: Vec<u8> = bgr[..sw * sh * 3].to_vec();
+    let sgrid = Layout::grid(sw, sh, [0, 0, sw, sh], 12, 24).unwrap();
+    let v = vec![Plane { dr: 1, dc: 0 }];
+    for (name, stat) in [("structure+colour", Stat::StructureColour), ("two-scale", Stat::TwoScale)] {
+        let spec = Spec::new(Kind::Grid, 12, 24, v.clone(), stat).unwrap();
+        g.bench_function(format!("grid 24x12 {name}, 320x240 BGR frame"), |b| {
+            b.iter(|| CensusCode::from_image(spec.clone(), &sgrid, black_box(&small), 3, 3 * sw).unwrap())
+        });
+        g.bench_function(format!("grid 24x12 {name} with query weights, 320x240 BGR frame"), |b| {
+            b.iter(|| CensusCode::from_image_weighted(spec.clone(), &sgrid, black_box(&small), 3, 3 * sw).unwrap())
+        });
+    }
     let sspec = Spec::new(Kind::Grid, 12, 24, vec![Plane { dr: 1, dc: 0 }], Stat::StructureColour).unwrap();
     g.bench_function("grid 24x12 structure+colour, BGR frame", |b| {
         b.iter(|| CensusCode::from_image(sspec.clone(), &grid, black_box(&bgr), 3, 3 * w).unwrap())
@@ -142,5 +156,30 @@ fn bench_search(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_encode, bench_bands, bench_search);
+/// A k=10 scan of 100,000 grid codes (the two-scale default, 1,884 bits): a plain query
+/// against a weighted one (four popcounts a word).
+fn bench_weighted(c: &mut Criterion) {
+    let (w, h) = (64usize, 32usize);
+    let spec = Spec::new(Kind::Grid, 12, 24, vec![Plane { dr: 1, dc: 0 }], Stat::TwoScale).unwrap();
+    let grid = Layout::grid(w, h, [0, 0, w, h], 12, 24).unwrap();
+    let mut r = Rng(7);
+    let mut image = || -> Vec<u8> { (0..w * h * 3).map(|_| r.next() as u8).collect() };
+    let base: Vec<CensusCode> = (0..64).map(|_| CensusCode::from_image(spec.clone(), &grid, &image(), 3, 3 * w).unwrap()).collect();
+    let mut index = CensusIndex::new();
+    for i in 0..100_000 {
+        index.push(&base[i % base.len()]).unwrap();
+    }
+    let (query, weights) = CensusCode::from_image_weighted(spec.clone(), &grid, &image(), 3, 3 * w).unwrap();
+    let mut g = c.benchmark_group("census weighted search");
+    g.throughput(Throughput::Elements(100_000));
+    g.bench_function("grid two-scale 100k codes k=10, plain query, one thread", |b| {
+        b.iter(|| index.search_serial(black_box(&query), 10).unwrap())
+    });
+    g.bench_function("grid two-scale 100k codes k=10, weighted query, one thread", |b| {
+        b.iter(|| index.search_weighted(black_box(&query), &weights, 10).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_encode, bench_bands, bench_search, bench_weighted);
 criterion_main!(benches);

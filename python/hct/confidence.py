@@ -30,9 +30,9 @@ __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_
 #: >= 0 (a wider margin or a better score never lowers the confidence; unconstrained, the
 #: single-frame and HMM fits put a negative weight on the margin).
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
-    None: (-5.204, 0.0, 10.804),
-    "hmm": (-0.787, 0.0, 3.982),
-    "sequence": (-4.286, 4.408, 1.869),
+    None: (-3.731, 0.0, 8.428),
+    "hmm": (0.043, 0.0, 2.410),
+    "sequence": (-4.044, 3.572, 1.811),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.

@@ -80,8 +80,10 @@ def codes_of(feats: list[Features], *, layers=2, strength: str = "response") -> 
 
 
 def similarity_matrix(queries, refs, fn=None) -> np.ndarray:
-    """``M[q, r] = fn(queries[q], refs[r])`` (default hct.similarity)."""
-    fn = hct.similarity if fn is None else fn
+    """``M[q, r] = fn(queries[q], refs[r])`` (default hct.query_similarity: a query's own
+    weights weigh its bits, as in every search of the package; hct.similarity for codes
+    without them)."""
+    fn = hct.query_similarity if fn is None else fn
     m = np.empty((len(queries), len(refs)), dtype=np.float64)
     for i, q in enumerate(queries):
         for j, r in enumerate(refs):

@@ -83,7 +83,7 @@ def _methods(ctx):
 
 def _score_fn(kind, arg, fa, fb, ha, hb):
     if kind == "census":
-        return hct.similarity(fa[arg], fb[arg])
+        return hct.query_similarity(fa[arg], fb[arg])  # a grid query weighs its own bits
     if kind == "hct":
         return hct.similarity(encode_features(fa[hct.DEFAULT_DETECTOR], layers=arg),
                               encode_features(fb[hct.DEFAULT_DETECTOR], layers=arg))

@@ -284,8 +284,11 @@ def choose(ctx, kind: str) -> dict | None:
         if not sets:
             return None
         cands = grid_candidates(quick=ctx.quick) if kind == "grid" else panorama_candidates(quick=ctx.quick)
+        # "Second sweep", "Third sweep", "Building the round-4b winner"
+        later = ([c for r in (round2_candidates(), round4b_candidates(), round4c_candidates()) for c in r]
+                 if kind == "grid" and not ctx.quick else [])
         cur = dict((grid_kind if kind == "grid" else panorama_kind).DEFAULTS)
-        current = next((c.name for c in cands if not c.proto and _same(c.opts, cur)), None)
+        current = next((c.name for c in cands + later if not c.proto and _same(c.opts, cur)), None)
         if current is None:
             from .common import describe_options
 
@@ -304,12 +307,10 @@ def choose(ctx, kind: str) -> dict | None:
             res.update(r2)
             nb.update(n2)
             cands = cands + extra
-            # "Second sweep", "Third sweep", "Building the round-4b winner"
-            for extra in (round2_candidates(), round4b_candidates(), round4c_candidates()):
-                r2, n2 = sweep(ctx, sets, extra)
-                res.update(r2)
-                nb.update(n2)
-                cands = cands + extra
+            r2, n2 = sweep(ctx, sets, later)
+            res.update(r2)
+            nb.update(n2)
+            cands = cands + later
         r1 = {n: {s: v["R@1"] for s, v in d.items()} for n, d in res.items()}
         order = [c.name for c in cands]
         chosen, info = select(r1, nb, order, {c.name for c in cands if not c.proto})

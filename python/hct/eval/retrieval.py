@@ -216,7 +216,8 @@ The best baseline, **{best_base['method']}**, reaches R@1 {best_base['R@1']:.3f}
     sift = next((r for r in base if r["method"].startswith("SIFT")), None)
     kaze = next((r for r in base if r["method"].startswith("KAZE")), None)
     sec.text(f"""
-**Grid census** (`hct.encode_image(kind="grid")`, plain Hamming, `hct.similarity`): the
+**Grid census** (`hct.encode_image(kind="grid")`, `hct.query_similarity`: Hamming distance weighted by the query's
+own bit weights where the code has them, plain otherwise): the
 library default ({gdef['method']}, {gdef['bits']:.0f} bits, {gdef['bytes']:.0f} bytes) gives
 R@1 **{gdef['R@1']:.3f}**, R@5 **{gdef['R@5']:.3f}**, R@10 {gdef['R@10']:.3f}, AP pairs {gdef['AP pairs']:.3f},
 against the hull code's {dflt['R@1']:.3f} / {dflt['R@5']:.3f} (defaults)""" + (f", SIFT matching {sift['R@1']:.3f} / {sift['R@5']:.3f}" if sift else "")

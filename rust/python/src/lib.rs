@@ -189,6 +189,18 @@ impl PyCode {
         AnyCode::from_bytes(data).map(PyCode::plain).map_err(to_py)
     }
 
+    /// A code and its query weights (what pickling keeps): `from_bytes(data)` with
+    /// `weights` levels 0-15, one per bit (grid codes only).
+    #[staticmethod]
+    fn _from_parts(data: &[u8], weights: Vec<u8>) -> PyResult<PyCode> {
+        let code = AnyCode::from_bytes(data).map_err(to_py)?;
+        let AnyCode::Census(c) = &code else {
+            return Err(PyValueError::new_err("query weights are for grid codes, not hull codes"));
+        };
+        let w = QueryWeights::from_levels(c.spec(), &weights).map_err(to_py)?;
+        Ok(PyCode { code, indices: None, weights: Some(Arc::new(w)) })
+    }
+
     fn __bytes__<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
         PyBytes::new(py, &self.code.to_bytes())
     }
@@ -319,9 +331,17 @@ impl PyCode {
         }
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
-        let ctor = slf.get_type().getattr("from_bytes")?;
-        Ok((ctor, (slf.get().__bytes__(slf.py()),)))
+    /// Pickled as its bytes, and its query weights when it has them.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, me) = (slf.py(), slf.get());
+        let data = me.__bytes__(py);
+        match &me.weights {
+            None => Ok((slf.get_type().getattr("from_bytes")?, PyTuple::new(py, [data])?)),
+            Some(w) => Ok((
+                slf.get_type().getattr("_from_parts")?,
+                PyTuple::new(py, [data.into_any(), PyBytes::new(py, &w.levels()).into_any()])?,
+            )),
+        }
     }
 }
 

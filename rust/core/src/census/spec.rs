@@ -202,13 +202,16 @@ impl Spec {
         if self.stat == Stat::TwoScale
             && (self.kind != Kind::Grid || self.rows % 2 == 1 || self.cols % 2 == 1 || self.rows < 4 || self.cols < 4)
         {
+            let even = |n: u16| (n + n % 2).max(4);
             return bad(format!(
-                "the two-scale statistic is for grid codes of even rows and columns, at least 4 x 4 (its \
-                 coarse part joins 2 x 2 cells), got a {} code of {} x {} cells; stat structure+colour \
-                 takes any grid",
+                "the two-scale statistic is for grid codes of even columns and rows, at least 4 x 4 (its \
+                 coarse part joins 2 x 2 cells), got a {} code of {} x {} cells: take even cells (e.g. \
+                 {} x {}) or stat structure+colour, which takes any grid",
                 self.kind.name(),
                 self.cols,
-                self.rows
+                self.rows,
+                even(self.cols),
+                even(self.rows)
             ));
         }
         if self.planes.is_empty() {
