@@ -146,4 +146,4 @@ def test_a_gain_change_flips_few_bits_of_a_reduced_frame_and_none_at_full_resolu
             bright = img.astype(np.uint16) * g
             assert hct.encode_image(bright, kind="grid", scale=1) == hct.encode_image(img, kind="grid", scale=1)
             flips.append(hct.distance(hct.encode_image(bright, kind="grid"), hct.encode_image(img, kind="grid")))
-    assert max(flips) <= 16  # 1 % of 1,632 bits
+    assert max(flips) <= 16  # under 1 % of the 1,884 bits

@@ -5,6 +5,9 @@ use hct_core::census::{self, CensusCode, CensusIndex, Kind, Layout, Plane, Spec,
 use hct_core::{DecodeError, HctError};
 use proptest::prelude::*;
 
+mod support;
+use support::noise_bgr;
+
 const AZ: Plane = Plane { dr: 0, dc: 1 };
 const RAD: Plane = Plane { dr: 1, dc: 0 };
 
@@ -261,18 +264,6 @@ fn structure_spec(kind: Kind, rows: u16, cols: u16) -> Spec {
     Spec::new(kind, rows, cols, vec![AZ, RAD], Stat::Structure).unwrap()
 }
 
-/// A deterministic pseudo-random BGR image.
-fn noise_bgr(w: usize, h: usize, seed: u64) -> Vec<u8> {
-    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    (0..w * h * 3)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 24) as u8
-        })
-        .collect()
-}
 
 /// The structure code of a BGR panorama straight from the definition, in f64 and
 /// rationals: gray with OpenCV's weights, gradients as neighbour differences (wrapping

@@ -5,19 +5,11 @@
 use hct_core::census::weights::{LEVELS, group_levels};
 use hct_core::census::{CensusCode, CensusIndex, Kind, Layout, Plane, QueryWeights, Spec, Stat};
 
+mod support;
+use support::noise_bgr;
+
 const V: Plane = Plane { dr: 1, dc: 0 };
 
-fn noise_bgr(w: usize, h: usize, seed: u64) -> Vec<u8> {
-    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    (0..w * h * 3)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 24) as u8
-        })
-        .collect()
-}
 
 /// A smooth image with noise, so that cells differ by more than near ties.
 fn scene(w: usize, h: usize, seed: u64) -> Vec<u8> {
