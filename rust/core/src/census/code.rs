@@ -27,7 +27,9 @@ impl CensusCode {
     /// sums); comparisons across bands are of values divided by their band's mean
     /// over the columns, and the orientation bits are `value >= 0`. For
     /// `Stat::StructureColour`, `6 x rows x cols`: red minus green and `2 B - R - G`
-    /// come after the gradient magnitude, compared plainly.
+    /// come after the gradient magnitude, compared plainly. For `Stat::TwoScale`, the
+    /// same `6 x rows x cols` values; its coarse cells are the means of their 2 x 2
+    /// cells (as `from_image` gives them when the cells have equal pixel counts).
     pub fn from_cells(spec: Spec, cells: &[f64]) -> Result<CensusCode> {
         let n = spec.rows as usize * spec.cols as usize * spec.stat.cell_values();
         if cells.len() != n {
