@@ -207,9 +207,11 @@ def code_options(p):
                         "feature options below apply to it)")
     g.add_argument("--cells", type=cells_arg, default=None, metavar="CxR",
                    help="census cells: sectors x bands (polar, panorama) or columns x rows (grid); "
-                        "default: the kind's (64x4 polar, 32x5 panorama, 24x12 grid)")
+                        "default: the kind's (64x4 polar, 32x8 panorama, 24x12 grid; the grid's two-scale "
+                        "default needs even columns and rows, at least 4x4)")
     g.add_argument("--field", type=field_arg, default=None, metavar="TOP,BOTTOM",
-                   help="panorama: the rows used, as fractions of the height (default 0.2857,1: the top 2/7 dropped)")
+                   help="panorama: the rows used, as fractions of the height (default 0.15,0.85: the top and "
+                        "bottom 15 %% dropped)")
     g.add_argument("--reduce", type=scale_arg, default=None, metavar="auto|1|2|4|8|16",
                    help="grid: area-average each frame by this factor before the cells are taken (the "
                         "code option scale); 'auto' "
