@@ -11,6 +11,7 @@ import pytest
 
 import hct
 from cli_run import run
+from sigint import feel_ctrl_c
 
 rosbags = pytest.importorskip("rosbags")
 
@@ -223,7 +224,7 @@ def test_getitem_waits_without_the_gil_and_lets_ctrl_c_through():
         "    print('interrupted', time.perf_counter() - t, max(np.diff(ticks)), flush=True)\n"
         "import os; os._exit(0)  # not waiting for the search to end\n"
     )
-    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
+    p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True, preexec_fn=feel_ctrl_c)
     state = p.stdout.readline().strip()
     time.sleep(0.3)
     p.send_signal(signal.SIGINT)
@@ -825,7 +826,8 @@ def test_ctrl_c_interrupts_building_a_large_ring_layout():
 
     code = ("from hct import _core\nprint('go', flush=True)\n"
             "_core.polar_layout(11000, 11000, (5500.0, 5500.0), 500.0, 5400.0, 4, 64)\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=feel_ctrl_c)
     assert proc.stdout.readline().strip() == b"go"
     time.sleep(0.5)
     t = time.perf_counter()

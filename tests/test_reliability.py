@@ -28,6 +28,7 @@ from hct.cli import main
 from hct.cli.results import format_records, read_records_text, read_results
 from hct.limits import MAX_FEATURES, MAX_LAYER_BITS
 from hct.pipeline import Settings
+from sigint import feel_ctrl_c
 from hct.topomap import Map, build_map
 
 PY = [sys.executable, "-c"]
@@ -465,7 +466,7 @@ def test_index_add_during_a_search_in_another_thread():
 def _interrupt_after(code: str, wait: float = 1.0, grace: float = 3.0) -> float:
     """Seconds from SIGINT to the exit of ``code`` run in a child, or inf when it is
     still running ``grace`` seconds later. ``code`` prints 'go' when its long call starts."""
-    proc = subprocess.Popen(PY + [code], stdout=subprocess.PIPE)
+    proc = subprocess.Popen(PY + [code], stdout=subprocess.PIPE, preexec_fn=feel_ctrl_c)
     assert proc.stdout.readline().strip() == b"go"
     time.sleep(wait)
     t = time.perf_counter()
