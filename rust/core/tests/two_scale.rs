@@ -164,22 +164,20 @@ fn weighted_search_equals_brute_force() {
     let (w, h) = (64, 32);
     let l = grid(w, h, 8, 16);
     let s = spec(8, 16, Stat::TwoScale);
-    let codes: Vec<CensusCode> = (0..300)
-        .map(|i| CensusCode::from_image(s.clone(), &l, &scene(w, h, i % 40), 3, 3 * w).unwrap())
-        .collect();
+    let distinct: Vec<CensusCode> =
+        (0..40).map(|i| CensusCode::from_image(s.clone(), &l, &scene(w, h, i), 3, 3 * w).unwrap()).collect();
+    let codes: Vec<CensusCode> = (0..300).map(|i| distinct[i % 40].clone()).collect();
     let mut index = CensusIndex::new();
     for c in &codes {
         index.push(c).unwrap();
     }
+    let stored: Vec<Vec<bool>> = codes.iter().map(|c| c.bools()).collect();
     for q in 0..5 {
         let (qc, qw) = CensusCode::from_image_weighted(s.clone(), &l, &scene(w, h, 100 + q), 3, 3 * w).unwrap();
-        let levels = qw.levels();
-        let direct: Vec<u64> = codes
+        let (levels, a) = (qw.levels(), qc.bools());
+        let direct: Vec<u64> = stored
             .iter()
-            .map(|c| {
-                let (a, b) = (qc.bools(), c.bools());
-                (0..a.len()).filter(|&i| a[i] != b[i]).map(|i| levels[i] as u64).sum()
-            })
+            .map(|b| (0..a.len()).filter(|&i| a[i] != b[i]).map(|i| levels[i] as u64).sum())
             .collect();
         assert_eq!(index.query_distances(&qc, &qw).unwrap(), direct);
         let mut want: Vec<(u64, usize)> = direct.iter().copied().zip(0..).collect();
