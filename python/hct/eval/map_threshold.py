@@ -13,6 +13,7 @@ from hct.scene import DEFAULT_MIN_GAP, DEFAULT_MIN_SIMILARITY
 from . import devsets
 from .common import code_bits, hamming_matrix
 from .datasets import _read, load_corridor, load_nordland, pepper_routes
+from .grid2 import query_weighted
 from .report import Section
 
 __all__ = ["levels", "runs", "choose", "run"]
@@ -23,11 +24,8 @@ def levels(codes) -> tuple[float, float, int]:
     b = np.stack([code_bits(c) for c in codes])
     n, nbits = b.shape
     if codes[0].weighted:
-        # the later frame is the query, as in the scene detector: sim[j, i] weighs frame j's bits
-        w = np.stack([c.weights for c in codes]).astype(np.float64)
-        bf = b.astype(np.float64)
-        num = (w * bf) @ (1.0 - bf).T + (w * (1.0 - bf)) @ bf.T
-        sim = (1.0 - num / w.sum(axis=1, keepdims=True)).T  # sim[i, j]: query j against frame i
+        # the later frame is the query, as in the scene detector: sim[i, j] weighs frame j's bits
+        sim = (1.0 - query_weighted(b, np.stack([c.weights for c in codes]), b)).T
     else:
         sim = 1.0 - hamming_matrix(b, b) / nbits
     gap = 50 if n >= 60 else 25

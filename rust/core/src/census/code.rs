@@ -346,7 +346,7 @@ pub(crate) fn coarse_sums(spec: &Spec, sums: &StructureSums, counts: &[u64]) -> 
 /// The bits of a structured code, in order (`CensusCode::from_structure`).
 fn structure_bools(spec: &Spec, sums: &StructureSums, colour: &[i64], counts: &[u64]) -> Result<Vec<bool>> {
     if spec.stat == Stat::TwoScale {
-        check_structure(spec, sums, colour, counts)?;
+        // the fine part checks the sums (the same cells and colour channels)
         let mut bits = structure_bools(&spec.fine(), sums, colour, counts)?;
         let coarse = spec.coarse().expect("a two-scale spec has a coarse part");
         let (cs, cn) = coarse_sums(spec, sums, counts);
