@@ -402,7 +402,9 @@ def sequence_stream(dists, gaps, nodes, sessions, edges, *, length: int, max_ste
     answers, clock, out = [], 0, []
     for k in range(len(dists)):
         lo = max(0, k - length + 1)
-        costs = sequence_costs(dists[: k + 1], gaps[: k + 1], nodes, sessions, edges, length=length, max_step=max_step)
+        # the DP reads the last `length` rows only: passing just those is the same call
+        costs = sequence_costs(dists[lo: k + 1], gaps[lo: k + 1], nodes, sessions, edges, length=length,
+                               max_step=max_step)
         speed = None
         if speed_prior:
             clock += gaps[k]

@@ -193,7 +193,7 @@ def test_build_map_mixed_sizes_leaves_image_size_unknown():
 
 def test_build_map_streams_without_keeping_images():
     shape = (384, 512, 3)
-    n = 40
+    n = 20  # more than the 8 frames the memory bound allows: a map that kept them fails
     made = 0
     alive = []
     max_alive = 0

@@ -450,7 +450,7 @@ def _long_index_script(n: int) -> str:
 
 def test_index_add_during_a_search_in_another_thread():
     ns = {}
-    exec(_long_index_script(100), ns)
+    exec(_long_index_script(20), ns)  # a search of about 2 s: the add comes 0.3 s into it
     index, q = ns["index"], ns["q"]
     done = []
     t = threading.Thread(target=lambda: done.append(index.search(q, k=3)))
@@ -460,7 +460,7 @@ def test_index_add_during_a_search_in_another_thread():
         index.add(q)
     finally:
         t.join()
-    assert len(index) == 101 and len(done[0][0]) == 3
+    assert len(index) == 21 and len(done[0][0]) == 3
 
 
 def _interrupt_after(code: str, wait: float = 1.0, grace: float = 3.0) -> float:
