@@ -63,6 +63,10 @@ def _gray(image: np.ndarray) -> np.ndarray:
     import cv2
 
     img = np.asarray(image)
+    if img.dtype.kind == "u" and img.dtype.itemsize == 2:
+        # the high byte, as cv2.imread gives a 16-bit file in 8 bits: the same keypoints
+        # from an array as from the file through the CLI (before: clipped at 255)
+        img = (img.astype(np.uint16) >> 8).astype(np.uint8)
     if img.ndim == 3 and img.shape[2] in (3, 4):
         img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     elif img.ndim == 3 and img.shape[2] == 1:

@@ -77,6 +77,12 @@ def _check_unit(name: str, v) -> float:
     return f
 
 
+def paper_needs_hull(kind: str) -> str:
+    """Why ``criterion="paper"`` cannot run on codes of ``kind``."""
+    return (f"criterion 'paper' (Eq. 10 on Omega and Phi) is defined for hull codes only, and these are {kind} "
+            f"codes: use criterion='distance' (hct: --criterion distance) or code='hull'")
+
+
 class SceneChangeDetector:
     """Online scene-change detector over a stream of codes.
 
@@ -176,6 +182,8 @@ class SceneChangeDetector:
         if not isinstance(code, _core.Code):
             raise TypeError(f"update() expects a hct.Code, got {type(code).__name__}")
         pos = self.frames_seen
+        if self.criterion == "paper" and code.kind != "hull":
+            raise ValueError(paper_needs_hull(code.kind))
         if self.min_similarity is None:
             self.min_similarity = DEFAULT_MIN_SIMILARITY[code.kind]
         if self._prev is None:

@@ -30,7 +30,7 @@ from . import _core, mapfile
 from .closure import LoopCloser
 from .mapping import Mapper
 from .pipeline import Settings, encode_frames
-from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, SceneChangeDetector
+from .scene import DEFAULT_MAP_CRITERION, DEFAULT_MIN_GAP, SceneChangeDetector, paper_needs_hull
 
 __all__ = ["FrameInfo", "Map", "Node", "build_map"]
 
@@ -399,6 +399,8 @@ def build_map(
     if extend is not None and min_similarity is None:
         min_similarity = extend.detection.get("min_similarity")
     scene = SceneChangeDetector(criterion=criterion, eta1=eta1, eta2=eta2, min_similarity=min_similarity, min_gap=min_gap)
+    if criterion == "paper" and settings.code not in ("hull", "auto"):
+        raise ValueError(paper_needs_hull(settings.code))  # before any frame is read
     closer = _closer(loop_closure, min_similarity)
     if extend is not None:
         _check_detection(extend, scene, closer)

@@ -24,8 +24,9 @@ from .common import (
 def add_encode(sub, common, fmt):
     p = verb_parser(sub, "encode", common, fmt,
                     help="print the code of images",
-                    description="Print the code of each IMAGE. The census kinds (--code polar, the default, for\n"
-                                "mirror-ring images; panorama; grid for ordinary cameras) average the image over\n"
+                    description="Print the code of each IMAGE (--code auto, the default: the kind chosen from the\n"
+                                "image). The census kinds (polar for mirror-ring images; panorama; grid for\n"
+                                "ordinary cameras) average the image over\n"
                                 "cells and give one bit per pair of neighbouring cells (1 when the first is at\n"
                                 "least as bright). --code hull is the paper's Hull Census Transform: keypoints\n"
                                 "peeled into convex hull layers, one bit per hull vertex (0 when its strength is\n"

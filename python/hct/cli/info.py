@@ -75,7 +75,9 @@ def _frames(path: str) -> tuple[dict, list[str]]:
         finally:
             cap.release()
         if seq.length and fps and fps > 0:
-            doc.update(start=0.0, end=seq.length / fps, duration=seq.length / fps)
+            # the first to the last frame's time, as for folders and maps (frame i at i / fps)
+            end = (seq.length - 1) / fps
+            doc.update(start=0.0, end=end, duration=end)
     else:
         # First and last frame only: their names carry the time span (COLD), and the
         # first gives the size.
@@ -104,6 +106,8 @@ def _map_format(path: str) -> str | None:
         return "binary"
     if head.lstrip()[:1] == b"{" and re.search(rb'"format"\s*:\s*"hct-map"', head):
         return "json"
+    if path.lower().endswith(".hctmap"):
+        return "binary"  # named as a map: the map reader says what is wrong with it
     return None
 
 

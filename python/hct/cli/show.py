@@ -23,8 +23,8 @@ from .common import (
 def add_show(sub, common, fmt):
     p = verb_parser(sub, "show", common, fmt,
                     help="draw an image's code: census cells and bits, or hull layers (paper Fig. 1)",
-                    description="Draw IMAGE with its code. The census kinds (--code polar, the default; panorama;\n"
-                                "grid) draw the cells over the image: polar the band circles and sector rays of\n"
+                    description="Draw IMAGE with its code (--code auto, the default: the kind chosen from the\n"
+                                "image). The census kinds (polar, panorama, grid) draw the cells over the image: polar the band circles and sector rays of\n"
                                 "the mirror ring (--mask, default auto), panorama and grid the cell rectangles of\n"
                                 "the field (--field for panorama); sector / column 0 is orange. A legend band\n"
                                 "below gives the kind, cells and bit count, and the bits as a black (0) / white\n"
