@@ -95,3 +95,31 @@ def test_help_names_auto_as_the_default_kind(capsys, verb):
     text = " ".join(out.split())
     assert rc == 0
     assert "--code auto, the default" in text and "polar, the default" not in text
+
+
+def test_every_verb_reads_the_json_map_that_hct_map_writes(capsys, folder, tmp_path):
+    jmap, bmap = tmp_path / "m.json", tmp_path / "m.hctmap"
+    rc, _, err = run(capsys, "map", folder, "--json", jmap, "-o", bmap, "-q")
+    assert rc == 0, err
+    rc, from_json, err = run(capsys, "localize", jmap, folder, "-q")
+    assert rc == 0, err
+    rc, from_binary, _ = run(capsys, "localize", bmap, folder, "-q")
+    assert from_json == from_binary and len(from_json.splitlines()) == 7
+    rc, _, err = run(capsys, "plot", jmap, "-o", tmp_path / "p.png")
+    assert rc == 0 and (tmp_path / "p.png").stat().st_size > 0, err
+    rc, _, err = run(capsys, "export", jmap, "-o", tmp_path / "g.graphml")
+    assert rc == 0 and "<graphml" in (tmp_path / "g.graphml").read_text(), err
+
+
+def test_an_extension_reports_the_frames_of_its_own_run(capsys, folder, tmp_path):
+    old, new = tmp_path / "old.hctmap", tmp_path / "new.hctmap"
+    assert run(capsys, "map", folder, "-o", old)[0] == 0
+    more = tmp_path / "more"
+    more.mkdir()
+    for i in range(4):
+        cv2.imwrite(str(more / f"{i:03d}.png"), cv2.cvtColor(textured(50 + i), cv2.COLOR_GRAY2BGR))
+    rc, out, err = run(capsys, "map", more, "--extend", old, "-o", new)
+    assert rc == 0, err
+    summary = [ln for ln in (out + err).splitlines() if "frames read" in ln]
+    assert len(summary) == 1 and "4 frames read, 0 skipped" in summary[0], summary
+    assert hct.Map.load(str(new)).frames_read == 10  # the map itself counts both sessions

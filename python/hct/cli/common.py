@@ -569,3 +569,16 @@ def dask_client(address: str | None):
         yield client
     finally:
         client.close()
+
+
+def load_map(path: str):
+    """The map at ``path``, binary or JSON (``hct map --json`` writes one), told apart
+    by its first bytes, so that every verb reads what `hct map` writes."""
+    from ..topomap import Map
+
+    if os.path.isfile(path):
+        with open(path, "rb") as fh:
+            head = fh.read(64)
+        if head.lstrip()[:1] == b"{":
+            return Map.load_json(path)
+    return Map.load(path)

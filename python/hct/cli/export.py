@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from .common import check_new_output, default_output, force_option, say, verb_parser
+from .common import check_new_output, default_output, force_option, load_map, say, verb_parser
 
 __all__ = ["add_export", "run_export"]
 
@@ -30,15 +30,13 @@ def add_export(sub, common, fmt):
 
 def run_export(args) -> int:
     from ..graph import export, format_for
-    from ..topomap import Map
-
     if args.output is None:
         args.output = default_output(args.map, "." + (args.format or "graphml"))
     fmt = format_for(args.output, args.format)  # a bad suffix fails before any reading
     check_new_output(args.output, force=args.force)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
-    m = Map.load(args.map)
+    m = load_map(args.map)
     n = export(m, args.output, fmt=fmt)
     say(args, f"hct export: {len(m.nodes)} nodes as {fmt}, {n} bytes written to {args.output}")
     return 0

@@ -8,6 +8,7 @@ import time
 from .common import (
     check_output,
     input_options,
+    load_map,
     open_input,
     positive_int,
     say,
@@ -59,7 +60,6 @@ def _default_length() -> int:
 
 def run_localize(args) -> int:
     from ..localize import Localizer
-    from ..topomap import Map
     from .results import format_records, to_record
 
     fmt = args.format or ("json" if (args.output or "").lower().endswith(".json") else "csv")
@@ -67,7 +67,7 @@ def run_localize(args) -> int:
         check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
-    m = Map.load(args.map)
+    m = load_map(args.map)
     seq = open_input(source_of(args.input), args)
     extra = {} if args.length is None else {"length": args.length}
     if args.no_speed_prior:

@@ -19,6 +19,7 @@ from .common import (
     first_frames,
     force_option,
     input_options,
+    load_map,
     mask_choice,
     nonneg_int,
     plural,
@@ -120,14 +121,6 @@ def suspicious_node_count(m) -> str | None:
     return None
 
 
-def _load_base(path: str):
-    from ..topomap import Map
-
-    with open(path, "rb") as fh:
-        head = fh.read(64)
-    return Map.load_json(path) if head.lstrip()[:1] == b"{" else Map.load(path)
-
-
 def _check_outputs(args, named: bool) -> None:
     """Output checks before any work. ``named``: -o was given (not the default name)."""
     if args.json and check_output(args.json) == check_output(args.output):
@@ -196,7 +189,7 @@ def run_map(args) -> int:
     if not named:
         args.output = default_output(args.input[0], ".hctmap")
     _check_outputs(args, named)
-    base = _load_base(args.extend) if args.extend else None
+    base = load_map(args.extend) if args.extend else None
     # --code auto with --extend: the map's kind is the one that fits.
     args.code_given = args.code is not None and not (base is not None and args.code == "auto")
     if args.code is None or not args.code_given:
@@ -220,7 +213,10 @@ def run_map(args) -> int:
     elapsed = time.perf_counter() - t0
     written = m.save(args.output)
     extra = f" (JSON: {m.save_json(args.json)} bytes to {args.json})" if args.json else ""
-    rate = f"{m.frames_read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
+    # this run's frames: an extended map's counts include the sessions before it
+    read = m.frames_read - (base.frames_read if base is not None else 0)
+    skipped = m.frames_skipped - (base.frames_skipped if base is not None else 0)
+    rate = f"{read / elapsed:.1f} frames/s" if elapsed > 0 else "instant"
     detail = f" ({written.map} for the nodes)" if written.frames else ""
     advice = suspicious_node_count(m)
     if advice:
@@ -231,7 +227,7 @@ def run_map(args) -> int:
                f"{plural(len(loops), 'loop-closure edge')}" + ("" if args.loop_closure else " (--no-loop-closure)"))
     if base is not None and not args.sessions:
         _say_grown(args, args.extend, base, m)
-    say(args, f"hct map: {m.frames_read} frames read, {m.frames_skipped} skipped, {plural(len(m.nodes), 'node')}, "
+    say(args, f"hct map: {read} frames read, {skipped} skipped, {plural(len(m.nodes), 'node')}, "
                f"{written.total} bytes{detail} written to {args.output}{extra}, {rate}")
     return 0
 

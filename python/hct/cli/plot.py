@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from .common import check_output, input_options, open_input, say, show_progress, source_of, verb_parser
+from .common import check_output, input_options, load_map, open_input, say, show_progress, source_of, verb_parser
 
 
 def add_plot(sub, common, fmt):
@@ -31,13 +31,12 @@ def add_plot(sub, common, fmt):
 
 def run_plot(args) -> int:
     from ..plot import plot_map
-    from ..topomap import Map
     from .results import read_results
 
     check_output(args.output)
     if not os.path.exists(args.map):
         raise FileNotFoundError(f"{args.map}: no such map file")
-    m = Map.load(args.map)
+    m = load_map(args.map)
     results = read_results(args.results) if args.results else None
     if args.matrix:
         from ..matrixplot import plot_matrix
