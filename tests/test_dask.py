@@ -287,6 +287,26 @@ def test_search_on_the_cluster_equals_local(serial_archive, queries, client):
     np.testing.assert_array_equal(local.distances, remote.distances)
 
 
+def test_a_weighted_query_ranks_as_the_index_ranks_it(sources, client, tmp_path):
+    # A grid code made from an image carries query weights; bytes do not. The archive
+    # search must weigh it as Index.search_batch does, here and on the workers.
+    out = tmp_path / "grid"
+    hd.encode_archive(sources[0], out, settings=Settings(code="grid"), partition_frames=7, progress=False)
+    settings = hd.load_manifest(out).settings
+    img = next(iter(hct.read_sequence(sources[0], stop=1))).image
+    noisy = np.clip(img + np.random.default_rng(0).normal(0, 25, img.shape), 0, 255).astype(np.uint8)
+    q = next(iter(encode_frames([noisy], settings))).code
+    assert q.weighted
+    index = hd.archive_index(out)
+    ids, dists = index.search_batch([q], 5)
+    assert list(dists[0]) == sorted(hct.query_distance(q, index[int(i)]) for i in ids[0])
+    for result in (hd.search(out, [q], 5), hd.search(out, [q], 5, client=client)):
+        np.testing.assert_array_equal(result.ids, ids)
+        np.testing.assert_array_equal(result.distances, dists)
+    plain = hd.search(out, [q.without_weights()], 5)
+    assert plain.distances[0][0] == hct.distance(q, index[int(plain.ids[0][0])]) < dists[0][0]
+
+
 def test_hits_carry_the_rows_metadata(serial_archive, queries):
     out, _ = serial_archive
     table = hd.read_archive(out).to_pylist()

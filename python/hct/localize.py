@@ -307,7 +307,7 @@ class Localizer:
         if rule == "paper" and map.settings.code != "hull":
             raise ValueError(
                 f"rule='paper' (Eq. 11, Psi) is defined for hull codes; this map holds {map.settings.code} codes: "
-                "use rule='hamming'"
+                "use rule='hamming' (hct: --rule hamming)"
             )
         self.map = map
         self.rule = rule

@@ -102,9 +102,11 @@ class SearchResult:
 _META = ("source", "frame", "timestamp", "pose_x", "pose_y", "pose_theta", "label", "path")
 
 
-def search_partition(path: str, queries: list[bytes], k: int, max_rows: int | None = None,
+def search_partition(path: str, queries: list, k: int, max_rows: int | None = None,
                      ) -> tuple[int, np.ndarray, np.ndarray]:
-    """One partition's top-k of every query (a worker's task): (rows, ids, distances)."""
+    """One partition's top-k of every query (a worker's task): (rows, ids, distances).
+    ``queries`` are codes (pickled to a worker with their query weights, which bytes
+    would drop), so every partition ranks as ``Index.search_batch`` does."""
     table = read_partition(path, [CODE_COLUMN], max_rows=max_rows)
     n = table.num_rows
     if n == 0:
@@ -114,7 +116,7 @@ def search_partition(path: str, queries: list[bytes], k: int, max_rows: int | No
     except ValueError as exc:
         raise ArchiveError(f"{path}: corrupt code column ({exc})") from None
     try:
-        ids, dists = index.search_batch([hct.Code.from_bytes(q) for q in queries], k)
+        ids, dists = index.search_batch(list(queries), k)
     except hct.IncompatibleCodesError as exc:
         raise ArchiveError(f"{path}: holds codes of other parameters than the archive's ({exc})") from None
     return n, np.asarray(ids, np.int64), np.asarray(dists, np.int64)
@@ -132,7 +134,7 @@ def _merge(best, part: int, ids: np.ndarray, dists: np.ndarray, k: int):
     return take(dists), take(parts), take(ids)
 
 
-def _check_queries(queries, kind: str) -> list[bytes]:
+def _check_queries(queries, kind: str) -> list:
     if isinstance(queries, hct.Code) or not hasattr(queries, "__iter__"):
         raise TypeError("queries must be a list of hct.Code (wrap a single code in a list: [code])")
     out = []
@@ -141,7 +143,7 @@ def _check_queries(queries, kind: str) -> list[bytes]:
             raise TypeError(f"query {i}: expected an hct.Code, got {type(q).__name__}")
         if q.kind != kind:
             raise hct.IncompatibleCodesError(f"query {i} is a {q.kind} code, but the archive holds {kind} codes")
-        out.append(bytes(q))
+        out.append(q)
     return out
 
 
@@ -190,15 +192,15 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
     archive = os.path.abspath(os.fspath(archive))
     manifest = load_manifest(archive)
     files = partition_files(archive, manifest=manifest)
-    qbytes = _check_queries(queries, manifest.settings.code)
+    qcodes = _check_queries(queries, manifest.settings.code)
     counts = [0] * len(files)
     best = None
-    empty = np.zeros((len(qbytes), 0), np.int64)
+    empty = np.zeros((len(qcodes), 0), np.int64)
     caps = [manifest.capacity(p) for p in manifest.partitions]
     if client is None:
-        results = ((p, search_partition(f, qbytes, k, caps[p])) for p, f in enumerate(files))
+        results = ((p, search_partition(f, qcodes, k, caps[p])) for p, f in enumerate(files))
     else:
-        results = _client_results(client, files, qbytes, k, caps)
+        results = _client_results(client, files, qcodes, k, caps)
     for p, (n, ids, dists) in results:
         counts[p] = n
         best = _merge(best, p, ids, dists, k)

@@ -585,8 +585,9 @@ fn is_scene_change(py: Python<'_>, prev: &PyCode, cur: &PyCode, eta1: f64, eta2:
     Ok(py.detach(|| core::is_scene_change(a, b, eta1, eta2)))
 }
 
-/// Many codes, searchable by rotation-minimised distance: exact k nearest, ties to the
-/// smaller id, multi-threaded, GIL released.
+/// Many codes, searchable by rotation-minimised distance (for a weighted grid query,
+/// its weighted distance; see `search`): exact k nearest, ties to the smaller id,
+/// multi-threaded, GIL released.
 ///
 /// >>> index = hct.Index([hct.Code.from_bits(["0011"]), hct.Code.from_bits(["0111"])])
 /// >>> ids, dists = index.search(hct.Code.from_bits(["1110"]), k=2)
@@ -961,7 +962,10 @@ impl PyIndex {
     }
 
     /// The ids and distances of the k nearest codes, by (distance, id); at most
-    /// `len(index)` of them.
+    /// `len(index)` of them. A weighted query (`query.weighted`: a grid code made
+    /// from an image) ranks by its weighted distance, `hct.query_distance`: each
+    /// differing bit counts its level 0-15, so the numbers run up to 15 times a plain
+    /// bit count; `query.without_weights()` gives plain Hamming distances.
     #[pyo3(signature = (query, k = Count(1)))]
     fn search<'py>(&self, py: Python<'py>, query: &PyCode, k: Count) -> PyResult<Hits<'py>> {
         let k = k.0;
@@ -985,7 +989,8 @@ impl PyIndex {
         Ok(PyArray1::from_iter(py, d.iter().map(|&x| x as i64)))
     }
 
-    /// Arrays (Q, min(k, len)) of ids and distances, one row per query.
+    /// Arrays (Q, min(k, len)) of ids and distances, one row per query (each ranked
+    /// as `search` ranks it: weighted queries by their weighted distance).
     #[pyo3(signature = (queries, k = Count(1)))]
     fn search_batch<'py>(&self, py: Python<'py>, queries: &Bound<'py, PyAny>, k: Count) -> PyResult<HitRows<'py>> {
         let k = k.0;
