@@ -104,6 +104,16 @@ def test_choice_refuses_frames_too_small_to_judge(capsys, tmp_path):
         hct.encode_image(np.zeros((2, 4), np.uint8), kind="grid", cols=4, rows=2)
 
 
+def test_the_hint_for_small_frames_works_as_written(capsys, tmp_path):
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), np.random.default_rng(0).integers(0, 256, (6, 7, 3)).astype(np.uint8))
+    rc, _, err = run(capsys, "encode", small)
+    assert rc == 2 and "hct: --code grid --cells 4x4" in err
+    rc, out, err = run(capsys, "encode", small, "--code", "grid", "--cells", "4x4")
+    assert rc == 0 and len(out.split("\t")[1].strip()) == hct.encode_image(str(small), kind="grid", cols=4,
+                                                                          rows=4).total_bits, err
+
+
 def test_choice_refuses_what_is_not_frames():
     with pytest.raises(ValueError, match="at least one frame"):
         choose_kind([])

@@ -148,9 +148,13 @@ def choose_kind(images, *, mask=None) -> Choice:
     aspect = aspect_text(w, h)
     if mask is not None:
         return Choice("polar", "the ring given", mask)
+    if min(h, w) < 4:
+        raise ValueError(f"{w}x{h} frames are too small to judge which code kind suits them, and for any "
+                         "census code (the smallest, code='grid' with 4 x 4 cells, hct: --code grid --cells 4x4, "
+                         "needs frames of at least 4 x 4 pixels)")
     if min(h, w) < 8:
         raise ValueError(f"{w}x{h} frames are too small to judge which code kind suits them: give the kind "
-                         "(e.g. code='grid' with cells that fit, hct: --code grid --cells 4x2)")
+                         "(e.g. code='grid' with cells that fit, hct: --code grid --cells 4x4)")
     lo = min(float(_gray8(f).min()) for f in frames)
     hi = max(float(_gray8(f).max()) for f in frames)
     if hi - lo < 10.0:
