@@ -123,3 +123,13 @@ def test_an_extension_reports_the_frames_of_its_own_run(capsys, folder, tmp_path
     summary = [ln for ln in (out + err).splitlines() if "frames read" in ln]
     assert len(summary) == 1 and "4 frames read, 0 skipped" in summary[0], summary
     assert hct.Map.load(str(new)).frames_read == 10  # the map itself counts both sessions
+
+
+@pytest.mark.parametrize("name, magic", [("p.svg", b"<?xml"), ("p.pdf", b"%PDF"), ("p.jpg", b"\xff\xd8"),
+                                         ("p.png", b"\x89PNG"), ("p.plot", b"\x89PNG")])
+def test_a_plot_is_written_in_the_format_its_name_asks_for(capsys, folder, tmp_path, name, magic):
+    m = tmp_path / "m.hctmap"
+    assert run(capsys, "map", folder, "-o", m, "-q")[0] == 0
+    rc, _, err = run(capsys, "plot", m, "-o", tmp_path / name)
+    assert rc == 0, err
+    assert (tmp_path / name).read_bytes().startswith(magic)

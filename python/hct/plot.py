@@ -87,12 +87,18 @@ def label_colors(labels) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+#: File name endings and the format ``save_figure`` writes for them (else PNG).
+FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf", ".jpg": "jpg", ".jpeg": "jpg"}
+
+
 def save_figure(fig, path, *, dpi: int = 120) -> str:
-    """Render ``fig`` to PNG and write it atomically to ``path``; returns ``path``."""
+    """Render ``fig`` in the format its name asks for (:data:`FIGURE_FORMATS`; PNG for
+    any other name) and write it atomically to ``path``; returns ``path``."""
     from ._atomic import write_atomic
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    fmt = FIGURE_FORMATS.get(os.path.splitext(os.fspath(path))[1].lower(), "png")
+    fig.savefig(buf, format=fmt, dpi=dpi)
     write_atomic(path, buf.getvalue())
     return os.fspath(path)
 

@@ -16,12 +16,14 @@ def add_plot(sub, common, fmt):
                                 "wrong labels crossed out. Without poses, a timeline of node assignments per\n"
                                 "frame, with the true labels as a band when known. With --matrix INPUT (the run\n"
                                 "that RESULTS localised), the query-by-map distance matrix with the matched path\n"
-                                "instead (as in SeqSLAM's figures). Output: the PNG given with -o.",
+                                "instead (as in SeqSLAM's figures). Output: the file given with -o, in the format\n"
+                                "its name asks for (.png, .svg, .pdf, .jpg; PNG for any other name).",
                     example="hct plot seq1.hctmap seq2.csv -o map.png")
     p.add_argument("map", metavar="MAP", help="map file written by 'hct map'")
     p.add_argument("results", nargs="?", default=None, metavar="RESULTS",
                    help="results of 'hct localize' (CSV or JSON)")
-    p.add_argument("-o", "--output", required=True, metavar="PNG", help="PNG file to write")
+    p.add_argument("-o", "--output", required=True, metavar="FILE",
+                   help="image file to write: .png, .svg, .pdf or .jpg (PNG for any other name)")
     p.add_argument("--title", default=None, help="figure title (default: none)")
     p.add_argument("--matrix", nargs="+", default=None, metavar="INPUT",
                    help="draw the distance matrix of this query run (as given to 'hct localize') against the map (default: none, the map drawing)")
