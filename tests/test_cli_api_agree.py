@@ -133,3 +133,15 @@ def test_a_plot_is_written_in_the_format_its_name_asks_for(capsys, folder, tmp_p
     rc, _, err = run(capsys, "plot", m, "-o", tmp_path / name)
     assert rc == 0, err
     assert (tmp_path / name).read_bytes().startswith(magic)
+
+
+def test_plot_refuses_results_of_another_map(capsys, folder, tmp_path):
+    big, small, res = tmp_path / "big.hctmap", tmp_path / "small.hctmap", tmp_path / "r.csv"
+    assert run(capsys, "map", folder, "--min-similarity", "0.99", "--min-gap", "1", "-o", big, "-q")[0] == 0
+    assert run(capsys, "map", folder, "--stop", "1", "-o", small, "-q")[0] == 0
+    assert len(hct.Map.load(str(big)).nodes) > 1 == len(hct.Map.load(str(small)).nodes)
+    assert run(capsys, "localize", big, folder, "-o", res, "-q")[0] == 0
+    rc, _, err = run(capsys, "plot", big, res, "-o", tmp_path / "ok.png")
+    assert rc == 0, err
+    rc, _, err = run(capsys, "plot", small, res, "-o", tmp_path / "bad.png")
+    assert rc == 2 and "localised against another map" in err and not (tmp_path / "bad.png").exists()

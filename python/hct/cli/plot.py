@@ -40,6 +40,8 @@ def run_plot(args) -> int:
         raise FileNotFoundError(f"{args.map}: no such map file")
     m = load_map(args.map)
     results = read_results(args.results) if args.results else None
+    if results:
+        _check_results_fit(results, m, args)
     if args.matrix:
         from ..matrixplot import plot_matrix
         from ..pipeline import encode_frames
@@ -53,3 +55,16 @@ def run_plot(args) -> int:
         plot_map(m, results, args.output, title=args.title)
     say(args, f"hct plot: {os.path.getsize(args.output)} bytes written to {args.output}")
     return 0
+
+
+def _check_results_fit(results, m, args) -> None:
+    """Refuse results that name nodes or mapping frames the map does not have: they
+    were localised against another map, and drawing them would clip them silently."""
+    nodes = max((r["node"] for r in results if r.get("node") is not None), default=-1)
+    frames = max((r["map_frame"] for r in results if r.get("map_frame") is not None), default=-1)
+    frames = frames if m.frames else -1  # a map without its frames: nothing to check them against
+    if nodes >= len(m.nodes) or frames >= len(m.frames):
+        what = (f"node {nodes}, and the map has {len(m.nodes)} nodes" if nodes >= len(m.nodes)
+                else f"mapping frame {frames}, and the map keeps {len(m.frames)} frames")
+        raise ValueError(f"{args.results}: the results name {what}: they were localised against another map "
+                         f"than {args.map}")
