@@ -145,3 +145,13 @@ def test_plot_refuses_results_of_another_map(capsys, folder, tmp_path):
     assert rc == 0, err
     rc, _, err = run(capsys, "plot", small, res, "-o", tmp_path / "bad.png")
     assert rc == 2 and "localised against another map" in err and not (tmp_path / "bad.png").exists()
+
+
+def test_the_plot_title_does_not_deny_the_true_labels_it_draws():
+    from hct.plot import _rate_text
+
+    unjudged = [{"correct": None, "true_label": "kitchen"}, {"correct": None, "true_label": None}]
+    assert _rate_text(unjudged) == "true labels, but no node labels to judge"
+    assert _rate_text([{"correct": None, "true_label": None}]) == "no true labels"
+    assert _rate_text([{"correct": True, "true_label": "a"}, {"correct": False, "true_label": "b"}]).startswith(
+        "correct labels 50.0% (1/2)")

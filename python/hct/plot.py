@@ -156,6 +156,9 @@ def _big_nodes(ax, nodes, colours, *, faded: bool = False):
 def _rate_text(records) -> str:
     judged = [r["correct"] for r in records if r["correct"] is not None]
     if not judged:
+        # true labels without the recognised nodes' labels (the band is drawn, nothing is judged)
+        if any(r.get("true_label") is not None for r in records):
+            return "true labels, but no node labels to judge"
         return "no true labels"
     good = int(sum(judged))
     return f"correct labels {100.0 * good / len(judged):.1f}% ({good}/{len(judged)})"
