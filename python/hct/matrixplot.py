@@ -85,7 +85,8 @@ def plot_matrix(m, results, codes, path=None, *, title: str | None = None, dpi: 
     ax.plot(xs, ys, ".", color="#e8261c", markersize=max(1.5, min(6.0, 300 / max(h, 1))), label="matched")
     ax.set_xlabel("mapping frame" if frames else "map node")
     ax.set_ylabel("query frame")
-    ax.set_title(title or f"query x map distances (z-scored rows; dark = similar), {h} x {w}", fontsize="medium")
+    # two lines: one is wider than the square axes and was clipped at the figure's edge
+    ax.set_title(title or f"query x map distances, {h} x {w}\n(z-scored rows; dark = similar)", fontsize="medium")
     ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
     fig.colorbar(im, ax=ax, label="z-scored distance", shrink=0.8)
     fig.tight_layout()
