@@ -155,3 +155,17 @@ def test_the_plot_title_does_not_deny_the_true_labels_it_draws():
     assert _rate_text([{"correct": None, "true_label": None}]) == "no true labels"
     assert _rate_text([{"correct": True, "true_label": "a"}, {"correct": False, "true_label": "b"}]).startswith(
         "correct labels 50.0% (1/2)")
+
+
+def test_the_matrix_plot_refuses_results_of_another_input(capsys, folder, tmp_path):
+    m, res = tmp_path / "m.hctmap", tmp_path / "r.csv"
+    assert run(capsys, "map", folder, "-o", m, "-q")[0] == 0
+    assert run(capsys, "localize", m, folder, "-o", res, "-q")[0] == 0
+    other = tmp_path / "other"
+    other.mkdir()
+    for i in range(6):
+        cv2.imwrite(str(other / f"frame{i}.png"), cv2.cvtColor(textured(80 + i), cv2.COLOR_GRAY2BGR))
+    rc, _, err = run(capsys, "plot", m, res, "--matrix", folder, "-o", tmp_path / "ok.png", "-q")
+    assert rc == 0, err
+    rc, _, err = run(capsys, "plot", m, res, "--matrix", other, "-o", tmp_path / "bad.png", "-q")
+    assert rc == 2 and "made from another input" in err and not (tmp_path / "bad.png").exists()

@@ -17,6 +17,8 @@ Example
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 __all__ = ["distance_matrix", "plot_matrix"]
@@ -51,7 +53,8 @@ def plot_matrix(m, results, codes, path=None, *, title: str | None = None, dpi: 
     Raises
     ------
     ValueError
-        No query code, or no result for any query frame.
+        No query code, no result for any query frame, or a result whose file differs
+        from the query frame's of the same number (the results of another input).
     """
     from matplotlib.figure import Figure
 
@@ -63,6 +66,12 @@ def plot_matrix(m, results, codes, path=None, *, title: str | None = None, dpi: 
     recs = {r["frame"]: r for r in (_records(results) or [])}
     if not any(fc.index in recs for fc in codes):
         raise ValueError("the results name none of the query frames (were they made from this input?)")
+    for fc in codes:  # frame numbers alone cannot tell two runs apart; their files can
+        r = recs.get(fc.index)
+        got, want = getattr(fc, "path", None), r.get("path") if r else None
+        if got and want and os.path.basename(os.fspath(got)) != os.path.basename(os.fspath(want)):
+            raise ValueError(f"the results' frame {fc.index} is {want}, the input's is {got}: the results were "
+                             "made from another input")
     D = distance_matrix(m, [fc.code for fc in codes])
     frames = m.has_frame_codes
     first = {}
