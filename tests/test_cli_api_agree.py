@@ -3,6 +3,8 @@ commands) disagreed, each pinned by a test."""
 
 from __future__ import annotations
 
+import json
+
 import cv2
 import numpy as np
 import pytest
@@ -81,8 +83,6 @@ def test_info_gives_a_video_the_span_of_its_frames(capsys, tmp_path):
     w.release()
     rc, out, _ = run(capsys, "info", path, "--json")
     assert rc == 0
-    import json
-
     doc = json.loads(out)
     assert doc["frames"] == 20 and doc["end"] == pytest.approx(1.9) and doc["duration"] == pytest.approx(1.9)
     stamps = [f.timestamp for f in hct.io.read_sequence(str(path))]

@@ -68,7 +68,7 @@ def plot_matrix(m, results, codes, path=None, *, title: str | None = None, dpi: 
         raise ValueError("the results name none of the query frames (were they made from this input?)")
     for fc in codes:  # frame numbers alone cannot tell two runs apart; their files can
         r = recs.get(fc.index)
-        got, want = getattr(fc, "path", None), r.get("path") if r else None
+        got, want = fc.path, r.get("path") if r else None
         if got and want and os.path.basename(os.fspath(got)) != os.path.basename(os.fspath(want)):
             raise ValueError(f"the results' frame {fc.index} is {want}, the input's is {got}: the results were "
                              "made from another input")

@@ -26,11 +26,11 @@ def add_encode(sub, common, fmt):
                     help="print the code of images",
                     description="Print the code of each IMAGE (--code auto, the default: the kind chosen from the\n"
                                 "image). The census kinds (polar for mirror-ring images; panorama; grid for\n"
-                                "ordinary cameras) average the image over\n"
-                                "cells and give one bit per pair of neighbouring cells (1 when the first is at\n"
-                                "least as bright). --code hull is the paper's Hull Census Transform: keypoints\n"
-                                "peeled into convex hull layers, one bit per hull vertex (0 when its strength is\n"
-                                "below the previous vertex clockwise, else 1), outermost layer first.\n\n"
+                                "ordinary cameras) average the image over cells and give one bit per pair of\n"
+                                "neighbouring cells (1 when the first is at least as bright). --code hull is the\n"
+                                "paper's Hull Census Transform: keypoints peeled into convex hull layers, one bit\n"
+                                "per hull vertex (0 when its strength is below the previous vertex clockwise,\n"
+                                "else 1), outermost layer first.\n\n"
                                 "Output (stdout): one line per image, 'path<TAB>bits of row/layer 1<SPACE>...';\n"
                                 "with --json a list of objects with path, kind, bits, lengths, ranks, n_keypoints\n"
                                 "(hull) and hex (the binary form bytes(code)).",

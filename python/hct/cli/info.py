@@ -113,9 +113,9 @@ def _map_format(path: str) -> str | None:
 
 def _map(path: str, fmt: str) -> tuple[dict, list[str]]:
     from ..mapinfo import describe, format_text
-    from ..topomap import Map
+    from .common import load_map
 
-    m = Map.load(path) if fmt == "binary" else Map.load_json(path)
+    m = load_map(path)
     doc = {"path": path, "format": fmt, "file_bytes": os.path.getsize(path), **describe(m)}
     return doc, format_text(doc, name=path).splitlines()
 

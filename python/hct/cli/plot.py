@@ -61,10 +61,13 @@ def _check_results_fit(results, m, args) -> None:
     """Refuse results that name nodes or mapping frames the map does not have: they
     were localised against another map, and drawing them would clip them silently."""
     nodes = max((r["node"] for r in results if r.get("node") is not None), default=-1)
-    frames = max((r["map_frame"] for r in results if r.get("map_frame") is not None), default=-1)
-    frames = frames if m.frames else -1  # a map without its frames: nothing to check them against
-    if nodes >= len(m.nodes) or frames >= len(m.frames):
-        what = (f"node {nodes}, and the map has {len(m.nodes)} nodes" if nodes >= len(m.nodes)
-                else f"mapping frame {frames}, and the map keeps {len(m.frames)} frames")
-        raise ValueError(f"{args.results}: the results name {what}: they were localised against another map "
-                         f"than {args.map}")
+    # a map without its frames has nothing to check the mapping frames against
+    frames = max((r["map_frame"] for r in results if r.get("map_frame") is not None), default=-1) if m.frames else -1
+    if nodes >= len(m.nodes):
+        what = f"node {nodes}, and the map has {len(m.nodes)} nodes"
+    elif frames >= len(m.frames):
+        what = f"mapping frame {frames}, and the map keeps {len(m.frames)} frames"
+    else:
+        return
+    raise ValueError(f"{args.results}: the results name {what}: they were localised against another map "
+                     f"than {args.map}")

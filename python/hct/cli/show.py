@@ -24,9 +24,10 @@ def add_show(sub, common, fmt):
     p = verb_parser(sub, "show", common, fmt,
                     help="draw an image's code: census cells and bits, or hull layers (paper Fig. 1)",
                     description="Draw IMAGE with its code (--code auto, the default: the kind chosen from the\n"
-                                "image). The census kinds (polar, panorama, grid) draw the cells over the image: polar the band circles and sector rays of\n"
-                                "the mirror ring (--mask, default auto), panorama and grid the cell rectangles of\n"
-                                "the field (--field for panorama); sector / column 0 is orange. A legend band\n"
+                                "image). The census kinds (polar, panorama, grid) draw the cells over the image:\n"
+                                "polar the band circles and sector rays of the mirror ring (--mask, default\n"
+                                "auto), panorama and grid the cell rectangles of the field (--field for\n"
+                                "panorama); sector / column 0 is orange. A legend band\n"
                                 "below gives the kind, cells and bit count, and the bits as a black (0) / white\n"
                                 "(1) raster, one row per bit row (the grid kind's single row wrapped at the\n"
                                 "columns). --code hull draws the keypoints (small dark circles), each hull layer\n"

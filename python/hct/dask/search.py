@@ -214,7 +214,7 @@ def search(archive, queries, k: int, *, client=None) -> SearchResult:
 def _client_results(client, files, queries, k, caps):
     from distributed import as_completed
 
-    # The queries are small (about 123 bytes each): sent with every task.
+    # The queries are small (a few hundred bytes each, with a grid query's weights): sent with every task.
     futures = {client.submit(search_partition, f, queries, k, caps[p], pure=False): p for p, f in enumerate(files)}
     try:
         for fut in as_completed(futures):
