@@ -394,9 +394,14 @@ def seq_lines(rows, gaps, seg, speed, slopes=(0.8, 0.9, 1.0, 1.1, 1.2)) -> np.nd
     return best
 
 
+#: The speed prior's lines sum this many times the DP's ``length`` rows.
+SEQ_LINE_FACTOR = 3
+
+
 def sequence_stream(dists, gaps, nodes, sessions, edges, *, length: int, max_step: int, speed_prior: bool = True):
-    """(costs, speed) after each push of a streaming run: the DP of :func:`sequence_costs`,
-    and with ``speed_prior`` the lines at the speed measured from the DP's last 100
+    """(costs, speed) after each push of a streaming run: the DP of :func:`sequence_costs`
+    over the last ``length`` rows, and with ``speed_prior`` the lines over the last
+    ``SEQ_LINE_FACTOR x length`` rows at the speed measured from the DP's last 100
     answers while that estimate is sure (speed None: the DP answered)."""
     seg, _ = seq_transitions(nodes, sessions, edges)
     answers, clock, out = [], 0, []
@@ -411,8 +416,9 @@ def sequence_stream(dists, gaps, nodes, sessions, edges, *, length: int, max_ste
             answers = (answers + [(clock, int(np.argmin(costs)))])[-100:]
             speed = seq_speed(answers, seg, max_step=max_step)
             if speed is not None:
-                rows = [seq_normalise(d) for d in dists[lo: k + 1]]
-                lines = seq_lines(rows, gaps[lo: k + 1], seg, speed)
+                la = max(0, k - SEQ_LINE_FACTOR * length + 1)  # the lines' longer window
+                rows = [seq_normalise(d) for d in dists[la: k + 1]]
+                lines = seq_lines(rows, gaps[la: k + 1], seg, speed)
                 if np.isfinite(lines).any():
                     costs = lines
                 else:

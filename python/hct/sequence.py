@@ -8,7 +8,8 @@ frame (stops included), or jumps where the map's graph joins two parts of the ru
 (another pass over the same node; a map edge that no consecutive frames make). With
 the speed prior (the default), the run's speed is measured from those answers over
 the last 100 frames; while the estimate is sure, straight lines at 0.8-1.2 times that
-speed answer instead (docs/design.md, "online speed prior"). The accumulation runs in
+speed over the last ``3 x length`` query frames answer instead (docs/design.md, "online
+speed prior" and "Longer lines while the speed is sure"). The accumulation runs in
 the Rust core (:class:`hct._core.SequenceFilter`).
 
 Where the map keeps no frame codes (maps written before format version 2, or
@@ -61,8 +62,9 @@ class SequenceMatcher:
     max_step : int >= 1
         Mapping frames a path may move per elapsed query frame.
     speed_prior : bool
-        Answer by straight lines at the run's measured speed while that estimate is
-        sure (True, the default); False: the free path search alone.
+        Answer by straight lines at the run's measured speed, over the last
+        ``3 x length`` query frames, while that estimate is sure (True, the default);
+        False: the free path search alone.
 
     Attributes
     ----------
@@ -118,7 +120,8 @@ class SequenceMatcher:
 
     @property
     def rows(self) -> int:
-        """Query frames the current costs sum over."""
+        """Query frames the current costs sum over: up to ``length`` for the path search,
+        up to ``3 x length`` while the speed prior's lines answer."""
         return self._filter.rows
 
     def gap(self, index: int | None) -> int:

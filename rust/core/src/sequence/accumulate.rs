@@ -1,7 +1,8 @@
-//! The accumulation: exact best-path costs over the last `length` query frames.
+//! The accumulation: exact best-path costs over the last `length` query frames (the
+//! speed prior's lines over the last `LINE_FACTOR x length`).
 
 use super::graph::SequenceGraph;
-use super::prior::{SpeedPrior, line_costs};
+use super::prior::{LINE_FACTOR, SpeedPrior, line_costs};
 use crate::error::{HctError, Result};
 use std::collections::VecDeque;
 
@@ -45,7 +46,10 @@ pub struct SequenceFilter {
     graph: SequenceGraph,
     length: usize,
     max_step: usize,
+    /// The last query frames' rows: `length` for the DP, and with the prior as many as its
+    /// lines read (`LINE_FACTOR x length`).
     rows: VecDeque<Vec<f64>>,
+    kept: usize,
     /// `gaps[k]`: query frames elapsed between row `k - 1` and row `k` (`gaps[0]` unused).
     gaps: VecDeque<usize>,
     costs: Vec<f64>,
@@ -67,12 +71,14 @@ impl SequenceFilter {
             return Err(HctError::InvalidArgument("max_step must be >= 1".into()));
         }
         let m = graph.len();
+        let kept = if speed_prior { length.saturating_mul(LINE_FACTOR) } else { length };
         Ok(SequenceFilter {
             graph,
             length,
             max_step,
-            rows: VecDeque::with_capacity(length + 1),
-            gaps: VecDeque::with_capacity(length + 1),
+            rows: VecDeque::with_capacity(kept.min(1 << 16) + 1),
+            kept,
+            gaps: VecDeque::with_capacity(kept.min(1 << 16) + 1),
             costs: vec![0.0; m],
             prior: speed_prior.then(SpeedPrior::default),
             speed: None,
@@ -97,9 +103,10 @@ impl SequenceFilter {
         self.speed
     }
 
-    /// Query frames the current costs sum over (0 after a reset).
+    /// Query frames the current costs sum over (0 after a reset): up to `length` for the
+    /// DP, up to `LINE_FACTOR x length` while the prior's lines answer.
     pub fn rows(&self) -> usize {
-        self.rows.len()
+        if self.speed.is_some() { self.rows.len() } else { self.rows.len().min(self.length) }
     }
 
     pub fn len(&self) -> usize {
@@ -128,7 +135,7 @@ impl SequenceFilter {
         }
         self.rows.push_back(normalise(distances)?);
         self.gaps.push_back(gap);
-        if self.rows.len() > self.length {
+        if self.rows.len() > self.kept {
             self.rows.pop_front();
             self.gaps.pop_front();
         }
@@ -149,15 +156,17 @@ impl SequenceFilter {
         Ok(())
     }
 
+    /// The DP over the last `length` rows.
     fn accumulate(&mut self) {
         let m = self.graph.len();
-        let mut fwd = self.rows[0].clone();
+        let first = self.rows.len().saturating_sub(self.length);
+        let mut fwd = self.rows[first].clone();
         let mut bwd = fwd.clone();
         let mut nf = vec![0.0; m];
         let mut nb = vec![0.0; m];
         let mut any = vec![0.0; m];
         let mut jump = Vec::new();
-        for k in 1..self.rows.len() {
+        for k in first + 1..self.rows.len() {
             let w = self.max_step.saturating_mul(self.gaps[k]).min(m);
             window_min(&fwd, w, &self.graph, true, &mut nf);
             window_min(&bwd, w, &self.graph, false, &mut nb);
@@ -292,6 +301,28 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn lines_read_a_longer_window_than_the_dp() {
+        let m = 300;
+        let g = SequenceGraph::new(&(0..m as u32).collect::<Vec<_>>(), &vec![0; m], &[], m).unwrap();
+        let run = |prior: bool| {
+            let mut f = SequenceFilter::new(g.clone(), 10, 2, prior).unwrap();
+            let mut seen = Vec::new();
+            for q in 0..200usize {
+                let d: Vec<f64> = (0..m).map(|j| (j as f64 - q as f64).abs().min(9.0)).collect();
+                f.push(&d, 1).unwrap();
+                seen.push((f.rows(), f.speed()));
+            }
+            seen
+        };
+        let with = run(true);
+        // once the estimate is sure the lines answer, over up to 3 x 10 rows
+        let (rows, speed) = with[199];
+        assert_eq!((rows, speed), (10 * LINE_FACTOR, Some(1.0)));
+        assert!(with.iter().all(|&(r, s)| if s.is_some() { r <= 30 } else { r <= 10 }));
+        assert!(run(false).iter().all(|&(r, s)| s.is_none() && r <= 10));
     }
 
     #[test]

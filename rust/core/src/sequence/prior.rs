@@ -4,7 +4,9 @@
 //! per query frame; while that estimate is sure, the answer is the end of the cheapest
 //! straight line at 0.8-1.2 times it (SeqSLAM's lines, with the speed measured rather
 //! than assumed). The estimate reads the DP's answers only, so the lines cannot
-//! confirm themselves.
+//! confirm themselves. The lines sum `LINE_FACTOR` times the DP's window: a line at a
+//! measured speed has five slopes, not a free path, so it can carry a longer window
+//! without collecting noise (docs/design.md, "Longer lines while the speed is sure").
 
 use super::graph::SequenceGraph;
 use std::collections::VecDeque;
@@ -20,6 +22,8 @@ const AGREE: f64 = 0.6;
 const BAND: f64 = 0.2;
 /// Slower than this the query is stopped or turning: no prior.
 const MIN_SPEED: f64 = 0.3;
+/// The lines' window, in multiples of the DP's `length`.
+pub(crate) const LINE_FACTOR: usize = 3;
 /// The lines' slopes, relative to the estimate.
 const SLOPES: [f64; 5] = [0.8, 0.9, 1.0, 1.1, 1.2];
 
@@ -82,15 +86,17 @@ pub(crate) fn line_costs(
     for k in (0..n.saturating_sub(1)).rev() {
         back[k] = back[k + 1] + gaps[k + 1] as u64;
     }
-    out.iter_mut().for_each(|x| *x = f64::INFINITY);
-    tot.resize(m, 0.0);
-    for rel in SLOPES {
-        let slope = speed * rel;
-        tot.iter_mut().for_each(|x| *x = 0.0);
-        for (row, &b) in rows.iter().zip(&back) {
-            add_shifted(row, (slope * b as f64).round_ties_even(), g, tot);
+    // one sum per slope, each row read once for all of them (the rows outgrow the cache)
+    tot.clear();
+    tot.resize(m * SLOPES.len(), 0.0);
+    for (row, &b) in rows.iter().zip(&back) {
+        for (rel, t) in SLOPES.iter().zip(tot.chunks_exact_mut(m)) {
+            add_shifted(row, (speed * rel * b as f64).round_ties_even(), g, t);
         }
-        out.iter_mut().zip(tot.iter()).for_each(|(o, &t)| *o = o.min(t));
+    }
+    out.iter_mut().for_each(|x| *x = f64::INFINITY);
+    for t in tot.chunks_exact(m) {
+        out.iter_mut().zip(t).for_each(|(o, &t)| *o = o.min(t));
     }
 }
 
