@@ -32,7 +32,7 @@ __all__ = ["CALIBRATION", "NEW_PLACE_BELOW", "confidence", "fit_logistic", "new_
 CALIBRATION: dict[str | None, tuple[float, float, float]] = {
     None: (-3.731, 0.0, 8.428),
     "hmm": (0.043, 0.0, 2.410),
-    "sequence": (-4.044, 3.572, 1.811),
+    "sequence": (-3.993, 3.670, 1.782),
 }
 
 #: Below this confidence no known place is likely: the frame is at a new place.

@@ -58,7 +58,8 @@ class SequenceMatcher:
     ----------
     map : hct.Map
     length : int >= 1
-        Query frames a path spans (1: single frames, z-scored).
+        Query frames a path spans (1: single frames, z-scored; the speed prior's lines
+        still span up to 3 frames).
     max_step : int >= 1
         Mapping frames a path may move per elapsed query frame.
     speed_prior : bool
