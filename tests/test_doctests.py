@@ -41,6 +41,7 @@ MODULES = [
     "hct.io.quiet",
     "hct._json",
     "hct.draw",
+    "hct.plot",
     "hct.synth",
     "hct._extras",
     "hct.io.ros.bag",

@@ -249,3 +249,27 @@ def test_node_and_label_colours():
     assert len(set(cols)) == 50
     assert all(0 <= c <= 1 for rgb in cols for c in rgb)
     assert plot.label_colors(["b", "a"]) == plot.label_colors(["a", "b", None])
+
+
+def test_plot_timeline_lays_restarting_runs_end_to_end():
+    # a map that grew: the second session numbers its frames from 0 again
+    from dataclasses import replace
+
+    m = _toy_map(with_poses=False)
+    frames = tuple(replace(f, index=f.index if i < 60 else f.index - 60) for i, f in enumerate(m.frames))
+    m2 = replace(m, frames=frames)
+    fig = plot.plot_map(m2)
+    ax = fig.axes[0]
+    xs = np.concatenate([c.get_offsets()[:, 0] for c in ax.collections if len(c.get_offsets()) == 100])
+    assert np.all(np.diff(xs) > 0)  # one run after the other, not on top of each other
+    assert "restart" in fig.axes[1].get_xlabel()
+    assert any(line.get_linestyle() == ":" for line in ax.lines)
+    # results of two runs, frame numbers restarting, likewise
+    res = _toy_results(m, with_poses=False)
+    res = [dict(r, frame=r["frame"] % 50) for r in res]
+    fig = plot.plot_map(m, res)
+    x = fig.axes[2].collections[0].get_offsets()[:, 0]
+    assert np.all(np.diff(x) > 0) and "restart" in fig.axes[3].get_xlabel()
+    # frame numbers that only grow are drawn as they are
+    fig = plot.plot_map(m)
+    assert fig.axes[1].get_xlabel() == "frame index"

@@ -294,7 +294,32 @@ def _label_band(ax, x, labels, lcolours):
     ax.set_xlim(edges[0], edges[-1])
 
 
-def _timeline(fig_area, x, node, colours, nodes, labels, lcolours, title, *, wrong=None, starts=None):
+def frame_axis(indices) -> tuple[np.ndarray, list[int]]:
+    """Positions on one frame axis for frame numbers in order, and where they restart.
+
+    A map that grew over sessions, or results of two runs, numbers each run's frames
+    from its own start; drawn as they are, the runs would lie on top of each other.
+    Where a number is lower than the one before it, the run is laid after the previous
+    one instead (gaps within a run are kept); the positions of those restarts are
+    returned too.
+
+    >>> frame_axis([0, 1, 2, 5])
+    (array([0., 1., 2., 5.]), [])
+    >>> frame_axis([0, 1, 2, 0, 1])
+    (array([0., 1., 2., 3., 4.]), [3])
+    """
+    out = np.asarray(indices, float).copy()
+    restarts, offset = [], 0.0
+    for k in range(1, len(out)):
+        if indices[k] < indices[k - 1]:
+            offset = out[k - 1] + 1 - indices[k]
+            restarts.append(k)
+        out[k] = indices[k] + offset
+    return out, restarts
+
+
+def _timeline(fig_area, x, node, colours, nodes, labels, lcolours, title, *, wrong=None, starts=None,
+              restarts=()):
     has_band = any(lab is not None for lab in labels)
     if has_band:
         ax, band = fig_area.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [6, 1], "hspace": 0.05})
@@ -328,11 +353,16 @@ def _timeline(fig_area, x, node, colours, nodes, labels, lcolours, title, *, wro
     ax.set_ylabel("node")
     ax.grid(True, axis="x", color="0.92", linewidth=0.6)
     ax.set_title(title, fontsize="medium")
+    xlabel = "frame index"
+    if len(restarts):
+        for k in restarts:
+            ax.axvline(x[k] - 0.5, color="0.3", linestyle=":", linewidth=1.0, zorder=0)
+        xlabel += " (runs laid end to end; dotted: the frame numbers restart)"
     if band is not None:
         _label_band(band, x, labels, lcolours)
-        band.set_xlabel("frame index")
+        band.set_xlabel(xlabel)
     else:
-        ax.set_xlabel("frame index")
+        ax.set_xlabel(xlabel)
 
 
 def plot_map(m, results=None, path=None, *, title: str | None = None, dpi: int = 120):
@@ -396,14 +426,19 @@ def plot_map(m, results=None, path=None, *, title: str | None = None, dpi: int =
     if map_poses:
         _mapping_poses(areas[0].subplots(), m, colours)
     else:
-        x = [f.index for f in m.frames]
-        starts = [(n.frame, n.id) for n in m.nodes]
+        x, restarts = frame_axis([f.index for f in m.frames])
+        # a node starts at its first frame in mapping order (its scene change)
+        first = {}
+        for pos, node in enumerate(m.assignment):
+            first.setdefault(node, pos)
+        starts = ([(x[first[n.id]], n.id) for n in m.nodes if n.id in first] if first
+                  else [(n.frame, n.id) for n in m.nodes])  # a map without frames: its nodes' own
         from .mapping import reentries
 
         back = reentries(m)
         _timeline(areas[0], x, m.assignment, colours, m.nodes, [f.label for f in m.frames], lcolours,
                   f"mapping run: {len(m.frames)} frames, {len(m.nodes)} nodes, {len(back)} loop closures "
-                  f"(dashed)", starts=starts)
+                  f"(dashed)", starts=starts, restarts=restarts)
         for f in back:  # where the run went back onto an earlier node
             areas[0].axes[0].axvline(x[f], color=LOOP_COLOUR, linestyle="--", linewidth=1.2, zorder=0)
 
@@ -418,11 +453,12 @@ def plot_map(m, results=None, path=None, *, title: str | None = None, dpi: int =
                     a.update_datalim(corners)
                     a.autoscale_view()
         else:
-            x = [r["frame"] if r["frame"] is not None else i for i, r in enumerate(records)]
+            x, restarts = frame_axis([r["frame"] if r["frame"] is not None else i for i, r in enumerate(records)])
             node = [-1 if r["node"] is None else r["node"] for r in records]
             wrong = np.array([r["correct"] is False for r in records], bool)
             _timeline(areas[1], x, node, colours, m.nodes, [r["true_label"] for r in records], lcolours,
-                      f"localisation: {len(records)} frames, {_rate_text(records)}", wrong=wrong)
+                      f"localisation: {len(records)} frames, {_rate_text(records)}", wrong=wrong,
+                      restarts=restarts)
 
     if title:
         fig.suptitle(title)
