@@ -2,7 +2,7 @@
 (docs/design.md, "Longer lines while the speed is sure"). Candidates E2 / E3 against
 today, over the cached matrices of ``sequence_search.py``::
 
-    HCT_SEQSEARCH_CACHE=/tmp/hct-seqspin PYTHONPATH=python:tests:docs/experiments \\
+    HCT_SEQSEARCH_CACHE=/tmp/hct-seq7 PYTHONPATH=python:tests:docs/experiments \\
         python3 docs/experiments/long_lines.py 0 1 2 3
 
 Not part of the package: a record of the experiment, kept to reproduce the table.
@@ -11,27 +11,7 @@ import sys
 
 import numpy as np
 
-from sequence_search import cached, lines, prep, speed_estimate, today
-
-
-def run_long(c, p, L, *, line_len, H=100):
-    """Today's online search (DP over ``L`` rows, the speed prior), the prior's lines over
-    the last ``line_len`` rows: per query frame 1 / 0 right / wrong (nan unscored)."""
-    Z, gaps, ok, seg = p["Z"], p["gaps"], c["ok"], p["seg"]
-    clock = np.cumsum(gaps)
-    hist, hits = [], []
-    for t in range(len(Z)):
-        lo = max(0, t - L + 1)
-        j = int(np.argmin(today(p, Z[lo:t + 1], gaps[lo:t + 1])))
-        hist = (hist + [(int(clock[t]), j)])[-H:]
-        s, sure = speed_estimate(hist, seg)
-        if sure:
-            la = max(0, t - line_len + 1)
-            cost = lines(p, Z[la:t + 1], gaps[la:t + 1], slopes=s * np.array([0.8, 0.9, 1.0, 1.1, 1.2]))
-            if np.isfinite(cost).any():
-                j = int(np.argmin(cost))
-        hits.append(float(ok[t, j]) if ok[t, j] >= 0 else np.nan)
-    return np.array(hits)
+from sequence_search import cached, prep, run_online
 
 
 def pct(h):
@@ -46,7 +26,7 @@ if __name__ == "__main__":
             if seed and c["set"].split(" [")[0].split(" ")[0] != "demo":
                 continue
             p = prep(c)
-            r = {k: run_long(c, p, L, line_len=n) for k, n in (("today", L), ("E2", 2 * L), ("E3", 3 * L))}
+            r = {k: run_online(c, p, L, line_len=n)[0] for k, n in (("today", L), ("E2", 2 * L), ("E3", 3 * L))}
             out = {k: pct(h) for k, h in r.items()}
             halves = ""
             if "Nordland" in c["set"]:

@@ -208,9 +208,10 @@ def speed_estimate(hist, seg, *, lag=10, need=50, agree=0.6, band=0.2, lo=0.3, h
     return s, bool(sure)
 
 
-def run_online(c, p, L, *, prior=True, columns=False, H=100):
+def run_online(c, p, L, *, prior=True, columns=False, H=100, line_len=None):
     """Stateful candidates P / Q / P+Q: per query frame, 1 / 0 right / wrong (nan unscored),
-    and whether P's estimate was sure."""
+    and whether P's estimate was sure. ``line_len``: rows the prior's lines sum (default
+    ``L``; round 7's candidates read more)."""
     Z = column_normalised(p["Z"]) if columns else p["Z"]
     gaps, ok, seg = p["gaps"], c["ok"], p["seg"]
     clock = np.cumsum(gaps)  # query frames elapsed: repeated or decreasing indices count as one
@@ -223,7 +224,8 @@ def run_online(c, p, L, *, prior=True, columns=False, H=100):
             hist = (hist + [(int(clock[t]), j)])[-H:]
             s, sure = speed_estimate(hist, seg)
             if sure:
-                cost = lines(p, Z[lo:t + 1], gaps[lo:t + 1], slopes=s * np.array([0.8, 0.9, 1.0, 1.1, 1.2]))
+                la = max(0, t - (line_len or L) + 1)
+                cost = lines(p, Z[la:t + 1], gaps[la:t + 1], slopes=s * np.array([0.8, 0.9, 1.0, 1.1, 1.2]))
                 sure = bool(np.isfinite(cost).any())  # no line fits: the DP's answer
                 j = int(np.argmin(cost)) if sure else j
         hits.append(float(ok[t, j]) if ok[t, j] >= 0 else np.nan)

@@ -72,13 +72,14 @@ impl SequenceFilter {
         }
         let m = graph.len();
         let kept = if speed_prior { length.saturating_mul(LINE_FACTOR) } else { length };
+        let cap = kept.min(1 << 16) + 1; // a huge `length` grows the deques only as rows come
         Ok(SequenceFilter {
             graph,
             length,
             max_step,
-            rows: VecDeque::with_capacity(kept.min(1 << 16) + 1),
+            rows: VecDeque::with_capacity(cap),
             kept,
-            gaps: VecDeque::with_capacity(kept.min(1 << 16) + 1),
+            gaps: VecDeque::with_capacity(cap),
             costs: vec![0.0; m],
             prior: speed_prior.then(SpeedPrior::default),
             speed: None,
